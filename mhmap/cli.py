@@ -1,0 +1,138 @@
+"""The ``mhmap`` command. The one module of ``mhmap`` allowed to reach the body (``sim``):
+subcommands that need the simulator import their implementation lazily from ``sim``.
+
+Every subcommand is implemented by a ``run(args) -> int`` function elsewhere; this file only
+declares arguments and dispatches, and turns expected errors into one clear line (exit 2).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+# subcommand -> "module:function"
+COMMANDS = {
+    "worlds": "sim.commands.worlds:run_worlds",
+    "check-world": "sim.commands.worlds:run_check_world",
+    "explore": "sim.commands.explore:run",
+    "bench": "sim.commands.bench:run",
+    "walk": "sim.commands.walk:run",
+    "sense": "sim.commands.sense:run",
+    "synth": "sim.commands.synth:run",
+    "replay": "mhmap.commands.replay:run",
+    "evaluate": "sim.commands.evaluate:run",
+}
+
+
+def _add_world(p, required=True):
+    p.add_argument("--world", required=required, help="built-in world name or path to a world JSON file")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="mhmap", description="Proprioceptive multi-hypothesis mapping of pipe networks with a snake robot.")
+    ap.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-v info, -vv debug)")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("worlds", help="list the built-in worlds")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    p = sub.add_parser("check-world", help="validate a world file or built-in world and print its summary")
+    p.add_argument("world", metavar="PATH_OR_NAME")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("explore", help="run the robot in a world and write a run directory")
+    _add_world(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="run directory to write")
+    p.add_argument("--seconds", type=float, default=3.0, help="simulated seconds to hold the start posture")
+    p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+
+    p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")
+    p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait"])
+    p.add_argument("--seconds", type=float, default=5.0)
+    p.add_argument("--quick", action="store_true", help="smaller sizes (for tests)")
+
+    p = sub.add_parser("walk", help="K concertina gait steps in Bullet (chapter 5)")
+    _add_world(p)
+    p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--backward", action="store_true")
+    p.add_argument("--sweep", action="store_true", help="front and back sweep after each step")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+
+    p = sub.add_parser("sense", help="sweep along a route and write spatial curves (chapter 2)")
+    _add_world(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.add_argument("--source", choices=["synthetic", "bullet"], default="synthetic")
+    p.add_argument("--no-pictures", action="store_true")
+
+    mappers = ["pf", "junction", "axis", "naive"]
+    p = sub.add_parser("synth", help="map a synthetic experience along a route visiting every arm")
+    _add_world(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.add_argument("--mapper", choices=mappers, default="pf")
+    p.add_argument("--particles", type=int, default=None)
+    p.add_argument("--n-jobs", type=int, default=None)
+    p.add_argument("--joint-noise", type=float, default=None, help="σ of joint-angle noise [rad]")
+    p.add_argument("--motion-noise-scale", type=float, default=None, help="multiplier of the motion-estimate noise")
+
+    p = sub.add_parser("replay", help="map a recorded experience offline")
+    p.add_argument("experience", metavar="EXPERIENCE_OR_RUN_DIR")
+    p.add_argument("--out", required=True)
+    p.add_argument("--mapper", choices=mappers, default="pf")
+    p.add_argument("--particles", type=int, default=None)
+    p.add_argument("--n-jobs", type=int, default=None)
+
+    p = sub.add_parser("evaluate", help="score a run directory against a world's ground truth")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    _add_world(p)
+    p.add_argument("--json", action="store_true")
+    return ap
+
+
+class UserError(Exception):
+    """An expected failure (bad input, missing file): reported as one line, exit code 2."""
+
+
+def _expected_errors():
+    errs = [UserError, FileNotFoundError]
+    try:
+        from sim.worlds import WorldError
+        errs.append(WorldError)
+    except Exception:  # pragma: no cover - sim not importable
+        pass
+    from mhmap.io.experience import ExperienceError
+    errs.append(ExperienceError)
+    return tuple(errs)
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
+    if not args.command:
+        ap.print_help()
+        return 0
+    modname, fname = COMMANDS[args.command].split(":")
+    try:
+        mod = importlib.import_module(modname)
+    except ModuleNotFoundError as exc:
+        print(f"mhmap {args.command}: not available in this build ({exc})", file=sys.stderr)
+        return 3
+    fn = getattr(mod, fname)
+    try:
+        return int(fn(args) or 0)
+    except _expected_errors() as exc:
+        print(f"mhmap {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mhmap {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Command implementations that run on the brain alone."""

@@ -1,0 +1,150 @@
+"""Typed, frozen configuration. Every default is the dissertation's value (see DESIGN.md).
+
+Sections cited are those of ``shared/reference/dissertation.txt`` (Everist).
+Units: metres, radians, seconds; torque in the study's units (see ``sim/README`` notes
+in the project README: Bullet N·m with the masses chosen there).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Mapping, TypeVar
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The snake (section 1.4, Figure 1.2)."""
+    n_segments: int = 40            # N
+    seg_length: float = 0.15        # l [m]
+    seg_width: float = 0.05         # w [m]
+    max_torque: float = 75.0        # m, default maximum joint torque
+    joint_limit: float = math.radians(160.0)  # ±160°
+    tick: float = 0.01              # control period, 10 ms
+
+    @property
+    def n_joints(self) -> int:
+        return self.n_segments - 1
+
+    @property
+    def body_index(self) -> int:
+        """Index of the body-frame segment (the midpoint, joint N/2 - 1; eq. 2.10)."""
+        return self.n_segments // 2
+
+
+@dataclass(frozen=True)
+class PIDConfig:
+    """Joint PID of Algorithm 1 (section 1.4): outputs a clamped velocity command."""
+    p: float = 10.0
+    i: float = 0.0
+    d: float = 0.0
+    tol: float = 0.0005             # dead band on |error| [rad]
+    v_max: float = 2.0              # velocity clamp [rad/s]
+
+
+@dataclass(frozen=True)
+class PostureImageConfig:
+    """Posture image, section 2.3.1 (eqs. 2.4–2.9)."""
+    cell: float = 0.05              # s_p = l/3
+    pad: float = 4.0                # s_M = l*N + pad (eq. 2.4)
+    alpha_radius: float = 0.2       # alpha-hull radius (2.4.2)
+
+
+@dataclass(frozen=True)
+class GPACConfig:
+    """Gross posture approximation curve, section 4.4."""
+    smoothing: float = 0.5          # splprep s
+    samples: int = 100              # arc-length samples
+
+
+@dataclass(frozen=True)
+class StabilityConfig:
+    """Stability assurance, section 5.10."""
+    window: int = 20                # K samples
+    var_threshold: float = 0.001    # S_v
+    hold_time: float = 0.05         # S_t [s]
+
+
+@dataclass(frozen=True)
+class AnchorConfig:
+    """Adaptive anchoring, Algorithm 5 (section 5.4)."""
+    contact_error: float = 0.3      # joint error that flags contact [rad]
+    amp_step: float = 0.04          # δA initial
+    amp_min_step: float = 0.01
+    amp_tol: float = 0.001
+
+
+@dataclass(frozen=True)
+class ICPConfig:
+    """Curve ICP, chapter 6 (eqs. 6.4–6.5)."""
+    match_dist: float = 0.2                 # D
+    angle_gate: float = math.pi / 4         # tangent-angle gate
+    cov_along: float = 0.05                 # point covariance along the tangent
+    cov_across: float = 0.001               # and across it
+    max_iter: int = 50
+    cost_tol: float = 1e-4
+
+
+@dataclass(frozen=True)
+class DivergenceConfig:
+    """Overlap classification, section 7.1 / 7.2.3 / 8.12."""
+    div_dist: float = 0.3                   # DIV_DIST
+    div_ang: float = math.pi / 6            # DIV_ANG
+    merge_dist: float = 0.2                 # skeleton merge distance
+    contig_gate: float = 0.2                # contiguity gate
+
+
+@dataclass(frozen=True)
+class LocalizationConfig:
+    """Filter of section 8.10.5."""
+    min_contig_frac: float = 0.5            # reject contigFrac <= 0.5
+    max_pos_dist: float = 3.0               # reject posDist >= 3.0
+    max_ang_diff: float = 0.7               # reject angDiff > 0.7
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Particle filter, sections 8.14–8.16."""
+    n_particles: int = 40
+    n_branch_bins: int = 11
+    ess_fraction: float = 0.5               # resample when ESS < fraction * N
+    n_jobs: int = 1
+    backend: str = "loky"
+
+
+@dataclass(frozen=True)
+class MhmapConfig:
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    pid: PIDConfig = field(default_factory=PIDConfig)
+    posture: PostureImageConfig = field(default_factory=PostureImageConfig)
+    gpac: GPACConfig = field(default_factory=GPACConfig)
+    stability: StabilityConfig = field(default_factory=StabilityConfig)
+    anchor: AnchorConfig = field(default_factory=AnchorConfig)
+    icp: ICPConfig = field(default_factory=ICPConfig)
+    divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
+    localization: LocalizationConfig = field(default_factory=LocalizationConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
+
+
+def to_dict(cfg: Any) -> dict:
+    """Plain-JSON dictionary of a (nested) config dataclass."""
+    return dataclasses.asdict(cfg)
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any] | None) -> T:
+    """Build config ``cls`` from a (partial) dictionary; unknown keys are refused."""
+    data = dict(data or {})
+    kwargs = {}
+    names = {f.name: f for f in fields(cls)}
+    for key, value in data.items():
+        if key not in names:
+            raise ValueError(f"{cls.__name__}: unknown configuration key {key!r}")
+        f = names[key]
+        default = getattr(cls(), key) if f.default_factory is not dataclasses.MISSING or f.default is not dataclasses.MISSING else None
+        if is_dataclass(default) and isinstance(value, Mapping):
+            kwargs[key] = from_dict(type(default), value)
+        else:
+            kwargs[key] = value
+    return cls(**kwargs)

@@ -1,0 +1,1 @@
+"""Recorded experiences and run artifacts (DESIGN.md contracts)."""

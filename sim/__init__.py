@@ -1,0 +1,1 @@
+"""The body and the world: pybullet snake, world files, ground truth, synthetic experiences."""
