@@ -1,0 +1,115 @@
+"""The run directory of DESIGN.md: run.json, trajectory.csv, map.json, experience.npz, pictures.
+
+Writes are atomic (temp file + rename) so a killed run never leaves a half-written artifact;
+``run.json`` is rewritten with ``status`` as the run progresses (``running`` → ``done`` /
+``failed``) so an interrupted run says so.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+TRAJECTORY_COLUMNS = ["node", "action", "sweep", "est_x", "est_y", "est_theta", "true_x", "true_y", "true_theta"]
+
+
+def _default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_json(path, data: Any) -> None:
+    atomic_write_text(Path(path), json.dumps(data, indent=1, default=_default, allow_nan=False))
+
+
+def versions() -> dict:
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for mod in ("mhmap", "numpy", "scipy", "numba", "pybullet", "cv2", "shapely", "networkx", "joblib"):
+        try:
+            m = __import__(mod)
+            out[mod] = getattr(m, "__version__", "unknown")
+        except Exception:
+            pass
+    return out
+
+
+class RunDir:
+    """One run's output directory."""
+
+    def __init__(self, path, command: str, world: str | None, seed: int | None, config: Mapping | None = None):
+        self.path = Path(path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.t0 = time.time()
+        self.info: dict[str, Any] = {
+            "command": command, "world": world, "seed": seed, "config": dict(config or {}),
+            "versions": versions(), "status": "running", "exit_reason": None,
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "timings": {},
+        }
+        self.write_run_json()
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    def update(self, **kv) -> None:
+        self.info.update(kv)
+        self.write_run_json()
+
+    def timing(self, name: str, seconds: float) -> None:
+        self.info["timings"][name] = round(float(seconds), 4)
+
+    def write_run_json(self) -> None:
+        self.info["timings"]["wall_total"] = round(time.time() - self.t0, 4)
+        write_json(self.file("run.json"), self.info)
+
+    def finish(self, status: str = "done", exit_reason: str = "completed", **kv) -> None:
+        self.info.update(kv)
+        self.info["status"] = status
+        self.info["exit_reason"] = exit_reason
+        self.write_run_json()
+
+    def write_trajectory(self, rows: Iterable[Mapping[str, Any]]) -> None:
+        """Rows with the DESIGN.md columns; missing truth values are written empty."""
+        tmp = self.file("trajectory.csv.tmp")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=TRAJECTORY_COLUMNS, extrasaction="ignore")
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: (_fmt(r.get(k)) if k not in ("node", "action", "sweep") else r.get(k)) for k in TRAJECTORY_COLUMNS})
+        os.replace(tmp, self.file("trajectory.csv"))
+
+    def write_map(self, map_dict: Mapping[str, Any]) -> None:
+        if map_dict.get("frame") != "world":
+            raise ValueError("map.json must be in the world frame (frame: 'world')")
+        write_json(self.file("map.json"), map_dict)
+
+
+def _fmt(v):
+    if v is None:
+        return ""
+    v = float(v)
+    return f"{v:.6f}"
+
+
+def read_trajectory(path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
