@@ -1,0 +1,44 @@
+"""The brain never touches the body: no module of mhmap/ except the CLI imports pybullet or sim."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FORBIDDEN = ("pybullet", "sim")
+
+
+def _imports(path: Path):
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield node.lineno, a.name
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            yield node.lineno, node.module
+
+
+def test_mhmap_does_not_import_body():
+    bad = []
+    for py in sorted((ROOT / "mhmap").rglob("*.py")):
+        if py.relative_to(ROOT).as_posix() == "mhmap/cli.py":
+            continue
+        for line, mod in _imports(py):
+            if mod.split(".")[0] in FORBIDDEN:
+                bad.append(f"{py.relative_to(ROOT)}:{line} imports {mod}")
+    assert not bad, "\n".join(bad)
+    # and the scan itself sees imports (guards against a scan that finds nothing)
+    assert any(m == "numpy" for _, m in _imports(ROOT / "mhmap" / "geometry" / "poses.py"))
+
+
+def test_importing_every_brain_module_loads_no_pybullet():
+    mods = [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in sorted((ROOT / "mhmap").rglob("*.py"))
+            if p.name != "cli.py" and "__pycache__" not in p.parts]
+    mods = [m[:-len(".__init__")] if m.endswith(".__init__") else m for m in mods]
+    code = ("import importlib, sys\n"
+            f"for m in {mods!r}:\n    importlib.import_module(m)\n"
+            "bad = [m for m in sys.modules if m == 'pybullet' or m == 'sim' or m.startswith('sim.')]\n"
+            "print(','.join(bad))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "", f"brain modules pulled in: {out.stdout.strip()}"
