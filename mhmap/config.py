@@ -85,6 +85,7 @@ class ICPConfig:
     cov_across: float = 0.001               # and across it
     max_iter: int = 50
     cost_tol: float = 1e-4
+    directed_tangents: bool = False         # compare tangents modulo 2π (True) or π (False; see mapping/icp.py)
 
 
 @dataclass(frozen=True)

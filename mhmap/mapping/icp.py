@@ -1,0 +1,231 @@
+"""Curve ICP of section 6.2.2 with the generalized-ICP cost (eqs. 6.4–6.5), in full (x, y, θ)
+form and in the (u, θ) form along a host curve used by the overlap function (6.2.1, Algorithm 6)
+and by ``overlapAxis`` (6.3.2).
+
+Each iteration (section 6.2.2): match closest points both ways with the distance gate D and the
+tangent gate (:func:`match`), then minimize the cost of eq. 6.5 over the pose with those matches
+fixed (scipy ``minimize``); stop when the cost changes by less than ``ICPConfig.cost_tol``
+between iterations, or after ``max_iter`` iterations.
+
+Decisions (not fixed by the text):
+
+* **Tangent comparison.** Tangents are compared modulo π by default
+  (``ICPConfig.directed_tangents = False``): skeleton splices and medial axes have no intrinsic
+  direction (a terminal-to-terminal path may run either way), and the cost of eq. 6.5 is itself
+  blind to direction. Set ``directed_tangents=True`` to compare modulo 2π when both curves are
+  known to run the same way (e.g. two tail→head spatial curves).
+* **Covariance.** Eq. 6.4 prints the rotation once; the covariance used is the symmetric
+  R(ε) diag(0.05, 0.001) R(ε)ᵀ of generalized ICP.
+* **(u, θ) pose.** ``u`` is arc length in metres along the host (as ``Curve.point_at``), θ the
+  heading offset of the source curve's reference tangent from the host tangent at u. The host
+  heading is interpolated between the sampled tangents (smooth in u) and the host is extended
+  straight past its ends so a curve can be placed partly beyond them (extension).
+* The reported ``cost``/``n_matches`` are re-evaluated with fresh matches at the final pose.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..config import ICPConfig
+from ..geometry.curves import Curve, tangent_angles
+from ..geometry.poses import compose, inverse, wrap_angle
+from . import kernels as K
+
+
+class ICPError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class ICPResult:
+    """Outcome of one ICP run. ``pose`` = (x, y, θ) of the source curve's frame in the target
+    (host) frame. ``arc``/``dtheta`` are set by :func:`icp_utheta` only."""
+    pose: np.ndarray
+    cost: float
+    n_matches: int
+    iterations: int
+    converged: bool
+    arc: float | None = None
+    dtheta: float | None = None
+
+
+def curve_arrays(curve, name: str = "curve") -> tuple[np.ndarray, np.ndarray]:
+    """(points, tangent angles) of a :class:`Curve` or an ordered (n, 2) point array."""
+    if isinstance(curve, Curve):
+        return np.ascontiguousarray(curve.points, np.float64), np.ascontiguousarray(curve.angles, np.float64)
+    pts = np.asarray(curve, np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+        raise ICPError(f"{name}: expected an (n, 2) point array with n >= 2, got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ICPError(f"{name}: points contain non-finite values")
+    return np.ascontiguousarray(pts), np.ascontiguousarray(tangent_angles(pts), np.float64)
+
+
+def as_curve(curve, name: str = "host") -> Curve:
+    """A :class:`Curve` for ``curve``; arrays become polyline curves resampled with as many points."""
+    if isinstance(curve, Curve):
+        return curve
+    pts, _ = curve_arrays(curve, name)
+    return Curve(pts, spline=False, samples=len(pts))
+
+
+def tangent_period(cfg: ICPConfig) -> float:
+    return 2.0 * math.pi if cfg.directed_tangents else math.pi
+
+
+def transform(pose, pts, angles) -> tuple[np.ndarray, np.ndarray]:
+    """Points and tangents given in frame ``pose`` expressed in the parent frame."""
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(th), math.sin(th)
+    out = np.empty_like(pts)
+    out[:, 0] = x + c * pts[:, 0] - s * pts[:, 1]
+    out[:, 1] = y + s * pts[:, 0] + c * pts[:, 1]
+    return out, angles + th
+
+
+def match(a, ang_a, b, ang_b, cfg: ICPConfig = ICPConfig()) -> np.ndarray:
+    """Bidirectional gated closest-point pairs (i_a, i_b) of section 6.2.2 (curves in one frame)."""
+    return K.match_pairs(a, ang_a, b, ang_b, cfg.match_dist, cfg.angle_gate, tangent_period(cfg))
+
+
+def cost_at(a, ang_a, b, ang_b, pose, cfg: ICPConfig = ICPConfig()) -> tuple[float, int]:
+    """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``."""
+    tb, tang = transform(pose, b, ang_b)
+    pairs = match(a, ang_a, tb, tang, cfg)
+    p = np.asarray(pose, np.float64)
+    return K.gicp_cost(a, ang_a, b, ang_b, p, pairs, cfg.cov_along, cfg.cov_across), len(pairs)
+
+
+_NM_STEP = np.array([0.05, 0.05, 0.05])
+
+
+def _run(a, ang_a, b, ang_b, to_pose, params0, steps, cfg: ICPConfig) -> tuple[np.ndarray, int, bool]:
+    """Generic ICP loop over a parameter vector mapped to a pose by ``to_pose``."""
+    params = np.asarray(params0, np.float64).copy()
+    prev = None
+    converged = False
+    it = 0
+    simplex_base = np.diag(steps)
+    for it in range(1, cfg.max_iter + 1):
+        pose = to_pose(params)
+        tb, tang = transform(pose, b, ang_b)
+        pairs = match(a, ang_a, tb, tang, cfg)
+        if len(pairs) == 0:
+            break
+
+        def f(p, pairs=pairs):
+            return K.gicp_cost(a, ang_a, b, ang_b, to_pose(p), pairs, cfg.cov_along, cfg.cov_across)
+
+        simplex = np.vstack([params, params + simplex_base])
+        res = minimize(f, params, method="Nelder-Mead",
+                       options={"initial_simplex": simplex, "xatol": 1e-6, "fatol": cfg.cost_tol * 0.1,
+                                "maxiter": 400})
+        params = res.x
+        cost = float(res.fun)
+        if prev is not None and abs(prev - cost) < cfg.cost_tol:
+            converged = True
+            break
+        prev = cost
+    return params, it, converged
+
+
+def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig()) -> ICPResult:
+    """ICP over the full pose (x, y, θ) of ``source`` (given in its own frame) on ``target``."""
+    a, ang_a = curve_arrays(target, "target")
+    b, ang_b = curve_arrays(source, "source")
+    init = np.asarray(init_pose, np.float64).reshape(-1)
+    if init.shape != (3,) or not np.all(np.isfinite(init)):
+        raise ICPError(f"init_pose: expected finite (x, y, θ), got {init_pose!r}")
+
+    def to_pose(p):
+        return p
+
+    params, it, conv = _run(a, ang_a, b, ang_b, to_pose, init, _NM_STEP, cfg)
+    pose = np.array([params[0], params[1], float(wrap_angle(params[2]))])
+    cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
+    return ICPResult(pose=pose, cost=cost if n else math.inf, n_matches=n, iterations=it, converged=conv)
+
+
+# ---------------------------------------------------------------- (u, θ) form, section 6.2.1
+
+def host_frame(host: Curve, arc: float, unwrapped: np.ndarray | None = None) -> np.ndarray:
+    """(x, y, heading) at arc length ``arc`` [m] on ``host``: position from ``Curve.point_at``,
+    heading interpolated between sampled tangents; straight extension past either end.
+    ``unwrapped`` = ``np.unwrap(host.angles)`` if already computed."""
+    L = host.length
+    ang = np.unwrap(host.angles) if unwrapped is None else unwrapped
+    if arc < 0.0:
+        p = host.point_at(0.0)
+        h = ang[0]
+        return np.array([p[0] + arc * math.cos(h), p[1] + arc * math.sin(h), h])
+    if arc > L:
+        p = host.point_at(L)
+        h = ang[-1]
+        e = arc - L
+        return np.array([p[0] + e * math.cos(h), p[1] + e * math.sin(h), h])
+    p = host.point_at(arc)
+    return np.array([p[0], p[1], float(np.interp(arc, host.dist, ang))])
+
+
+def reference_point(curve, ref_index: int | None = None) -> tuple[int, np.ndarray]:
+    """Index and (x, y, tangent) of the source curve's reference point: by default the point
+    closest to its frame origin (Algorithm 6)."""
+    pts, ang = curve_arrays(curve, "source")
+    if ref_index is None:
+        ref_index = int(np.argmin(np.sum(pts * pts, axis=1)))
+    if not 0 <= ref_index < len(pts):
+        raise ICPError(f"ref_index {ref_index} outside the source curve's {len(pts)} points")
+    return ref_index, np.array([pts[ref_index, 0], pts[ref_index, 1], ang[ref_index]])
+
+
+def pose_from_utheta(host: Curve, arc: float, dtheta: float, ref: np.ndarray,
+                     unwrapped: np.ndarray | None = None) -> np.ndarray:
+    """Pose of the source frame when its reference point ``ref`` (x, y, tangent in the source
+    frame) sits at arc ``arc`` of the host with heading offset ``dtheta``."""
+    h = host_frame(host, arc, unwrapped)
+    h[2] = h[2] + dtheta
+    return compose(h, inverse(ref))
+
+
+def utheta_from_pose(host: Curve, pose, ref: np.ndarray) -> tuple[float, float]:
+    """(arc, dtheta) of a source-frame pose: the host point closest to the placed reference."""
+    p = compose(np.asarray(pose, float), ref)
+    _, arc, _ = host.closest(p[:2])
+    return float(arc), float(wrap_angle(p[2] - host_frame(host, arc)[2]))
+
+
+def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dtheta0: float = 0.0,
+               ref_index: int | None = None, cfg: ICPConfig = ICPConfig()) -> ICPResult:
+    """ICP in the 2-parameter (u, θ) form along ``host`` (section 6.2.1).
+
+    Give either ``init_pose`` (the source frame's pose guess in the host frame; converted to
+    (u, θ) through the host point closest to the placed reference point) or ``arc0`` (metres)
+    with ``dtheta0``."""
+    hc = as_curve(host, "host")
+    a, ang_a = hc.points, hc.angles
+    b, ang_b = curve_arrays(source, "source")
+    _, ref = reference_point(source, ref_index)
+    if arc0 is None:
+        if init_pose is None:
+            raise ICPError("icp_utheta: give init_pose or arc0")
+        arc0, dtheta0 = utheta_from_pose(hc, init_pose, ref)
+    if not (math.isfinite(arc0) and math.isfinite(dtheta0)):
+        raise ICPError(f"icp_utheta: non-finite start (arc0={arc0}, dtheta0={dtheta0})")
+
+    unwrapped = np.unwrap(ang_a)
+    inv_ref = inverse(ref)
+
+    def to_pose(p):
+        h = host_frame(hc, p[0], unwrapped)
+        h[2] += p[1]
+        return compose(h, inv_ref)
+
+    params, it, conv = _run(a, ang_a, b, ang_b, to_pose, [arc0, dtheta0], _NM_STEP[:2], cfg)
+    pose = to_pose(params)
+    cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
+    return ICPResult(pose=pose, cost=cost if n else math.inf, n_matches=n, iterations=it, converged=conv,
+                     arc=float(params[0]), dtheta=float(wrap_angle(params[1])))
