@@ -20,7 +20,11 @@ Decisions (not fixed by the text):
   heading offset of the source curve's reference tangent from the host tangent at u. The host
   heading is interpolated between the sampled tangents (smooth in u) and the host is extended
   straight past its ends so a curve can be placed partly beyond them (extension).
-* The reported ``cost``/``n_matches`` are re-evaluated with fresh matches at the final pose.
+* Pairs involving an end point of either curve are left out of the minimization
+  (:func:`interior_pairs`): otherwise the part of a curve that runs past the other's end is
+  tied to that end point and drags the fit back (about 8 cm on a 0.6 m extension in tests).
+* The reported ``cost``/``n_matches`` are re-evaluated with fresh matches (all pairs, as the
+  overlap metrics count them) at the final pose.
 """
 from __future__ import annotations
 
@@ -92,6 +96,15 @@ def match(a, ang_a, b, ang_b, cfg: ICPConfig = ICPConfig()) -> np.ndarray:
     return K.match_pairs(a, ang_a, b, ang_b, cfg.match_dist, cfg.angle_gate, tangent_period(cfg))
 
 
+def interior_pairs(pairs: np.ndarray, na: int, nb: int) -> np.ndarray:
+    """Pairs whose points are not an end point of either curve. A point beyond a curve's end has
+    that end point as its closest point; such boundary pairs pull a partially overlapping curve
+    back towards full overlap, so ICP drops them (the overlap metrics keep them)."""
+    ia, ib = pairs[:, 0], pairs[:, 1]
+    keep = (ia > 0) & (ia < na - 1) & (ib > 0) & (ib < nb - 1)
+    return pairs[keep]
+
+
 def cost_at(a, ang_a, b, ang_b, pose, cfg: ICPConfig = ICPConfig()) -> tuple[float, int]:
     """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``."""
     tb, tang = transform(pose, b, ang_b)
@@ -113,7 +126,7 @@ def _run(a, ang_a, b, ang_b, to_pose, params0, steps, cfg: ICPConfig) -> tuple[n
     for it in range(1, cfg.max_iter + 1):
         pose = to_pose(params)
         tb, tang = transform(pose, b, ang_b)
-        pairs = match(a, ang_a, tb, tang, cfg)
+        pairs = interior_pairs(match(a, ang_a, tb, tang, cfg), len(a), len(b))
         if len(pairs) == 0:
             break
 

@@ -1,0 +1,103 @@
+"""Curve ICP (section 6.2.2): full (x, y, θ) and (u, θ) along a host (6.2.1)."""
+import math
+
+import numpy as np
+import pytest
+
+from mhmap.config import ICPConfig
+from mhmap.geometry.curves import Curve, resample_polyline
+from mhmap.geometry.poses import compose, inverse, transform_points, wrap_angle
+from mhmap.mapping.icp import (ICPError, host_frame, icp_full, icp_utheta, pose_from_utheta,
+                               reference_point, utheta_from_pose)
+
+
+def wavy(length=3.0, n=100, amp=0.5, k=1.5):
+    t = np.linspace(0.0, length, 4 * n)
+    return Curve(np.column_stack([t, amp * np.sin(k * t)]), spline=False, samples=n)
+
+
+def test_full_recovers_known_offset_of_curve_on_itself():
+    c = wavy()
+    true = np.array([0.1, 0.1, 0.1])
+    src = transform_points(inverse(true), c.points)      # src placed at `true` lies on c
+    r = icp_full(c, src, (0.0, 0.0, 0.0))
+    assert r.converged
+    np.testing.assert_allclose(r.pose, true, atol=2e-3)
+    assert r.n_matches >= 95
+    assert r.cost < 1e-3
+
+
+def test_full_with_noise_and_partial_overlap():
+    rng = np.random.default_rng(7)
+    host = wavy(length=5.0, n=200)
+    part = resample_polyline(host.points[(host.dist > 1.0) & (host.dist < 3.0)], 80)
+    part = part + rng.normal(0.0, 0.005, part.shape)
+    true = np.array([1.8, 0.3, -0.4])
+    src = transform_points(inverse(true), part)
+    r = icp_full(host, src, compose(true, [0.08, -0.06, 0.08]))
+    assert r.converged
+    np.testing.assert_allclose(r.pose[:2], true[:2], atol=0.03)
+    assert abs(wrap_angle(r.pose[2] - true[2])) < 0.02
+
+
+def _partial(host, a0, a1, n=100):
+    seg = resample_polyline(host.points[(host.dist >= a0) & (host.dist <= a1)], n)
+    frame = host.point_at(0.5 * (a0 + a1))               # source frame at the segment middle
+    return transform_points(inverse(frame), seg), frame
+
+
+def test_utheta_partial_overlap_on_longer_host():
+    host = Curve(np.column_stack([np.linspace(0, 6, 400), 0.6 * np.sin(1.1 * np.linspace(0, 6, 400))]),
+                 spline=False, samples=240)
+    src, frame = _partial(host, 2.0, 4.5)
+    guess = compose(frame, [0.25, -0.1, 0.15])
+    r = icp_utheta(host, src, guess)
+    assert r.converged and r.arc is not None
+    assert r.arc == pytest.approx(3.25, abs=0.02)
+    assert abs(r.dtheta) < 0.01
+    np.testing.assert_allclose(r.pose[:2], frame[:2], atol=0.02)
+    assert abs(wrap_angle(r.pose[2] - frame[2])) < 0.01
+
+
+def test_utheta_from_arc_start_and_extension_past_host_end():
+    # the source covers the last 1.5 m of the host and runs 0.6 m straight past its end
+    host = wavy(length=4.0, n=160, amp=0.4, k=1.7)
+    ext = np.array([host_frame(host, a)[:2] for a in np.linspace(host.length - 1.5, host.length + 0.6, 100)])
+    frame = host_frame(host, host.length - 0.45)
+    src = transform_points(inverse(frame), ext)
+    r = icp_utheta(host, src, arc0=host.length - 0.7, dtheta0=0.1)
+    assert r.converged
+    assert r.arc == pytest.approx(host.length - 0.45, abs=0.02)
+    np.testing.assert_allclose(r.pose[:2], frame[:2], atol=0.02)
+    assert abs(wrap_angle(r.pose[2] - frame[2])) < 0.02
+
+
+def test_pose_utheta_round_trip():
+    host = wavy()
+    _, ref = reference_point(transform_points([0.3, 0.1, 0.2], wavy(1.0, 40).points))
+    pose = pose_from_utheta(host, 1.3, 0.2, ref)
+    arc, dth = utheta_from_pose(host, pose, ref)
+    assert arc == pytest.approx(1.3, abs=host.length / 99)
+    assert dth == pytest.approx(0.2, abs=0.05)
+
+
+def test_no_overlap_reports_no_matches():
+    c = wavy()
+    r = icp_full(c, c.points + 50.0, (0.0, 0.0, 0.0))
+    assert r.n_matches == 0 and math.isinf(r.cost) and not r.converged
+
+
+def test_directed_config_refuses_reversed_curve():
+    c = wavy()
+    rev = c.points[::-1].copy()
+    assert icp_full(c, rev, (0, 0, 0), ICPConfig(directed_tangents=True)).n_matches == 0
+    assert icp_full(c, rev, (0, 0, 0)).n_matches >= 95
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ICPError, match="source"):
+        icp_full(wavy(), np.zeros((5, 3)), (0, 0, 0))
+    with pytest.raises(ICPError, match="init_pose"):
+        icp_full(wavy(), wavy().points, (0, 0))
+    with pytest.raises(ICPError, match="init_pose or arc0"):
+        icp_utheta(wavy(), wavy().points)
