@@ -1,0 +1,1 @@
+"""Benchmarks run by ``mhmap bench WHAT`` (each module has ``main(args)``)."""

@@ -1,0 +1,63 @@
+"""``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference.
+
+Both are warmed up first (numba compiled or loaded from cache), then timed on the same inputs in
+this one run; the table prints the median time per call and the ratio reference / kernel.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..geometry.curves import resample_polyline, tangent_angles
+from ..mapping import kernels as K
+from ..mapping import kernels_ref as R
+
+
+def median_time(fn, repeats: int, budget: float) -> float:
+    """Median seconds per call of ``fn()`` over ``repeats`` calls (fewer if ``budget`` s runs out)."""
+    fn()
+    times = []
+    t_end = time.perf_counter() + budget
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+        if time.perf_counter() > t_end and len(times) >= 5:
+            break
+    return float(np.median(times))
+
+
+def _curves(rng, n):
+    heading = np.cumsum(rng.normal(0.0, 0.2, n))
+    a = resample_polyline(np.cumsum(0.05 * np.column_stack([np.cos(heading), np.sin(heading)]), axis=0), n)
+    b = a + rng.normal(0.0, 0.03, a.shape)
+    return a, tangent_angles(a), b, tangent_angles(b)
+
+
+def main(args) -> int:
+    quick = bool(getattr(args, "quick", False))
+    seconds = float(getattr(args, "seconds", 5.0) or 5.0)
+    sizes = [50, 100] if quick else [50, 100, 200]
+    repeats = 20 if quick else 200
+    budget = min(0.2 if quick else 1.0, seconds / (4 * len(sizes)))
+    rng = np.random.default_rng(0)
+    gate, per = math.pi / 4, math.pi
+    print(f"{'kernel':<16}{'n':>5}{'numba [us]':>13}{'numpy [us]':>13}{'ratio':>9}")
+    for n in sizes:
+        a, aa, b, ab = _curves(rng, n)
+        pairs = K.match_pairs(a, aa, b, ab, 0.2, gate, per)
+        pose = np.array([0.01, -0.02, 0.03])
+        cases = {
+            "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
+                            lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
+            "closest_indices": (lambda: K.closest_indices(a, b), lambda: R.closest_indices(a, b)),
+            "gicp_cost": (lambda: K.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001),
+                          lambda: R.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001)),
+        }
+        for name, (fast, ref) in cases.items():
+            tk = median_time(fast, repeats, budget)
+            tr = median_time(ref, repeats, budget)
+            print(f"{name:<16}{n:>5}{tk * 1e6:>13.1f}{tr * 1e6:>13.1f}{tr / tk:>8.1f}x")
+    return 0
