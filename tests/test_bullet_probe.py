@@ -136,3 +136,39 @@ def test_bad_options_refused(pipe):
         BulletProbe(pipe, solver="magic")
     with pytest.raises(BulletProbeError, match="shape"):
         BulletProbe(pipe, shape="sphere")
+
+
+def test_wall_boxes_outside_every_builtin_world():
+    from shapely.geometry import Point
+    from sim.worlds import BUILTIN_WORLDS
+    for name in BUILTIN_WORLDS:
+        w = load_world(name)
+        boxes = wall_boxes(w)
+        assert len(boxes) == len(w.wall_segments), name
+        inside = [w.free_space.contains(Point(b[0], b[1])) for b in boxes]
+        assert not any(inside), f"{name}: a wall box lies in the free space"
+
+
+def test_explore_writes_run_directory(tmp_path):
+    import argparse
+    import json
+    from mhmap.io.experience import Experience
+    from mhmap.io.run_dir import read_trajectory
+    from sim.commands.explore import run
+    out = tmp_path / "run"
+    args = argparse.Namespace(world="T_side_junction", seed=2, out=str(out), seconds=0.2, gui=False)
+    assert run(args) == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "done" and info["world"] == "T_side_junction" and info["seed"] == 2
+    assert info["timings"]["real_time_factor"] > 0
+    rows = read_trajectory(out / "trajectory.csv")
+    assert len(rows) == 1 and rows[0]["action"] == "0" and rows[0]["sweep"] == "front"
+    w = load_world("T_side_junction")
+    est = [float(rows[0][k]) for k in ("est_x", "est_y", "est_theta")]
+    true = [float(rows[0][k]) for k in ("true_x", "true_y", "true_theta")]
+    np.testing.assert_allclose(est, w.start, atol=1e-3)      # straight body: GPAC frame = midpoint
+    np.testing.assert_allclose(true, est, atol=1e-3)         # held still: truth agrees
+    assert json.loads((out / "map.json").read_text())["frame"] == "world"
+    exp = Experience.load(out)
+    assert len(exp) == 1 and exp.nodes[0].rest_phi.shape == (39,)
+    assert (out / "robot.png").stat().st_size > 1000
