@@ -101,3 +101,45 @@ def test_bad_input_is_refused():
         icp_full(wavy(), wavy().points, (0, 0))
     with pytest.raises(ICPError, match="init_pose or arc0"):
         icp_utheta(wavy(), wavy().points)
+
+
+# ---------------------------------------------------------------- naive / axis baselines (6.2, 6.3)
+
+def _synthetic_nodes(seed=0, n=12, true_step=0.4):
+    """Front/back node pairs along a wavy pipe centreline; true step 0.4 m (the naive guess is 0.5)."""
+    from mhmap.mapping.naive import NodeCurve
+    t = np.linspace(0, 12, 2400)
+    centre = Curve(np.column_stack([t, 0.6 * np.sin(1.3 * t)]), spline=False, samples=1200)
+    rng = np.random.default_rng(seed)
+    nodes, truth, s = [], [], 2.0
+    for k in range(n):
+        if k % 2 == 0 and k > 0:
+            s += true_step
+        fr = centre.point_at(s) + rng.normal(0.0, [0.02, 0.02, 0.05])
+        sweep = "front" if k % 2 == 0 else "back"
+        lo, hi = (-1.0, 1.6) if sweep == "front" else (-1.6, 1.0)
+        seg = resample_polyline(centre.points[(centre.dist >= s + lo) & (centre.dist <= s + hi)], 80)
+        curve = transform_points(inverse(fr), seg) + rng.normal(0.0, 0.003, (80, 2))
+        nodes.append(NodeCurve("f" if (k % 2 == 0 and k > 0) else "0", sweep, curve))
+        truth.append(fr)
+    return nodes, np.array(truth)
+
+
+def test_naive_and_axis_baselines_track_a_featured_pipe():
+    from mhmap.geometry.poses import relative
+    from mhmap.mapping.axis import axis_map
+    from mhmap.mapping.naive import naive_map
+    nodes, truth = _synthetic_nodes()
+    naive = naive_map(nodes, start_pose=truth[0])
+    axis = axis_map(nodes, start_pose=truth[0])
+    assert naive.parents[:5] == [-1, 0, 0, 2, 2]          # in-place to k-1, step to the last same-sweep node
+    e_naive = np.hypot(*(naive.poses[:, :2] - truth[:, :2]).T)
+    e_axis = np.hypot(*(axis.poses[:, :2] - truth[:, :2]).T)
+    assert e_naive.max() < 0.3                            # drifts along the pipe (6.2.4) but stays on it
+    assert e_axis.mean() < 0.1
+    for k in range(1, len(nodes), 2):                     # in-place constraints are tight
+        rel_t = relative(truth[k - 1], truth[k])
+        rel_e = relative(naive.poses[k - 1], naive.poses[k])
+        assert np.hypot(*(rel_t - rel_e)[:2]) < 0.04
+    again = naive_map(nodes, start_pose=truth[0])
+    np.testing.assert_array_equal(again.poses, naive.poses)
