@@ -122,6 +122,7 @@ class FilterConfig:
     fit_sigma: float = 0.05                 # overlap mean distance scale of the fit likelihood [m]
     icp_arc_quantum: float = 0.02           # ICP starts closer than this (and icp_theta_quantum) run once
     icp_theta_quantum: float = 0.02
+    icp_max_iter: int = 10                  # ICP iterations per particle fit (a local refinement)
     branch_bin_width: float = 0.1           # branch-location bin along the parent [m] (8.15)
     improbable_weight: float = 1e-3         # a map hypothesis below this share for improbable_nodes ...
     improbable_nodes: int = 3               # ... consecutive nodes is dropped (8.16)

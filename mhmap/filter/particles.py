@@ -1,0 +1,363 @@
+"""Pose particles on skeleton splices (section 8.14, update steps of 8.14.1).
+
+A particle is a hypothesis (u, θ, s) of the current node pose *given a map hypothesis*: splice
+``s`` of that map, arc length ``u`` [m] of the node-frame origin along it and heading offset
+``θ`` from the splice tangent (8.14: the pose is restricted to a point on a splice). It also
+keeps the full (x, y, θ) world pose its last ICP fit gave.
+
+Update (8.14.1):
+
+1. **Move** (:func:`move`): the previous pose composed with the motion estimate gives the
+   predicted pose; it is projected onto the particle's splice, displaced along it by
+   N(0, σ_u) and its heading offset perturbed by N(0, σ_θ) — "displace by arc distance +
+   random(), align angle only". Draws come from the filter's Generator in particle order.
+2. **ICP on all local splices** (:func:`icp_jobs`, :func:`fit_job`): every splice of the map
+   hypothesis that passes within ``local_splice_dist`` of the moved pose is a candidate; ICP in
+   the (u, θ) form (6.2.1) starts from the moved pose. Starts closer than the quanta
+   (``icp_arc_quantum``, ``icp_theta_quantum``) on one splice run once, from the quantized
+   start, so the result does not depend on which particle asked first.
+3. **Evaluate** each fit (:func:`evaluate_fit`) with the metrics of 8.10.5: contiguity,
+   angle difference, position displacement from the moved pose, extension/divergence; the
+   8.10.5 rejections contigFrac ≤ 0.5, posDist ≥ 3.0 and angDiff > 0.7 apply. Extension and
+   divergence are *not* rejections here (the filter runs before the node is added, so a node
+   entering unexplored pipe must extend); they cost 0.5 of utility as in 8.10.5.
+4. **Best fit per particle**: the accepted fit of highest 8.10.5 utility.
+5. **Likelihood**: log L = −½(overlap_mean/σ_fit)² + log contigFrac − ½(posDist/σ_p)²
+   − ½(Δθ/σ_a)² — the fit quality times the Gaussian bias towards the motion estimate of 8.6.
+   A particle with no accepted fit gets log L = ``REJECTED_LOGL`` (very unlikely, never
+   impossible, so the filter can always keep its last hypothesis).
+6. Weights and resampling: :mod:`mhmap.filter.resampling`.
+"""
+from __future__ import annotations
+
+import math
+from bisect import bisect_left
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConfig
+from ..geometry.curves import Curve
+from ..geometry.poses import compose, wrap_angle
+from ..mapping.divergence import compute_divergence
+from ..mapping.icp import ICPError, as_curve, host_frame, icp_utheta
+from ..mapping.overlap import compare
+
+REJECTED_LOGL = -200.0
+_ORIGIN = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class PoseParticle:
+    hyp: int                 # map hypothesis the particle lives in
+    splice: int              # splice index in that hypothesis' splice list
+    arc: float               # u [m]
+    dtheta: float            # θ offset from the splice tangent [rad]
+    pose: np.ndarray         # (x, y, θ) world pose of the node frame
+    ident: int = 0           # stable id (lineage) for the population record
+
+    def to_record(self) -> dict:
+        return {"id": self.ident, "hyp": self.hyp, "splice": self.splice, "u": self.arc,
+                "theta": self.dtheta, "pose": [float(v) for v in self.pose]}
+
+
+def splice_utheta(splice: Curve, pose) -> tuple[float, float]:
+    """(u, θ) of a node-frame pose on a splice: arc of the closest splice sample to the frame
+    origin, heading offset from the splice tangent there (unbounded arc beyond the ends is
+    clamped: the move step extrapolates with :func:`host_frame`)."""
+    _, d, _ = splice.closest(np.asarray(pose, float)[:2])
+    return float(d), float(wrap_angle(pose[2] - host_frame(splice, d)[2]))
+
+
+def splice_distance(splice: Curve, xy) -> float:
+    return float(np.min(np.hypot(*(splice.points - np.asarray(xy, float)[:2]).T)))
+
+
+def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
+         cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+    """Step 1: predicted pose = pose ∘ motion, projected on the particle's splice, displaced by
+    N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices_of(hyp)`` → list of Curves.
+    Returns the moved particles and the (N, 3) predicted (noise-free) poses."""
+    motion = np.asarray(motion, float).reshape(3)
+    out = []
+    preds = np.array([compose(p.pose, motion) for p in particles]).reshape(-1, 3)
+    noise = rng.normal(size=(len(particles), 2))
+    for p, (nu, nt) in zip(particles, noise):
+        splices = splices_of(p.hyp)
+        pred = compose(p.pose, motion)
+        if not splices:
+            out.append(replace(p, pose=pred))
+            continue
+        s = p.splice if 0 <= p.splice < len(splices) else 0
+        sp = splices[s]
+        u, th = splice_utheta(sp, pred)
+        # carry the predicted arc past a splice end (extension) along the end tangent
+        along = _beyond(sp, pred, u)
+        u = u + along + cfg.move_sigma_arc * nu
+        th = th + cfg.move_sigma_theta * nt
+        h = host_frame(sp, u)
+        # keep the predicted lateral offset from the splice (align angle only)
+        lat = _lateral(sp, pred, u - cfg.move_sigma_arc * nu)
+        c, sn = math.cos(h[2]), math.sin(h[2])
+        pose = np.array([h[0] - sn * lat, h[1] + c * lat, float(wrap_angle(h[2] + th))])
+        out.append(PoseParticle(p.hyp, s, float(u), float(th), pose, p.ident))
+    return out, preds
+
+
+def _beyond(sp: Curve, pose, u: float) -> float:
+    """Signed distance of ``pose`` past the splice end nearest to u along the end tangent."""
+    if 0.0 < u < sp.length:
+        return 0.0
+    h = host_frame(sp, u)
+    d = (pose[0] - h[0]) * math.cos(h[2]) + (pose[1] - h[1]) * math.sin(h[2])
+    return d if (u >= sp.length and d > 0) or (u <= 0.0 and d < 0) else 0.0
+
+
+def _lateral(sp: Curve, pose, u: float) -> float:
+    h = host_frame(sp, u)
+    return float(-(pose[0] - h[0]) * math.sin(h[2]) + (pose[1] - h[1]) * math.cos(h[2]))
+
+
+# ---------------------------------------------------------------- ICP jobs (steps 2–3)
+
+@dataclass(frozen=True)
+class FitJob:
+    """One distinct ICP start: map hypothesis, splice, quantized start pose."""
+    hyp: int
+    splice: int
+    start: tuple            # (x, y, θ) quantized start pose in the world frame
+    predicted: tuple        # (x, y, θ) the moved pose the fit is compared with (quantized)
+
+
+@dataclass(frozen=True)
+class Fit:
+    hyp: int
+    splice: int
+    pose: np.ndarray
+    arc: float
+    dtheta: float
+    n_matches: int
+    overlap_mean: float
+    contig_frac: float
+    ang_diff: float
+    pos_dist: float
+    heading_diff: float
+    kind: str
+    accepted: bool
+    reason: str
+    utility: float
+    log_lik: float
+
+    def to_record(self) -> dict:
+        return {"hyp": self.hyp, "splice": self.splice, "pose": [float(v) for v in self.pose],
+                "n_matches": self.n_matches, "overlap_mean": self.overlap_mean, "contig": self.contig_frac,
+                "ang_diff": self.ang_diff, "pos_dist": self.pos_dist, "kind": self.kind,
+                "accepted": self.accepted, "reason": self.reason, "utility": self.utility, "log_lik": self.log_lik}
+
+
+def _q(v: float, q: float) -> float:
+    return float(np.round(v / q) * q) if q > 0 else float(v)
+
+
+def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = FilterConfig()):
+    """Distinct ICP starts over all particles and their local splices.
+
+    Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
+    index: dict = {}
+    jobs: list[FitJob] = []
+    per = []
+    for p in moved:
+        splices = splices_of(p.hyp)
+        mine = []
+        for s, sp in enumerate(splices):
+            if s != p.splice and splice_distance(sp, p.pose) > cfg.local_splice_dist:
+                continue
+            if s == p.splice:
+                u, th = p.arc, p.dtheta
+            else:
+                u, th = splice_utheta(sp, p.pose)
+            key = (p.hyp, s, round(u / cfg.icp_arc_quantum) if cfg.icp_arc_quantum > 0 else u,
+                   round(th / cfg.icp_theta_quantum) if cfg.icp_theta_quantum > 0 else th)
+            if key not in index:
+                uq, tq = _q(u, cfg.icp_arc_quantum), _q(th, cfg.icp_theta_quantum)
+                h = host_frame(sp, uq)
+                start = (float(h[0]), float(h[1]), float(wrap_angle(h[2] + tq)))
+                index[key] = len(jobs)
+                jobs.append(FitJob(p.hyp, s, start, start))
+            mine.append(index[key])
+        per.append(mine)
+    return jobs, per
+
+
+@dataclass(frozen=True)
+class FitContext:
+    """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
+    curve: np.ndarray                 # (n, 2) spatial curve in the node frame
+    splices: dict                     # hyp -> list of Curves (world frame)
+    filter: FilterConfig
+    icp: ICPConfig
+    div: DivergenceConfig
+    loc: LocalizationConfig
+
+
+def utility(ang_diff: float, contig: float, pos_dist: float, ext_or_div: bool) -> float:
+    """Utility of 8.10.5: (0.5 − angDiff)/0.5 + (contigFrac − 0.5)/0.5 + (3 − posDist)/3
+    + 1 − 0.5·(isExtension or isDivergence)."""
+    return (0.5 - ang_diff) / 0.5 + (contig - 0.5) / 0.5 + (3.0 - pos_dist) / 3.0 + 1.0 - 0.5 * float(ext_or_div)
+
+
+def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
+    """Step 3: the 8.10.5 metrics, filter and utility of a fitted pose, and its log-likelihood."""
+    sp = ctx.splices[job.hyp][job.splice]
+    f, loc = ctx.filter, ctx.loc
+    ov = compare(sp, ctx.curve, pose, ctx.icp, ctx.div)
+    dv = compute_divergence(sp, ctx.curve, pose, ctx.div, ctx.icp)
+    pred = np.asarray(job.predicted)
+    pos_dist = float(math.hypot(pose[0] - pred[0], pose[1] - pred[1]))
+    hd = float(abs(wrap_angle(pose[2] - pred[2])))
+    ang = ov.ang_diff if math.isfinite(ov.ang_diff) else math.pi
+    reason = ""
+    if ov.n_matches == 0:
+        reason = "no overlap"
+    elif ov.contig_frac <= loc.min_contig_frac:
+        reason = f"contigFrac {ov.contig_frac:.2f} <= {loc.min_contig_frac}"
+    elif pos_dist >= loc.max_pos_dist:
+        reason = f"posDist {pos_dist:.2f} >= {loc.max_pos_dist}"
+    elif ang > loc.max_ang_diff:
+        reason = f"angDiff {ang:.2f} > {loc.max_ang_diff}"
+    util = utility(ang, ov.contig_frac, pos_dist, dv.kind != "contained")
+    if reason:
+        ll = REJECTED_LOGL
+    else:   # fit quality; the motion bias is added per particle in apply_fits
+        ll = -0.5 * (ov.overlap_mean / f.fit_sigma) ** 2 + math.log(max(ov.contig_frac, 1e-9))
+    return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(ov.n_matches),
+               float(ov.overlap_mean), float(ov.contig_frac), float(ang), pos_dist, hd, dv.kind,
+               not reason, reason, float(util), float(ll))
+
+
+def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
+    """Steps 2–3 for one distinct start: ICP (u, θ) on the splice, then :func:`evaluate_fit`.
+    (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
+    sp = ctx.splices[job.hyp][job.splice]
+    try:
+        r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp)
+        pose, arc, dth = r.pose, r.arc, r.dtheta
+    except ICPError:
+        pose, arc, dth = np.asarray(job.start), math.nan, math.nan
+    if not np.all(np.isfinite(pose)):
+        pose = np.asarray(job.start)
+    return evaluate_fit(ctx, job, pose, arc, dth)
+
+
+def best_fits(fits: Sequence[Fit], per_particle) -> list[Fit | None]:
+    """Step 4: per particle, the accepted fit of highest utility (else the best rejected one)."""
+    out = []
+    for jobs in per_particle:
+        cand = [fits[j] for j in jobs]
+        if not cand:
+            out.append(None)
+            continue
+        acc = [f for f in cand if f.accepted]
+        pool = acc or cand
+        out.append(max(pool, key=lambda f: (f.utility, f.log_lik, -f.splice)))
+    return out
+
+
+def motion_log_lik(pose, predicted, cfg: FilterConfig) -> float:
+    """The Gaussian bias towards the motion estimate (8.6): −½(posDist/σ_p)² − ½(Δθ/σ_a)²."""
+    d = math.hypot(pose[0] - predicted[0], pose[1] - predicted[1])
+    a = abs(float(wrap_angle(pose[2] - predicted[2])))
+    return -0.5 * (d / cfg.motion_sigma_pos) ** 2 - 0.5 * (a / cfg.motion_sigma_ang) ** 2
+
+
+def apply_fits(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices_of, predicted=None,
+               cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+    """Particles placed at their best fit (u, θ re-read on the fit's splice) and their log L
+    (fit quality + motion bias against each particle's own ``predicted`` pose, if given)."""
+    out, ll = [], np.empty(len(moved))
+    for i, (p, f) in enumerate(zip(moved, fits)):
+        if f is None:
+            out.append(p)
+            ll[i] = REJECTED_LOGL
+            continue
+        sp = splices_of(p.hyp)[f.splice]
+        u, th = splice_utheta(sp, f.pose)
+        out.append(PoseParticle(p.hyp, f.splice, u, th, f.pose.copy(), p.ident))
+        ll[i] = f.log_lik
+        if predicted is not None and f.accepted:
+            ll[i] += motion_log_lik(f.pose, predicted[i], cfg)
+    return out, ll
+
+
+class SpliceCurve(Curve):
+    """A splice as a polyline :class:`Curve` (no re-smoothing) whose scalar accessor σ(d)
+    (:meth:`point_at`) runs on Python floats with ``bisect`` — the same values as
+    ``Curve.point_at`` (linear interpolation between samples, heading of the sample segment) at
+    a small fraction of the cost: ICP on a splice calls it once per cost evaluation, and that
+    call dominated the filter update's profile."""
+
+    def __init__(self, points):
+        super().__init__(points, spline=False, samples=len(np.asarray(points).reshape(-1, 2)))
+        self._d = self.dist.tolist()
+        self._x = self.points[:, 0].tolist()
+        self._y = self.points[:, 1].tolist()
+        self._seg = [math.atan2(self._y[i] - self._y[i - 1], self._x[i] - self._x[i - 1]) if i else 0.0
+                     for i in range(len(self._d))]
+
+    def point_at(self, d: float) -> np.ndarray:
+        L = self.length
+        d = 0.0 if d < 0.0 else (L if d > L else float(d))
+        dd = self._d
+        i = bisect_left(dd, d)
+        i = 1 if i < 1 else (len(dd) - 1 if i > len(dd) - 1 else i)
+        span = dd[i] - dd[i - 1]
+        t = (d - dd[i - 1]) / span if span > 0 else 0.0
+        x = self._x[i - 1] + t * (self._x[i] - self._x[i - 1])
+        y = self._y[i - 1] + t * (self._y[i] - self._y[i - 1])
+        return np.array([x, y, self._seg[i]])
+
+
+def to_curves(polylines) -> list[Curve]:
+    """Splice polylines → :class:`SpliceCurve` list (polylines of fewer than 2 points skipped)."""
+    out = []
+    for p in polylines:
+        p = np.asarray(p, float).reshape(-1, 2)
+        if len(p) >= 2 and np.ptp(p, axis=0).max() > 0:
+            out.append(SpliceCurve(p))
+    return out
+
+
+@dataclass
+class PoseUpdate:
+    """Result of steps 1–5 for one node."""
+    particles: list            # particles at their best fits
+    log_lik: np.ndarray        # (N,) log-likelihood of each particle's best fit
+    moved: list                # particles after the move step
+    predicted: np.ndarray      # (N, 3) noise-free predicted poses
+    jobs: list                 # distinct ICP starts
+    fits: list                 # Fit of each job
+    best: list                 # best Fit (or None) of each particle
+
+
+def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
+                *, entropy: int, node: int, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
+                div: DivergenceConfig = DivergenceConfig(), loc: LocalizationConfig = LocalizationConfig(),
+                n_jobs: int | None = None, backend: str | None = None) -> PoseUpdate:
+    """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
+    ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts are
+    evaluated through :func:`mhmap.filter.parallel.evaluate` (identical for any n_jobs)."""
+    from .parallel import evaluate
+
+    pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
+    splices_of = splices.__getitem__
+    moved, pred = move(particles, motion, splices_of, rng, cfg)
+    jobs, per = icp_jobs(moved, splices_of, cfg)
+    icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
+    ctx = FitContext(pts, splices, cfg, icp, div, loc)
+    fits = evaluate(fit_job, ctx, jobs, entropy=entropy, node=node,
+                    n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
+                    backend=cfg.backend if backend is None else backend)
+    best = best_fits(fits, per)
+    placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
+    return PoseUpdate(placed, ll, moved, pred, jobs, fits, best)
