@@ -16,16 +16,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..config import ICPConfig
-from ..geometry.curves import Curve
 from ..geometry.poses import transform_points
-from .icp import ICPError, ICPResult, curve_arrays, icp_utheta
+from .icp import ICPError, ICPResult, as_curve, curve_arrays, icp_utheta
 from .naive import STEP_DISPLACEMENT, MapResult, NodeCurve, constraint_parent, overlap
 
 
 def overlap_axis(x_guess, curve, axis, cfg: ICPConfig = ICPConfig()) -> tuple[np.ndarray, ICPResult]:
     """overlapAxis (6.3.2): the map-frame pose of a node fitted onto the map axis from a guess."""
-    pts, _ = curve_arrays(axis, "axis")
-    host = axis if isinstance(axis, Curve) else Curve(pts, spline=False, samples=len(pts))
+    host = as_curve(axis, "axis")
     fit = icp_utheta(host, curve, init_pose=np.asarray(x_guess, float), cfg=cfg)
     return fit.pose, fit
 

@@ -18,9 +18,8 @@ from typing import Sequence
 import numpy as np
 
 from ..config import ICPConfig
-from ..geometry.curves import Curve
 from ..geometry.poses import compose
-from .icp import ICPError, ICPResult, curve_arrays, icp_utheta
+from .icp import ICPError, ICPResult, as_curve, curve_arrays, icp_utheta
 
 STEP_DISPLACEMENT = 0.5        # arc length a locomotion step moves p_a along C_a (6.2.1) [m]
 
@@ -58,8 +57,7 @@ def overlap(x_a, curve_a, curve_b, action: str, cfg: ICPConfig = ICPConfig(),
 
     p_a = point of C_a closest to O_a, displaced along C_a by the action estimate; C_b's point
     closest to O_b is put there with its tangent along C_a's, and ICP in (u, θ) along C_a refines."""
-    host = curve_a if isinstance(curve_a, Curve) else Curve(curve_arrays(curve_a, "curve_a")[0], spline=False,
-                                                            samples=len(curve_arrays(curve_a, "curve_a")[0]))
+    host = as_curve(curve_a, "curve_a")
     _, arc_a, _ = host.closest((0.0, 0.0))
     fit = icp_utheta(host, curve_b, arc0=arc_a + displacement(action, step), dtheta0=0.0, cfg=cfg)
     return compose(np.asarray(x_a, float), fit.pose), fit
