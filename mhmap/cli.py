@@ -93,8 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-class UserError(Exception):
-    """An expected failure (bad input, missing file): reported as one line, exit code 2."""
+from mhmap.errors import UserError  # noqa: E402  (re-exported: commands raise mhmap.cli.UserError)
 
 
 def _expected_errors():
