@@ -1,0 +1,403 @@
+"""The adaptive concertina step (section 5.11): Rest → Front-Extend → Front-Anchor → Back-Extend
+→ Back-Anchor → Rest, with adaptive anchoring (Algorithm 5, sections 5.4, 5.11.2, 5.11.4).
+
+All stages are reversible (section 5.6): ``Side`` maps "t-th joint from the front tip" to a
+joint index, the front being the head when moving forwards and the tail when moving backwards.
+
+Each stage is a time-driven ``GenBehaviour`` stepped by ``Driver`` every 10 ms. Control bits
+(prescriptive stability) are 1 on joints the stage has moved since it started and on compliant
+joints (a compliant joint is, by design, not immobilized).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..geometry.kinematics import joint_points, segment_poses
+from .behaviour import GenBehaviour, HoldSlideTransition, HoldTransition, Output, convergence_weights
+from .fitting import AnchorCurve, chain_angles, fit_curve
+from .params import GaitConfig
+
+STATUSES = ("ok", "stalled", "anchor_failed", "slipped")
+
+
+class Side:
+    """Direction-relative joint numbering: t = 0 is the joint nearest the front tip."""
+
+    def __init__(self, n_joints: int, forward: bool = True):
+        self.n = n_joints
+        self.forward = bool(forward)
+
+    def joint(self, t: int) -> int:
+        if not 0 <= t < self.n:
+            raise ValueError(f"joint {t} from the front outside 0..{self.n - 1}")
+        return self.n - 1 - t if self.forward else t
+
+    def joints(self, t0: int, t1: int) -> np.ndarray:
+        """Joints t0..t1 (inclusive) counted from the front."""
+        return np.array([self.joint(t) for t in range(t0, t1 + 1)], int)
+
+    @property
+    def index_from_front(self) -> np.ndarray:
+        j = np.arange(self.n)
+        return (self.n - 1 - j) if self.forward else j
+
+    @property
+    def front_segment(self) -> int:
+        return self.n if self.forward else 0
+
+    @property
+    def rear_segment(self) -> int:
+        return 0 if self.forward else self.n
+
+    def apply_chain(self, posture: np.ndarray, root_t: int, angles, toward_front: bool) -> np.ndarray:
+        """Write chain angles (root first) into ``posture`` from joint ``root_t`` (from the front)
+        towards the front tip or towards the rear."""
+        for m, a in enumerate(angles):
+            t = root_t - m if toward_front else root_t + m
+            if not 0 <= t < self.n:
+                break
+            posture[self.joint(t)] = a
+        return posture
+
+    def chain(self, curve: AnchorCurve, root_t: int, toward_front: bool, seg_length: float):
+        """Fit ``curve`` rooted at joint ``root_t``; returns (angles, n_joints_set, complete)."""
+        n_max = root_t + 1 if toward_front else self.n - root_t
+        heads, complete = fit_curve(curve, n_max, seg_length)
+        toward_head = toward_front == self.forward
+        return chain_angles(heads, toward_head), len(heads), complete
+
+
+class Stage(GenBehaviour):
+    """Common machinery of the gait stages: commands, bits, smooth moves and settling."""
+    name = "stage"
+
+    def __init__(self, driver, side: Side, cfg: GaitConfig):
+        super().__init__()
+        self.d = driver
+        self.side = side
+        self.cfg = cfg
+        self.start = driver.alpha.copy()
+        self.cmd = driver.alpha.copy()
+        self.trq = driver.torque.copy()
+        self.touched = np.zeros(side.n, bool)
+        self.owned = np.zeros(side.n, bool)     # joints this stage is responsible for moving
+        self.flags: dict = {}
+
+    def out(self, alpha=None, torque=None) -> Output:
+        if alpha is not None:
+            self.cmd = np.asarray(alpha, float).copy()
+        if torque is not None:
+            self.trq = np.broadcast_to(np.asarray(torque, float), (self.side.n,)).copy()
+        self.touched |= np.abs(self.cmd - self.start) > 1e-3
+        bits = self.touched | self.owned | (self.trq < self.cfg.torque_high - 1e-9)
+        return Output(self.cmd.copy(), self.trq.copy(), bits)
+
+    def steps_for(self, target, base: int | None = None) -> int:
+        base = self.cfg.transition_steps if base is None else base
+        delta = float(np.nanmax(np.abs(np.asarray(target) - self.cmd))) if np.size(target) else 0.0
+        return max(base, int(math.ceil(delta / self.cfg.max_rate)))
+
+    def move(self, target, torque=None, steps: int | None = None, settle_joints=None, settle: bool = True):
+        """Smooth move (HoldTransition, section 5.7) to ``target``, then wait (bounded) for the
+        given joints to become locally stable (section 5.10)."""
+        target = np.where(np.isnan(target), self.cmd, target)
+        n = self.steps_for(target) if steps is None else steps
+        tr = HoldTransition(self.cmd, target, n)
+        if torque is not None:
+            self.trq = np.broadcast_to(np.asarray(torque, float), (self.side.n,)).copy()
+        while not tr.done:
+            o = tr.step()
+            yield self.out(o.alpha)
+        if settle:
+            yield from self.settle(settle_joints)
+
+    def settle(self, joints=None, max_ticks: int | None = None):
+        hold = self.d.stab.hold_ticks
+        for k in range(self.cfg.settle_max if max_ticks is None else max_ticks):
+            yield self.out()
+            # at least S_t of fresh samples after the move before trusting the window
+            if k >= hold and self.d.stab.all_stable(joints):
+                return True
+        return False
+
+    def joint_error(self, joints) -> float:
+        j = np.asarray(joints, int)
+        return float(np.max(np.abs(self.phi[j] - self.cmd[j]))) if j.size else 0.0
+
+    def amplitude_search(self, make, joints_of, start_amp: float = 0.0):
+        """Algorithm 5. ``make(A)`` → (posture, complete); ``joints_of(A)`` → joints of the anchor
+        curve. Returns (result, A) with result "ok", "short" (not enough segments for A) or
+        "too_wide" (no contact below the amplitude limit)."""
+        a_cfg = self.d_anchor
+        a_hat, a_min, a_max, da = start_amp, start_amp, math.inf, a_cfg.amp_step
+        result = "ok"
+        while (a_max - a_min >= a_cfg.amp_tol) and (da >= a_cfg.amp_min_step):
+            a_hat += da
+            if a_hat > self.cfg.amp_limit:
+                result = "too_wide"
+                break
+            posture, complete = make(a_hat)
+            if not complete:
+                result = "short"
+                break
+            js = joints_of(a_hat)
+            yield from self.move(posture, steps=self.steps_for(posture, self.cfg.amp_transition_steps), settle_joints=js)
+            flag = self.joint_error(js) > a_cfg.contact_error
+            if not flag:
+                a_min = a_hat
+            else:
+                a_max = a_hat
+                da /= 2.0
+                a_hat = a_min
+                posture, _ = make(a_hat)
+                yield from self.move(posture, steps=self.steps_for(posture, self.cfg.amp_transition_steps),
+                                     settle_joints=js)
+        if result != "ok" and a_min > start_amp:
+            posture, _ = make(a_min)
+            yield from self.move(posture, settle_joints=joints_of(a_min))
+        self.flags.setdefault("amplitudes", []).append(round(a_min, 4))
+        return result, a_min
+
+    @property
+    def d_anchor(self):
+        from ..config import AnchorConfig
+        return getattr(self.d, "anchor_cfg", AnchorConfig())
+
+    def tip_from_rear(self, phi) -> np.ndarray:
+        """The front tip's position in the frame of the rear segment (kinematics only)."""
+        pts = joint_points(phi, self.d.robot.seg_length, root=self.side.rear_segment)
+        return pts[-1] if self.side.forward else pts[0]
+
+
+class Rest(Stage):
+    """Rest-State: hold the posture (bits 0) until the whole snake is stable, bounded."""
+    name = "rest"
+
+    def run(self):
+        self.trq = np.full(self.side.n, self.cfg.torque_high)
+        ok = yield from self.settle(None, self.cfg.rest_max)
+        self.flags["stable"] = bool(ok)
+        return "ok"
+
+
+class FrontExtend(Stage):
+    """Front-Extend (5.11.1): HoldSlideTransition from the anchored posture to a straight front,
+    c from 8 to 20 (joints counted from the tip), compliant; aborts on a tip obstruction."""
+    name = "front_extend"
+
+    def run(self):
+        cfg, side = self.cfg, self.side
+        ifr = side.index_from_front
+        straight = np.zeros(side.n)
+        ext = convergence_weights(ifr, cfg.slide_c_to) > 0.5
+        torque = np.where(ext, cfg.torque_compliant, cfg.torque_high)
+        self.trq = torque
+        self.owned = ext.copy()
+        hst = HoldSlideTransition(self.cmd, straight, ifr, cfg.slide_c_from, cfg.slide_c_to, cfg.slide_steps)
+        l = self.d.robot.seg_length
+        hist = []
+        limit = int((cfg.slide_c_to - cfg.slide_c_from + 2) * (cfg.slide_steps + 2) * 4)
+        for _ in range(limit):
+            o = hst.step()
+            tip = self.tip_from_rear(self.phi)
+            cmd_tip = self.tip_from_rear(o.alpha)
+            hist.append(tip)
+            if len(hist) > cfg.obst_window:
+                moved = float(np.linalg.norm(hist[-1] - hist[-1 - cfg.obst_window]))
+                gap = float(np.linalg.norm(cmd_tip - tip))
+                if moved < cfg.obst_eps and gap > cfg.obst_gap:
+                    self.flags["obstructed"] = True
+                    # abort at the current posture (5.11.1)
+                    hold = self.cmd.copy()
+                    hold[ext] = self.phi[ext]
+                    yield self.out(hold)
+                    break
+            yield self.out(o.alpha)
+            if hst.done:
+                break
+        self.flags.setdefault("obstructed", False)
+        yield from self.settle(side.joints(int(cfg.slide_c_to) + 2, side.n - 1))
+        return "stalled" if self.flags["obstructed"] else "ok"
+
+
+class FrontAnchor(Stage):
+    """Front-Anchor (5.11.2): a 3-point anchor on 1.25 periods of a sine rooted at the merge joint
+    (7 from the tip: 8 segments), amplitude by Algorithm 5, then the jerk test; on too few
+    segments or an insecure anchor, retry with the merge joint 2 joints further in."""
+    name = "front_anchor"
+
+    def __init__(self, driver, side, cfg, merge: int | None = None, jerk: bool = True):
+        super().__init__(driver, side, cfg)
+        self.jerk = jerk
+        self.merge0 = cfg.front_merge if merge is None else merge
+        self.merge = self.merge0
+        self.front_angle = 0.0
+
+    def _make(self, k):
+        cfg, side, l = self.cfg, self.side, self.d.robot.seg_length
+
+        def make(amp):
+            curve = AnchorCurve((amp, amp), cfg.front_period, extent=cfg.front_periods * cfg.front_period)
+            ang, m, complete = side.chain(curve, k, True, l)
+            p = self.cmd.copy()
+            p[side.joints(0, k)] = 0.0
+            side.apply_chain(p, k, ang, True)
+            return p, complete
+        return make
+
+    def run(self):
+        cfg, side = self.cfg, self.side
+        self.owned[side.joints(0, int(cfg.slide_c_to) + 1)] = True
+        for attempt in range(cfg.front_retries + 1):
+            k = self.merge0 + 2 * attempt
+            if k + 5 >= side.n:
+                break
+            self.merge = k
+            anchor = side.joints(0, k)
+            torque = np.full(side.n, cfg.torque_compliant)
+            rear = side.joints(int(cfg.slide_c_to) + 2, side.n - 1)
+            torque[rear] = cfg.torque_high
+            torque[anchor] = cfg.torque_high
+            # restart from a straight front
+            start = self.cmd.copy()
+            start[anchor] = 0.0
+            yield from self.move(start, torque=torque, settle_joints=anchor)
+            result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor)
+            self.flags["attempts"] = attempt + 1
+            if result != "ok":
+                self.flags["last_failure"] = result
+                continue
+            secure = (yield from self.jerk_test(k)) if (self.jerk and self.cfg.jerk_test) else True
+            if secure:
+                self.front_angle = float(self.cmd[side.joint(k)])
+                self.flags["merge"] = k
+                self.flags["amplitude"] = amp
+                return "ok"
+            self.flags["last_failure"] = "jerk"
+        return "anchor_failed"
+
+    def jerk_test(self, k):
+        """Sudden moves of joints k+1..k+4 through (0, −60°, 0, +60°); the anchor segments'
+        kinematic positions (from the rear, assumed anchored) must stay within ``jerk_tol``."""
+        cfg, side, l = self.cfg, self.side, self.d.robot.seg_length
+        jj = side.joints(k + 1, k + 4)
+        segs = [side.front_segment - (m if side.forward else -m) for m in range(k + 1)]
+        segs = [s for s in segs if 0 <= s <= side.n]
+
+        # measured from the first back-anchored segment (assumed immobile), not the far tail
+        t_ref = min(side.n - 1, int(cfg.slide_c_to) + 2)
+        ref_seg = side.joint(t_ref) if side.forward else side.joint(t_ref) + 1
+
+        def anchor_xy(phi):
+            return segment_poses(phi, l, root=ref_seg)[segs, :2]
+
+        ref = anchor_xy(self.phi)
+        saved = self.cmd.copy()
+        trq = self.trq.copy()
+        trq[jj] = cfg.jerk_torque
+        self.trq = trq
+        worst = 0.0
+        for a in (0.0, -cfg.jerk_angle, 0.0, cfg.jerk_angle):
+            p = self.cmd.copy()
+            p[jj] = a
+            self.cmd = p
+            for _ in range(cfg.jerk_ticks):
+                yield self.out()
+                worst = max(worst, float(np.max(np.linalg.norm(anchor_xy(self.phi) - ref, axis=1))))
+        yield from self.move(saved, settle_joints=side.joints(0, k))
+        worst = max(worst, float(np.max(np.linalg.norm(anchor_xy(self.phi) - ref, axis=1))))
+        self.flags.setdefault("jerk", []).append(round(worst, 4))
+        return worst <= cfg.jerk_tol
+
+
+class BackExtend(Stage):
+    """Back-Extend (5.11.3): every joint behind the merge joint goes to 0, compliant."""
+    name = "back_extend"
+
+    def __init__(self, driver, side, cfg, merge: int, front_angle: float):
+        super().__init__(driver, side, cfg)
+        self.merge = merge
+        self.front_angle = front_angle
+
+    def run(self):
+        side, cfg = self.side, self.cfg
+        back = side.joints(self.merge + 1, side.n - 1)
+        self.owned[back] = True
+        target = self.cmd.copy()
+        target[back] = 0.0
+        target[side.joint(self.merge)] = self.front_angle
+        torque = np.full(side.n, cfg.torque_high)
+        torque[back] = cfg.torque_compliant
+        yield from self.move(target, torque=torque, settle_joints=side.joints(0, self.merge))
+        return "ok"
+
+
+class BackAnchor(Stage):
+    """Back-Anchor (5.11.4): 2-point anchors, one sine period each with its own amplitude
+    (eq. 5.5), rooted at the merge joint and spliced to the front anchor (α_k = α_front + α_back),
+    added until the back segments run out. No jerk test."""
+    name = "back_anchor"
+
+    def __init__(self, driver, side, cfg, merge: int, front_angle: float):
+        super().__init__(driver, side, cfg)
+        self.merge = merge
+        self.front_angle = front_angle
+        self.amps: list[float] = []
+
+    def _make(self, amps_prefix):
+        cfg, side, l, k = self.cfg, self.side, self.d.robot.seg_length, self.merge
+        back = side.joints(k, side.n - 1)
+
+        def make(amp):
+            amps = tuple(amps_prefix) + (amp,)
+            curve = AnchorCurve(amps, cfg.back_period)
+            ang, m, complete = side.chain(curve, k, False, l)
+            p = self.cmd.copy()
+            p[back] = 0.0
+            side.apply_chain(p, k, ang, False)
+            p[side.joint(k)] += self.front_angle     # splice merge (5.8)
+            self._used = m
+            return p, complete
+        return make
+
+    def _count_prefix(self) -> int:
+        """Segments used by the periods already anchored."""
+        if not self.amps:
+            return 0
+        curve = AnchorCurve(tuple(self.amps), self.cfg.back_period)
+        heads, _ = fit_curve(curve, self.side.n - self.merge, self.d.robot.seg_length)
+        return len(heads)
+
+    def run(self):
+        side, cfg, k = self.side, self.cfg, self.merge
+        self.trq = np.full(side.n, cfg.torque_high)
+        self.owned[side.joints(k, side.n - 1)] = True
+        start_amp = 0.0
+        while True:
+            make = self._make(self.amps)
+            # does one more full period still fit with the remaining segments?
+            probe_amp = max(start_amp, 0.05)
+            _, complete = make(probe_amp)
+            if not complete:
+                break
+            make(0.0)
+            used_prev = self._used_prev = self._count_prefix()
+
+            def joints_of(a, used_prev=used_prev):
+                make(a)
+                lo = min(side.n - 1, k + max(0, used_prev - 1))
+                return side.joints(lo, min(side.n - 1, k + self._used))
+
+            result, amp = yield from self.amplitude_search(make, joints_of, start_amp=0.0)
+            if result == "short" and amp <= 0.0:
+                break
+            self.amps.append(amp)
+            if result != "ok":
+                break
+            start_amp = 0.0
+            if len(self.amps) > side.n:
+                break
+        self.flags["amplitudes_back"] = [round(a, 4) for a in self.amps]
+        return "ok" if self.amps else "anchor_failed"

@@ -1,0 +1,50 @@
+"""Gait parameters (chapter 5). Dissertation values where it gives them, otherwise decisions
+tuned in Bullet (``sim.bullet_probe``) and written down here."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    # torques (section 5.9): high for active motion, low for compliant motion
+    torque_high: float = 75.0
+    torque_compliant: float = 3.0
+    # smooth motion (section 5.7)
+    transition_steps: int = 100          # HoldTransition default
+    amp_transition_steps: int = 30       # one amplitude change in the anchor search
+    max_rate: float = 0.01               # rad/tick cap on interpolated motion (longer transitions)
+    settle_max: int = 150                # ticks waiting for local stability after a move
+    rest_max: int = 300                  # ticks waiting for whole-body stability at rest
+    # front anchor (section 5.11.2): 3-point anchor, 1.25 periods, merge joint 7 from the tip
+    front_period: float = 0.7
+    front_periods: float = 1.25
+    front_merge: int = 7
+    front_retries: int = 3               # each retry moves the merge joint inwards by 2
+    jerk_test: bool = False              # implemented; off by default: in Bullet it disturbed good anchors
+    jerk_angle: float = math.radians(30.0)
+    jerk_ticks: int = 40
+    jerk_torque: float = 20.0
+    jerk_tol: float = 0.10               # m, displacement of anchor segments deemed insecure
+    # back anchors (section 5.11.4): 2-point anchors, one sine period each
+    back_period: float = 0.7
+    amp_limit: float = 0.6               # give up the search beyond this amplitude [m]
+    # front extend (section 5.11.1): HoldSlideTransition c from 8 to 20
+    slide_c_from: float = 8.0
+    slide_c_to: float = 20.0
+    slide_steps: int = 40
+    # obstruction at the tip (section 5.11.1)
+    obst_window: int = 100               # ticks
+    obst_eps: float = 0.01               # m: tip moved less than this over the window ...
+    obst_gap: float = 0.10               # m: ... while the commanded tip is this far ahead
+    # slip flag: spread of the body-frame estimates of the active references [m]
+    slip_spread: float = 0.05
+    # sweeps (section 5.13)
+    curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
+    curl_top_from: int = 6
+    curl_top_to: int = 10
+    curl_top_step: int = 2
+    curl_steps: int = 40
+    curl_contact_eps: float = 0.02       # m: tip moved less than this from 25° to 30° → contact
+    step_max_ticks: int = 30000          # hard bound on one gait step (300 s simulated)

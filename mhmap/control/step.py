@@ -1,0 +1,91 @@
+"""One adaptive concertina step as a bounded sequence of stages (section 5.11, Figure 5.13).
+
+``concertina_step`` runs Front-Extend → Front-Anchor → Back-Extend → Back-Anchor → Rest on a
+``Driver`` and returns a ``StepResult`` whose status is one of "ok", "stalled" (tip obstruction
+during Front-Extend, or a stage ran out of ticks), "anchor_failed" (the front anchor failed
+after its retries) or "slipped" (the active references disagree, section 2.5). ``initial_anchor``
+makes the first Rest-State from the straight start posture.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..motion.reference import largest_contiguous_run, pose_from
+from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Side
+from .params import GaitConfig
+
+
+@dataclass
+class StepResult:
+    status: str
+    forward: bool
+    ticks: int
+    stages: dict = field(default_factory=dict)   # stage name -> {"status", "ticks", flags...}
+
+
+def _run_stage(driver, stage, budget: int, log: dict):
+    t0 = driver.ticks
+    status = driver.run(stage, budget)
+    log[stage.name] = {"status": status, "ticks": driver.ticks - t0, **stage.flags}
+    return status
+
+
+def reference_spread(driver) -> float:
+    """Largest distance between body-frame estimates of the active references of the largest
+    contiguous run (a slip indicator computed from joint data only)."""
+    run = largest_contiguous_run(driver.refs.active)
+    if run.size < 2:
+        return 0.0
+    l = driver.robot.seg_length
+    est = np.array([pose_from(driver.phi, int(k), driver.refs.poses[k], driver.refs.body, l)[:2] for k in run])
+    return float(np.max(np.linalg.norm(est - est.mean(axis=0), axis=1)))
+
+
+def initial_anchor(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()) -> StepResult:
+    """From the straight start posture: Front-Anchor, Back-Anchor, Rest."""
+    side = Side(driver.n, forward)
+    log: dict = {}
+    t0 = driver.ticks
+    fa = FrontAnchor(driver, side, cfg, jerk=False)
+    st = _run_stage(driver, fa, cfg.step_max_ticks // 2, log)
+    if st != "ok":
+        return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
+    ba = BackAnchor(driver, side, cfg, fa.merge, fa.front_angle)
+    _run_stage(driver, ba, cfg.step_max_ticks // 2, log)
+    _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    return StepResult("ok", forward, driver.ticks - t0, log)
+
+
+def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()) -> StepResult:
+    side = Side(driver.n, forward)
+    log: dict = {}
+    t0 = driver.ticks
+    budget = cfg.step_max_ticks
+    status = "ok"
+
+    def left():
+        return max(1, budget - (driver.ticks - t0))
+
+    st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), log)
+    if st == "stalled":
+        status = "stalled"
+    fa = FrontAnchor(driver, side, cfg)
+    st = _run_stage(driver, fa, left(), log)
+    if st != "ok":
+        _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+        return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
+    _run_stage(driver, BackExtend(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
+    st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
+    if st not in ("ok",) and status == "ok":
+        status = "stalled" if st == "stalled" else status
+    _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    spread = reference_spread(driver)
+    log["reference_spread"] = round(spread, 4)
+    if status == "ok" and spread > cfg.slip_spread:
+        status = "slipped"
+    if driver.ticks - t0 >= budget and status == "ok":
+        status = "stalled"
+    return StepResult(status, forward, driver.ticks - t0, log)

@@ -1,0 +1,133 @@
+"""Reference poses (section 4.3.2, Algorithms 3 and 4; averaging of section 2.5.1).
+
+A reference pose is the pose of a body segment believed immobile in the global frame. Each
+tick, a segment that is both prescriptively stable (the behaviour's control bits of its joints
+are 0) and locally stable (its joints' variances are low) becomes active, its pose computed
+kinematically (eqs. 4.12/4.13) from the nearest active reference; a segment violating either
+condition is deactivated. With no active reference, a new one is derived from the last best
+reference: the inactive one that had been contiguously active the longest (section 4.3.2).
+
+The pose of any segment (the body frame, segment N/2, by default) is estimated as the circular
+average of its kinematic pose from every reference in the largest contiguous run of active
+references (section 2.5.1, Figure 2.12).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.kinematics import segment_poses
+
+
+def pose_from(phi, k: int, pose_k, i: int, seg_length: float) -> np.ndarray:
+    """Algorithm 4: the pose of segment ``i`` from the pose of segment ``k`` and the joint angles."""
+    return segment_poses(phi, seg_length, root=k, root_pose=pose_k)[i]
+
+
+def circular_mean_pose(poses) -> np.ndarray:
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    return np.array([poses[:, 0].mean(), poses[:, 1].mean(),
+                     np.arctan2(np.sin(poses[:, 2]).mean(), np.cos(poses[:, 2]).mean())])
+
+
+def largest_contiguous_run(mask) -> np.ndarray:
+    """Indices of the longest run of True in ``mask`` (the first one on ties); empty if none."""
+    mask = np.asarray(mask, bool)
+    best = (0, 0)
+    i, n = 0, mask.size
+    while i < n:
+        if mask[i]:
+            j = i
+            while j < n and mask[j]:
+                j += 1
+            if j - i > best[1] - best[0]:
+                best = (i, j)
+            i = j
+        else:
+            i += 1
+    return np.arange(best[0], best[1])
+
+
+class ReferencePoses:
+    """Algorithm 3 state: active mask and reference poses of the N segments."""
+
+    def __init__(self, n_segments: int = 40, seg_length: float = 0.15, body_index: int | None = None):
+        self.n = n_segments
+        self.l = seg_length
+        self.body = n_segments // 2 if body_index is None else body_index
+        self.active = np.zeros(n_segments, bool)
+        self.poses = np.full((n_segments, 3), np.nan)
+        self.age = np.zeros(n_segments, int)            # ticks contiguously active
+        self.last_pose = np.full((n_segments, 3), np.nan)
+        self.last_age = np.zeros(n_segments, int)       # duration of the last active period
+        self.recoveries = 0
+        self._last_phi = None
+
+    def initialize(self, phi, body_pose=(0.0, 0.0, 0.0), segments=None) -> None:
+        """First case of section 4.3.2: the body frame is set to ``body_pose`` (the origin of the
+        global frame); ``segments`` (default: all) get active references derived from it."""
+        phi = np.asarray(phi, float)
+        all_poses = segment_poses(phi, self.l, root=self.body, root_pose=body_pose)
+        idx = np.arange(self.n) if segments is None else np.asarray(segments, int)
+        self.active[:] = False
+        self.active[idx] = True
+        self.poses[:] = np.nan
+        self.poses[idx] = all_poses[idx]
+        self.age[:] = 0
+        self._last_phi = phi.copy()
+
+    def _parent(self, i: int):
+        act = np.nonzero(self.active)[0]
+        if act.size:
+            j = int(act[np.argmin(np.abs(act - i))])
+            return j, self.poses[j]
+        known = np.nonzero(np.isfinite(self.last_pose[:, 0]))[0]
+        if known.size == 0:
+            return None
+        j = int(known[np.argmax(self.last_age[known])])
+        self.recoveries += 1
+        return j, self.last_pose[j]
+
+    def update(self, phi, prescriptive, local) -> None:
+        """One tick of Algorithm 3. ``prescriptive`` and ``local`` are per-segment boolean masks.
+
+        New references are derived from the references active at the start of the tick (before
+        this tick's deactivations), so a hand-over between anchors on the same tick is exact."""
+        phi = np.asarray(phi, float)
+        stable = np.asarray(prescriptive, bool) & np.asarray(local, bool)
+        new = np.nonzero(stable & ~self.active)[0]
+        if new.size:
+            parent = None
+            created = {}
+            for i in new:
+                p = self._parent(int(i)) if parent is None or self.active.any() else parent
+                if p is None:
+                    break
+                parent = p
+                created[int(i)] = pose_from(phi, p[0], p[1], int(i), self.l)
+            for i, pose in created.items():
+                self.poses[i] = pose
+                self.active[i] = True
+                self.age[i] = 0
+        drop = np.nonzero(~stable & self.active)[0]
+        for i in drop:
+            self.last_pose[i] = self.poses[i]
+            self.last_age[i] = self.age[i]
+            self.active[i] = False
+            self.poses[i] = np.nan
+            self.age[i] = 0
+        self.age[self.active] += 1
+        self._last_phi = phi.copy()
+
+    def estimate(self, phi, target: int | None = None) -> np.ndarray | None:
+        """Pose of segment ``target`` (default the body frame) averaged over the largest contiguous
+        set of active references (section 2.5.1); falls back on the last best reference."""
+        phi = np.asarray(phi, float)
+        target = self.body if target is None else target
+        run = largest_contiguous_run(self.active)
+        if run.size == 0:
+            p = self._parent(target)
+            if p is None:
+                return None
+            return pose_from(phi, p[0], p[1], target, self.l)
+        ests = [pose_from(phi, int(k), self.poses[k], target, self.l) for k in run]
+        return circular_mean_pose(ests)
