@@ -1,0 +1,53 @@
+"""Motion estimate of one gait step (section 4.4.3) and node records for sweeps.
+
+The step's motion is the GPAC-frame transform between the rest postures before and after the
+step, each rest posture placed by its reference-pose body estimate (section 4.3.2).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import GPACConfig, RobotConfig
+from ..geometry.gpac import gpac_frame, step_transform
+from ..geometry.poses import compose, relative
+from ..io.experience import NodeRecord
+
+
+class MotionTracker:
+    """Accumulates the GPAC-frame pose of successive rest postures from step transforms."""
+
+    def __init__(self, robot: RobotConfig = RobotConfig(), cfg: GPACConfig = GPACConfig(), origin=(0.0, 0.0, 0.0)):
+        self.robot, self.cfg = robot, cfg
+        self.pose = None            # GPAC frame of the last rest posture in the estimate frame
+        self.origin = np.asarray(origin, float)
+        self._last = None
+
+    def rest(self, body_estimate, phi) -> np.ndarray:
+        """Register a rest posture; returns the motion since the previous one (zeros first)."""
+        phi = np.asarray(phi, float)
+        body = np.asarray(body_estimate, float)
+        if self._last is None:
+            self.pose = gpac_frame(phi, self.robot, self.cfg, root_pose=body)
+            motion = np.zeros(3)
+        else:
+            motion = step_transform(self._last[0], self._last[1], body, phi, self.robot, self.cfg)
+            self.pose = compose(self.pose, motion)
+        self._last = (body, phi)
+        return motion
+
+    def world_pose(self) -> np.ndarray:
+        """Current GPAC frame composed with the known start pose (``origin``)."""
+        return compose(self.origin, self.pose)
+
+
+def node_record(node: int, sweep: str, action: str, rest_phi, rest_body, snapshots, snapshot_bodies, motion,
+                truth_body=None, truth_gpac=None, robot: RobotConfig = RobotConfig(), extra=None) -> NodeRecord:
+    """A NodeRecord: snapshot poses are the body-frame estimates expressed in the node frame (the
+    body frame of the rest posture at the start of the sweep)."""
+    poses = [relative(rest_body, b) for b in snapshot_bodies]
+    return NodeRecord(node=node, sweep=sweep, action=action, rest_phi=np.asarray(rest_phi, float),
+                      snapshots=np.asarray(snapshots, float).reshape(-1, len(rest_phi)),
+                      snapshot_poses=np.asarray(poses, float).reshape(-1, 3), motion=np.asarray(motion, float),
+                      truth_body_pose=None if truth_body is None else np.asarray(truth_body, float),
+                      truth_gpac_pose=None if truth_gpac is None else np.asarray(truth_gpac, float),
+                      extra=dict(extra or {}))

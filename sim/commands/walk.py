@@ -1,0 +1,136 @@
+"""``mhmap walk``: K adaptive concertina steps in Bullet (chapter 5) with motion estimation from
+joint angles only (chapter 4); ground truth is read by this harness for the ``true_*`` columns.
+
+Writes ``trajectory.csv`` (one row per rest posture, or per sweep with ``--sweep``), ``run.json``
+with ``"steps": [{"index", "status", "travel_est", "travel_true", ...}]`` and, with ``--sweep``,
+``experience.npz``.
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from mhmap.config import MhmapConfig, to_dict
+from mhmap.control.driver import Driver
+from mhmap.control.gait import Side
+from mhmap.control.params import GaitConfig
+from mhmap.control.step import concertina_step, initial_anchor
+from mhmap.control.sweep import PokeWalls
+from mhmap.geometry.gpac import gpac_frame
+from mhmap.geometry.poses import compose, relative
+from mhmap.io.experience import Experience
+from mhmap.io.run_dir import RunDir
+from mhmap.motion.estimate import MotionTracker, node_record
+
+log = logging.getLogger(__name__)
+
+
+def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
+    side = Side(driver.n, forward_half)
+    bodies = []
+    pw = PokeWalls(driver, side, cfg, on_snapshot=lambda s: bodies.append(driver.body_estimate()))
+    t0 = time.time()
+    status = driver.run(pw, cfg.step_max_ticks)
+    return pw, bodies, status, time.time() - t0
+
+
+def run(args) -> int:
+    from sim.bullet_probe import BulletProbe
+    from sim.worlds import load_world
+
+    world = load_world(args.world)
+    steps = int(args.steps)
+    if steps < 0:
+        from mhmap.cli import UserError
+        raise UserError(f"--steps must be >= 0, got {steps}")
+    cfg = MhmapConfig()
+    gait = GaitConfig()
+    rd = RunDir(args.out, "walk", world.name, args.seed, {"mhmap": to_dict(cfg), "gait": to_dict(gait)})
+    forward = not args.backward
+    action = "f" if forward else "b"
+    probe = BulletProbe(world, cfg.robot, cfg.pid, seed=args.seed)
+    rows, step_log, nodes = [], [], []
+    try:
+        driver = Driver(probe, cfg.robot, gait, cfg.stability)
+        tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
+        t0 = time.time()
+        init = initial_anchor(driver, forward, gait)
+        rd.timing("initial_anchor", time.time() - t0)
+        node = 0
+
+        def record(act, sweep_name="front", motion=None):
+            phi = driver.phi
+            est = tracker.world_pose()
+            tru = gpac_frame(phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
+            rows.append(dict(node=len(rows), action=act, sweep=sweep_name, est_x=est[0], est_y=est[1], est_theta=est[2],
+                             true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+            return tru
+
+        motion = tracker.rest(driver.body_estimate(), driver.phi)
+        true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
+        step_times, sweep_times = [], []
+
+        def do_sweeps(act, motion):
+            nonlocal node
+            rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
+            for name, half in (("front", forward), ("back", not forward)):
+                pw, bodies, st, dt = _sweep(driver, probe, half, gait)
+                sweep_times.append(dt)
+                tru_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
+                nodes.append(node_record(node, name, act if name == "front" else "0", rest_phi, rest_body,
+                                         pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
+                                         truth_body=probe.true_body_pose(), truth_gpac=tru_gpac,
+                                         extra={"status": st, "tip_contacts": pw.flags.get("tip_contacts", 0)}))
+                record(act if name == "front" else "0", name)
+                node += 1
+
+        if args.sweep:
+            do_sweeps("0", motion)
+        else:
+            record("0")
+        for i in range(steps):
+            t1 = time.time()
+            res = concertina_step(driver, forward, gait)
+            dt = time.time() - t1
+            step_times.append(dt)
+            motion = tracker.rest(driver.body_estimate(), driver.phi)
+            true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
+            true_motion = relative(true_prev, true_now)
+            true_prev = true_now
+            step_log.append({"index": i, "status": res.status, "travel_est": float(motion[0]),
+                             "travel_true": float(true_motion[0]), "motion_est": motion.tolist(),
+                             "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
+                             "stages": res.stages})
+            log.info("step %d %s est %.3f true %.3f (%.1fs)", i, res.status, motion[0], true_motion[0], dt)
+            if args.sweep:
+                do_sweeps(action, motion)
+            else:
+                record(action)
+            rd.update(steps=step_log)
+        rd.write_trajectory(rows)
+        if args.sweep:
+            Experience(nodes, meta={"world": world.name, "start": np.asarray(world.start).tolist(), "seed": args.seed,
+                                    "source": "bullet"}).save(rd.file("experience.npz"))
+        if step_times:
+            rd.timing("per_step_mean", float(np.mean(step_times)))
+        if sweep_times:
+            rd.timing("per_sweep_mean", float(np.mean(sweep_times)))
+        first = np.array([rows[0]["true_x"], rows[0]["true_y"]])
+        last = np.array([rows[-1]["true_x"], rows[-1]["true_y"]])
+        est_first = np.array([rows[0]["est_x"], rows[0]["est_y"]])
+        est_last = np.array([rows[-1]["est_x"], rows[-1]["est_y"]])
+        summary = {"initial_anchor": init.status,
+                   "travel_true": float(np.linalg.norm(last - first)),
+                   "travel_est": float(np.linalg.norm(est_last - est_first)),
+                   "statuses": {s: sum(1 for r in step_log if r["status"] == s) for s in ("ok", "stalled", "anchor_failed", "slipped")}}
+        rd.finish("done", "completed", steps=step_log, summary=summary)
+        print(f"walk: {steps} steps, true travel {summary['travel_true']:.3f} m, estimated {summary['travel_est']:.3f} m, "
+              f"statuses {summary['statuses']}")
+    except BaseException as exc:
+        rd.finish("failed", f"{type(exc).__name__}: {exc}", steps=step_log)
+        raise
+    finally:
+        probe.close()
+    return 0
