@@ -4,8 +4,18 @@ and by ``overlapAxis`` (6.3.2).
 
 Each iteration (section 6.2.2): match closest points both ways with the distance gate D and the
 tangent gate (:func:`match`), then minimize the cost of eq. 6.5 over the pose with those matches
-fixed (scipy ``minimize``); stop when the cost changes by less than ``ICPConfig.cost_tol``
-between iterations, or after ``max_iter`` iterations.
+fixed; stop when the cost changes by less than ``ICPConfig.cost_tol`` between iterations, or
+after ``max_iter`` iterations.
+
+The inner minimization is chosen by ``method``:
+
+* ``"gn"`` (default): Levenberg–Marquardt / Gauss-Newton steps with analytic Jacobians, the
+  generalized-ICP weights (C_a + R C_b Rᵀ)⁻¹ held fixed within an iteration; the whole loop
+  runs in one numba call (:func:`mhmap.mapping.kernels.icp_gn`).
+* ``"gn_ref"``: the same loop in plain numpy (:mod:`mhmap.mapping.kernels_ref`), for tests and
+  the benchmark's speed ratio.
+* ``"nm"``: scipy Nelder-Mead on the exact eq. 6.5 cost (weights re-evaluated with θ), the
+  original implementation; 10–20× slower.
 
 Decisions (not fixed by the text):
 
@@ -38,6 +48,9 @@ from ..config import ICPConfig
 from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, inverse, wrap_angle
 from . import kernels as K
+from . import kernels_ref as KR
+
+METHODS = ("gn", "gn_ref", "nm")
 
 
 class ICPError(ValueError):
@@ -146,8 +159,29 @@ def _run(a, ang_a, b, ang_b, to_pose, params0, steps, cfg: ICPConfig) -> tuple[n
     return params, it, converged
 
 
-def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig()) -> ICPResult:
-    """ICP over the full pose (x, y, θ) of ``source`` (given in its own frame) on ``target``."""
+def _check_method(method: str) -> None:
+    if method not in METHODS:
+        raise ICPError(f"ICP method {method!r}: expected one of {', '.join(METHODS)}")
+
+
+_EMPTY = np.zeros(0, np.float64)
+
+
+def _gn(method, a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, cfg: ICPConfig):
+    """GN/LM ICP loop from each row of ``starts`` via the numba kernel or its numpy twin."""
+    mod = K if method == "gn" else KR
+    return mod.icp_gn_many(a, ang_a, b, ang_b, np.ascontiguousarray(starts, np.float64), mode, host_dist,
+                           host_ang, np.ascontiguousarray(inv_ref, np.float64), float(cfg.match_dist),
+                           float(cfg.angle_gate), float(tangent_period(cfg)), float(cfg.cov_along),
+                           float(cfg.cov_across), int(cfg.max_iter), float(cfg.cost_tol))
+
+
+def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig(), *,
+             method: str = "gn") -> ICPResult:
+    """ICP over the full pose (x, y, θ) of ``source`` (given in its own frame) on ``target``.
+    ``method``: ``"gn"`` (numba Gauss-Newton/LM), ``"gn_ref"`` (its numpy twin) or ``"nm"``
+    (Nelder-Mead), see the module docstring."""
+    _check_method(method)
     a, ang_a = curve_arrays(target, "target")
     b, ang_b = curve_arrays(source, "source")
     init = np.asarray(init_pose, np.float64).reshape(-1)
@@ -157,7 +191,11 @@ def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConf
     def to_pose(p):
         return p
 
-    params, it, conv = _run(a, ang_a, b, ang_b, to_pose, init, _NM_STEP, cfg)
+    if method == "nm":
+        params, it, conv = _run(a, ang_a, b, ang_b, to_pose, init, _NM_STEP, cfg)
+    else:
+        ps, its, convs = _gn(method, a, ang_a, b, ang_b, init[None, :], 0, _EMPTY, _EMPTY, np.zeros(3), cfg)
+        params, it, conv = ps[0], int(its[0]), bool(convs[0])
     pose = np.array([params[0], params[1], float(wrap_angle(params[2]))])
     cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
     return ICPResult(pose=pose, cost=cost if n else math.inf, n_matches=n, iterations=it, converged=conv)
@@ -212,12 +250,14 @@ def utheta_from_pose(host: Curve, pose, ref: np.ndarray) -> tuple[float, float]:
 
 
 def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dtheta0: float = 0.0,
-               ref_index: int | None = None, cfg: ICPConfig = ICPConfig()) -> ICPResult:
+               ref_index: int | None = None, cfg: ICPConfig = ICPConfig(), method: str = "gn") -> ICPResult:
     """ICP in the 2-parameter (u, θ) form along ``host`` (section 6.2.1).
 
     Give either ``init_pose`` (the source frame's pose guess in the host frame; converted to
     (u, θ) through the host point closest to the placed reference point) or ``arc0`` (metres)
-    with ``dtheta0``."""
+    with ``dtheta0``. ``method`` as in :func:`icp_full`; the GN forms get ∂pose/∂(u, θ) by the
+    chain rule through the host frame at arc u (:func:`mhmap.mapping.kernels.host_pose_jac`)."""
+    _check_method(method)
     hc = as_curve(host, "host")
     a, ang_a = hc.points, hc.angles
     b, ang_b = curve_arrays(source, "source")
@@ -237,8 +277,50 @@ def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dthet
         h[2] += p[1]
         return compose(h, inv_ref)
 
-    params, it, conv = _run(a, ang_a, b, ang_b, to_pose, [arc0, dtheta0], _NM_STEP[:2], cfg)
+    if method == "nm":
+        params, it, conv = _run(a, ang_a, b, ang_b, to_pose, [arc0, dtheta0], _NM_STEP[:2], cfg)
+    else:
+        ps, its, convs = _gn(method, a, ang_a, b, ang_b, np.array([[arc0, dtheta0]]), 1, hc.dist, unwrapped,
+                             inv_ref, cfg)
+        params, it, conv = ps[0], int(its[0]), bool(convs[0])
+    return _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg)
+
+
+def _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg) -> ICPResult:
     pose = to_pose(params)
     cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
     return ICPResult(pose=pose, cost=cost if n else math.inf, n_matches=n, iterations=it, converged=conv,
                      arc=float(params[0]), dtheta=float(wrap_angle(params[1])))
+
+
+def icp_utheta_many(host, source, inits, *, ref_index: int | None = None, cfg: ICPConfig = ICPConfig(),
+                    method: str = "gn") -> list[ICPResult]:
+    """:func:`icp_utheta` of one source on one host from several starts. ``inits`` = (k, 2)
+    rows (arc0 [m], dtheta0) — or (k, 3) rows of source-frame pose guesses, converted as in
+    :func:`icp_utheta`. With ``method="gn"`` all starts run in one numba call; the results
+    equal k separate :func:`icp_utheta` calls."""
+    _check_method(method)
+    hc = as_curve(host, "host")
+    a, ang_a = hc.points, hc.angles
+    b, ang_b = curve_arrays(source, "source")
+    _, ref = reference_point(source, ref_index)
+    starts = np.asarray(inits, np.float64)
+    if starts.ndim != 2 or starts.shape[1] not in (2, 3) or not np.all(np.isfinite(starts)):
+        raise ICPError(f"icp_utheta_many: inits must be a finite (k, 2) (arc, dtheta) or (k, 3) pose array, "
+                       f"got shape {starts.shape}")
+    if starts.shape[1] == 3:
+        starts = np.array([utheta_from_pose(hc, p, ref) for p in starts]).reshape(-1, 2)
+    unwrapped = np.unwrap(ang_a)
+    inv_ref = inverse(ref)
+
+    def to_pose(p):
+        h = host_frame(hc, p[0], unwrapped)
+        h[2] += p[1]
+        return compose(h, inv_ref)
+
+    if method == "nm":
+        rows = [_run(a, ang_a, b, ang_b, to_pose, s, _NM_STEP[:2], cfg) for s in starts]
+    else:
+        ps, its, convs = _gn(method, a, ang_a, b, ang_b, starts, 1, hc.dist, unwrapped, inv_ref, cfg)
+        rows = [(ps[k], int(its[k]), bool(convs[k])) for k in range(len(starts))]
+    return [_utheta_result(a, ang_a, b, ang_b, to_pose, p, it, conv, cfg) for p, it, conv in rows]

@@ -122,3 +122,335 @@ def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
         det = m11 * m22 - m12 * m12
         total += (m22 * dx * dx - 2.0 * m12 * dx * dy + m11 * dy * dy) / det
     return total
+
+
+# ---------------------------------------------------------------- Gauss-Newton / LM minimization of eq. 6.5
+#
+# With the matches of one ICP iteration held fixed, eq. 6.5 is minimized by Levenberg–Marquardt
+# steps on the residuals dᵢ = a_i − T(b_j) weighted by Wᵢ = (C_aᵢ + R C_bᵢ Rᵀ)⁻¹; as in
+# generalized ICP the weights are evaluated once per iteration (at the pose the iteration starts
+# from) and held fixed while stepping. Parameters p are either the full pose (x, y, θ) (mode 0)
+# or (u, θ) along a host curve (mode 1, section 6.2.1); the pose Jacobian ∂(x, y, θ)/∂p of the
+# (u, θ) form goes through the host frame at arc u (:func:`host_pose_jac`).
+
+@njit(cache=True)
+def gicp_weights(ang_a, ang_b, th, pairs, cov_along, cov_across):
+    """Per pair (w11, w12, w22) of Wᵢ = (C_aᵢ + R(θ) C_bᵢ R(θ)ᵀ)⁻¹ (eq. 6.4 covariances), shape (m, 3)."""
+    m = pairs.shape[0]
+    out = np.empty((m, 3), np.float64)
+    dal = cov_along - cov_across
+    for k in range(m):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        ca = math.cos(ang_a[i])
+        sa = math.sin(ang_a[i])
+        eb = ang_b[j] + th
+        cb = math.cos(eb)
+        sb = math.sin(eb)
+        m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
+        m22 = cov_along * sa * sa + cov_across * ca * ca + cov_along * sb * sb + cov_across * cb * cb
+        m12 = dal * ca * sa + dal * cb * sb
+        det = m11 * m22 - m12 * m12
+        out[k, 0] = m22 / det
+        out[k, 1] = -m12 / det
+        out[k, 2] = m11 / det
+    return out
+
+
+@njit(cache=True)
+def weighted_cost(a, b, pose, pairs, w):
+    """Σ dᵢᵀ Wᵢ dᵢ with fixed weights ``w`` (rows (w11, w12, w22)), dᵢ = a_i − T(pose) b_j."""
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    total = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        dx = a[i, 0] - (pose[0] + c * b[j, 0] - s * b[j, 1])
+        dy = a[i, 1] - (pose[1] + s * b[j, 0] + c * b[j, 1])
+        total += w[k, 0] * dx * dx + 2.0 * w[k, 1] * dx * dy + w[k, 2] * dy * dy
+    return total
+
+
+@njit(cache=True)
+def host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params):
+    """Pose (x, y, θ) of the source frame for (u, θ) = ``params`` on the host and its Jacobian
+    ∂pose/∂(u, θ) (3, 2). Host frame at arc u as :func:`mhmap.mapping.icp.host_frame`: linear
+    interpolation of the samples (``host_ang`` = unwrapped tangents), straight past the ends.
+    ``inv_ref`` = inverse of the source's reference point (x, y, tangent) in the source frame."""
+    u = params[0]
+    n = host_pts.shape[0]
+    L = host_dist[n - 1]
+    if u < 0.0:
+        h = host_ang[0]
+        hx = host_pts[0, 0] + u * math.cos(h)
+        hy = host_pts[0, 1] + u * math.sin(h)
+        dhx = math.cos(h)
+        dhy = math.sin(h)
+        dh = 0.0
+    elif u > L:
+        h = host_ang[n - 1]
+        e = u - L
+        hx = host_pts[n - 1, 0] + e * math.cos(h)
+        hy = host_pts[n - 1, 1] + e * math.sin(h)
+        dhx = math.cos(h)
+        dhy = math.sin(h)
+        dh = 0.0
+    else:
+        i = np.searchsorted(host_dist, u)        # first index with dist >= u
+        if i < 1:
+            i = 1
+        if i > n - 1:
+            i = n - 1
+        span = host_dist[i] - host_dist[i - 1]
+        if span > 0.0:
+            t = (u - host_dist[i - 1]) / span
+            inv = 1.0 / span
+        else:
+            t = 0.0
+            inv = 0.0
+        hx = host_pts[i - 1, 0] + t * (host_pts[i, 0] - host_pts[i - 1, 0])
+        hy = host_pts[i - 1, 1] + t * (host_pts[i, 1] - host_pts[i - 1, 1])
+        h = host_ang[i - 1] + t * (host_ang[i] - host_ang[i - 1])
+        dhx = (host_pts[i, 0] - host_pts[i - 1, 0]) * inv
+        dhy = (host_pts[i, 1] - host_pts[i - 1, 1]) * inv
+        dh = (host_ang[i] - host_ang[i - 1]) * inv
+    phi = h + params[1]
+    c = math.cos(phi)
+    s = math.sin(phi)
+    qx = inv_ref[0]
+    qy = inv_ref[1]
+    pose = np.empty(3, np.float64)
+    pose[0] = hx + c * qx - s * qy
+    pose[1] = hy + s * qx + c * qy
+    pose[2] = wrap_period(phi + inv_ref[2], 2.0 * math.pi)
+    rx = -s * qx - c * qy                        # ∂/∂φ of R(φ) q
+    ry = c * qx - s * qy
+    jac = np.empty((3, 2), np.float64)
+    jac[0, 0] = dhx + rx * dh
+    jac[1, 0] = dhy + ry * dh
+    jac[2, 0] = dh
+    jac[0, 1] = rx
+    jac[1, 1] = ry
+    jac[2, 1] = 1.0
+    return pose, jac
+
+
+@njit(cache=True)
+def params_pose_jac(mode, params, host_pts, host_dist, host_ang, inv_ref):
+    """Pose and ∂pose/∂params: identity for mode 0 (full), :func:`host_pose_jac` for mode 1."""
+    if mode == 0:
+        pose = params.copy()
+        return pose, np.eye(3)
+    return host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params)
+
+
+@njit(cache=True)
+def gn_normal(a, b, pose, dpose, pairs, w):
+    """Gauss-Newton normal equations of the fixed-weight cost at ``pose``: H = Σ Jᵢᵀ Wᵢ Jᵢ,
+    g = Σ Jᵢᵀ Wᵢ dᵢ with Jᵢ = ∂dᵢ/∂pose · ``dpose`` (analytic: ∂dᵢ/∂(x, y) = −I,
+    ∂dᵢ/∂θ = −R′(θ) b_j), and the cost Σ dᵢᵀ Wᵢ dᵢ. Shapes (k, k), (k,), k = dpose.shape[1]."""
+    kdim = dpose.shape[1]
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    H = np.zeros((kdim, kdim), np.float64)
+    g = np.zeros(kdim, np.float64)
+    jx = np.empty(kdim, np.float64)
+    jy = np.empty(kdim, np.float64)
+    cost = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        bx = b[j, 0]
+        by = b[j, 1]
+        dx = a[i, 0] - (pose[0] + c * bx - s * by)
+        dy = a[i, 1] - (pose[1] + s * bx + c * by)
+        tx = s * bx + c * by                     # ∂dx/∂θ
+        ty = -c * bx + s * by                    # ∂dy/∂θ
+        for q in range(kdim):
+            jx[q] = -dpose[0, q] + tx * dpose[2, q]
+            jy[q] = -dpose[1, q] + ty * dpose[2, q]
+        w11 = w[k, 0]
+        w12 = w[k, 1]
+        w22 = w[k, 2]
+        wdx = w11 * dx + w12 * dy
+        wdy = w12 * dx + w22 * dy
+        cost += dx * wdx + dy * wdy
+        for q in range(kdim):
+            wjx = w11 * jx[q] + w12 * jy[q]
+            wjy = w12 * jx[q] + w22 * jy[q]
+            g[q] += wjx * dx + wjy * dy
+            for r in range(kdim):
+                H[q, r] += wjx * jx[r] + wjy * jy[r]
+    return H, g, cost
+
+
+@njit(cache=True)
+def solve_small(A, rhs):
+    """x with A x = rhs for a small dense system (Gaussian elimination, partial pivoting);
+    NaNs when A is singular."""
+    n = rhs.shape[0]
+    M = A.copy()
+    x = rhs.copy()
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(M[r, col]) > abs(M[piv, col]):
+                piv = r
+        if M[piv, col] == 0.0:
+            x[:] = np.nan
+            return x
+        if piv != col:
+            for q in range(n):
+                tmp = M[col, q]
+                M[col, q] = M[piv, q]
+                M[piv, q] = tmp
+            tmp = x[col]
+            x[col] = x[piv]
+            x[piv] = tmp
+        for r in range(col + 1, n):
+            f = M[r, col] / M[col, col]
+            for q in range(col, n):
+                M[r, q] -= f * M[col, q]
+            x[r] -= f * x[col]
+    for col in range(n - 1, -1, -1):
+        acc = x[col]
+        for q in range(col + 1, n):
+            acc -= M[col, q] * x[q]
+        x[col] = acc / M[col, col]
+    return x
+
+
+LM_LAMBDA0 = 1e-6         # initial Marquardt damping (relative to diag H)
+LM_MAX_INNER = 8          # LM steps per ICP iteration (matches and weights fixed)
+LM_MAX_TRIES = 8          # damping increases before a step is given up
+LM_STEP_TOL = 1e-9        # parameter step below which the inner loop stops
+
+
+@njit(cache=True)
+def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol):
+    """Levenberg–Marquardt on the fixed-weight eq. 6.5 cost over ``params`` (matches ``pairs``
+    and weights ``w`` held fixed): solve (H + λ diag H) δ = −g, accept δ when the cost drops
+    (λ ÷ 10) else λ × 10; stop on a cost drop below ``0.1·cost_tol``, a tiny step, or
+    ``LM_MAX_INNER`` steps. Returns (params, fixed-weight cost)."""
+    p = params.copy()
+    pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
+    H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+    lam = LM_LAMBDA0
+    kdim = p.shape[0]
+    for _ in range(LM_MAX_INNER):
+        accepted = False
+        step_norm = 0.0
+        new_cost = cost
+        for _t in range(LM_MAX_TRIES):
+            A = H.copy()
+            for q in range(kdim):
+                A[q, q] += lam * H[q, q] + 1e-12
+            delta = solve_small(A, -g)
+            if not np.all(np.isfinite(delta)):
+                lam *= 10.0
+                continue
+            trial = p + delta
+            tpose, tdp = params_pose_jac(mode, trial, host_pts, host_dist, host_ang, inv_ref)
+            tc = weighted_cost(a, b, tpose, pairs, w)
+            if tc <= cost:
+                step_norm = 0.0
+                for q in range(kdim):
+                    step_norm += delta[q] * delta[q]
+                step_norm = math.sqrt(step_norm)
+                p = trial
+                new_cost = tc
+                lam = max(lam * 0.1, 1e-12)
+                accepted = True
+                break
+            lam *= 10.0
+        if not accepted:
+            break
+        drop = cost - new_cost
+        pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
+        H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+        if drop < 0.1 * cost_tol or step_norm < LM_STEP_TOL:
+            break
+    return p, cost
+
+
+@njit(cache=True)
+def interior_pairs(pairs, na, nb):
+    """Pairs whose points are not an end point of either curve (see mapping/icp.py)."""
+    keep = np.empty(pairs.shape[0], np.bool_)
+    k = 0
+    for r in range(pairs.shape[0]):
+        ia = pairs[r, 0]
+        ib = pairs[r, 1]
+        ok = ia > 0 and ia < na - 1 and ib > 0 and ib < nb - 1
+        keep[r] = ok
+        if ok:
+            k += 1
+    out = np.empty((k, 2), np.int64)
+    k = 0
+    for r in range(pairs.shape[0]):
+        if keep[r]:
+            out[k, 0] = pairs[r, 0]
+            out[k, 1] = pairs[r, 1]
+            k += 1
+    return out
+
+
+@njit(cache=True)
+def _placed(pose, b, ang_b):
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    tb = np.empty_like(b)
+    for j in range(b.shape[0]):
+        tb[j, 0] = pose[0] + c * b[j, 0] - s * b[j, 1]
+        tb[j, 1] = pose[1] + s * b[j, 0] + c * b[j, 1]
+    return tb, ang_b + pose[2]
+
+
+@njit(cache=True)
+def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+           cov_along, cov_across, max_iter, cost_tol):
+    """The ICP loop of section 6.2.2 with :func:`gn_minimize` as the inner minimization: per
+    iteration re-match (gated, both ways, end-point pairs dropped), weights at the current
+    pose, LM with both fixed, then the eq. 6.5 cost of those pairs at the new pose; stop when it
+    changes by less than ``cost_tol`` or after ``max_iter``. For mode 1 the host is ``a`` itself
+    with sample arc lengths ``host_dist`` and unwrapped tangents ``host_ang`` (unused in mode 0).
+    Returns (params, iterations, converged)."""
+    na = a.shape[0]
+    p = params0.copy()
+    prev = np.inf
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
+        tb, tang = _placed(pose, b, ang_b)
+        pairs = interior_pairs(match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period), na, b.shape[0])
+        if pairs.shape[0] == 0:
+            break
+        w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)
+        p, _ = gn_minimize(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol)
+        pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
+        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
+        if it > 1 and abs(prev - cost) < cost_tol:
+            converged = True
+            break
+        prev = cost
+    return p, it, converged
+
+
+@njit(cache=True)
+def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                cov_along, cov_across, max_iter, cost_tol):
+    """:func:`icp_gn` from each row of ``starts`` (k, n_params) in one call: (params (k, n_params),
+    iterations (k,), converged (k,))."""
+    k = starts.shape[0]
+    out = np.empty_like(starts)
+    its = np.empty(k, np.int64)
+    conv = np.empty(k, np.bool_)
+    for r in range(k):
+        p, i, c = icp_gn(a, ang_a, b, ang_b, starts[r].copy(), mode, host_dist, host_ang, inv_ref, max_dist, angle_gate,
+                         period, cov_along, cov_across, max_iter, cost_tol)
+        out[r] = p
+        its[r] = i
+        conv[r] = c
+    return out, its, conv

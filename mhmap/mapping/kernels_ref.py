@@ -79,3 +79,166 @@ def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
         + tangent_covariances(ang_b[pairs[:, 1]] + th, cov_along, cov_across)
     sol = np.linalg.solve(m, d[:, :, None])[:, :, 0]
     return float(np.sum(d * sol))
+
+
+# ---------------------------------------------------------------- Gauss-Newton / LM minimization of eq. 6.5
+# (numpy twins of the kernels of the same names; see mapping/kernels.py for the method)
+
+LM_LAMBDA0 = 1e-6
+LM_MAX_INNER = 8
+LM_MAX_TRIES = 8
+LM_STEP_TOL = 1e-9
+
+
+def gicp_weights(ang_a, ang_b, th, pairs, cov_along, cov_across):
+    """Per pair (w11, w12, w22) of Wᵢ = (C_aᵢ + R(θ) C_bᵢ R(θ)ᵀ)⁻¹, shape (m, 3)."""
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    m = tangent_covariances(ang_a[pairs[:, 0]], cov_along, cov_across) \
+        + tangent_covariances(ang_b[pairs[:, 1]] + th, cov_along, cov_across)
+    winv = np.linalg.inv(m) if len(pairs) else np.zeros((0, 2, 2))
+    return np.column_stack([winv[:, 0, 0], winv[:, 0, 1], winv[:, 1, 1]]).reshape(-1, 3)
+
+
+def _residuals(a, b, pose, pairs):
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    bi = b[pairs[:, 1]]
+    d = a[pairs[:, 0]] - np.column_stack([pose[0] + c * bi[:, 0] - s * bi[:, 1],
+                                          pose[1] + s * bi[:, 0] + c * bi[:, 1]])
+    return d, bi, c, s
+
+
+def _wmat(w):
+    return np.stack([np.stack([w[:, 0], w[:, 1]], -1), np.stack([w[:, 1], w[:, 2]], -1)], -2)
+
+
+def weighted_cost(a, b, pose, pairs, w):
+    """Σ dᵢᵀ Wᵢ dᵢ with fixed weights ``w`` (rows (w11, w12, w22))."""
+    d, _, _, _ = _residuals(a, b, pose, pairs)
+    return float(np.einsum("ki,kij,kj->", d, _wmat(w), d))
+
+
+def host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params):
+    """Pose of the source frame at (u, θ) on the host and ∂pose/∂(u, θ), shape (3,), (3, 2)."""
+    u, dth = float(params[0]), float(params[1])
+    n = len(host_dist)
+    L = host_dist[-1]
+    if u < 0.0 or u > L:
+        e = 0 if u < 0.0 else n - 1
+        h = host_ang[e]
+        t = np.array([np.cos(h), np.sin(h)])
+        hxy = host_pts[e] + (u - host_dist[e]) * t
+        dhxy, dh = t, 0.0
+    else:
+        i = int(np.clip(np.searchsorted(host_dist, u), 1, n - 1))
+        span = host_dist[i] - host_dist[i - 1]
+        t = (u - host_dist[i - 1]) / span if span > 0 else 0.0
+        inv = 1.0 / span if span > 0 else 0.0
+        hxy = host_pts[i - 1] + t * (host_pts[i] - host_pts[i - 1])
+        h = host_ang[i - 1] + t * (host_ang[i] - host_ang[i - 1])
+        dhxy = (host_pts[i] - host_pts[i - 1]) * inv
+        dh = (host_ang[i] - host_ang[i - 1]) * inv
+    phi = h + dth
+    rot = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+    drot = np.array([[-np.sin(phi), -np.cos(phi)], [np.cos(phi), -np.sin(phi)]])
+    q = np.asarray(inv_ref[:2], np.float64)
+    pose = np.concatenate([hxy + rot @ q, [wrap_period(phi + inv_ref[2], 2.0 * np.pi)]])
+    rq = drot @ q
+    jac = np.column_stack([np.concatenate([dhxy + rq * dh, [dh]]), np.concatenate([rq, [1.0]])])
+    return pose, jac
+
+
+def params_pose_jac(mode, params, host_pts, host_dist, host_ang, inv_ref):
+    if mode == 0:
+        return np.array(params, np.float64), np.eye(3)
+    return host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params)
+
+
+def gn_normal(a, b, pose, dpose, pairs, w):
+    """H = Σ Jᵢᵀ Wᵢ Jᵢ, g = Σ Jᵢᵀ Wᵢ dᵢ, cost = Σ dᵢᵀ Wᵢ dᵢ at ``pose`` (Jᵢ = ∂dᵢ/∂pose · dpose)."""
+    d, bi, c, s = _residuals(a, b, pose, pairs)
+    m = len(d)
+    jpose = np.zeros((m, 2, 3))
+    jpose[:, 0, 0] = -1.0
+    jpose[:, 1, 1] = -1.0
+    jpose[:, 0, 2] = s * bi[:, 0] + c * bi[:, 1]
+    jpose[:, 1, 2] = -c * bi[:, 0] + s * bi[:, 1]
+    J = jpose @ dpose                                 # (m, 2, k)
+    W = _wmat(w)
+    WJ = W @ J
+    H = np.einsum("kai,kaj->ij", J, WJ)
+    g = np.einsum("kai,ka->i", WJ, d)
+    return H, g, float(np.einsum("ki,kij,kj->", d, W, d))
+
+
+def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol):
+    """Levenberg–Marquardt on the fixed-weight cost (same schedule as the kernel)."""
+    p = np.array(params, np.float64)
+    pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
+    H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+    lam = LM_LAMBDA0
+    for _ in range(LM_MAX_INNER):
+        accepted, step_norm, new_cost = False, 0.0, cost
+        for _t in range(LM_MAX_TRIES):
+            A = H + np.diag(lam * np.diag(H) + 1e-12)
+            try:
+                delta = np.linalg.solve(A, -g)
+            except np.linalg.LinAlgError:
+                delta = np.full_like(g, np.nan)
+            if not np.all(np.isfinite(delta)):
+                lam *= 10.0
+                continue
+            trial = p + delta
+            tpose, _ = params_pose_jac(mode, trial, host_pts, host_dist, host_ang, inv_ref)
+            tc = weighted_cost(a, b, tpose, pairs, w)
+            if tc <= cost:
+                step_norm = float(np.linalg.norm(delta))
+                p, new_cost, accepted = trial, tc, True
+                lam = max(lam * 0.1, 1e-12)
+                break
+            lam *= 10.0
+        if not accepted:
+            break
+        drop = cost - new_cost
+        pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
+        H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+        if drop < 0.1 * cost_tol or step_norm < LM_STEP_TOL:
+            break
+    return p, cost
+
+
+def interior_pairs(pairs, na, nb):
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    ia, ib = pairs[:, 0], pairs[:, 1]
+    return pairs[(ia > 0) & (ia < na - 1) & (ib > 0) & (ib < nb - 1)]
+
+
+def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+           cov_along, cov_across, max_iter, cost_tol):
+    """The ICP loop of section 6.2.2 with :func:`gn_minimize` inside; returns (params, iterations, converged)."""
+    p = np.array(params0, np.float64)
+    prev, converged, it = np.inf, False, 0
+    for it in range(1, max_iter + 1):
+        pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        tb = np.column_stack([pose[0] + c * b[:, 0] - s * b[:, 1], pose[1] + s * b[:, 0] + c * b[:, 1]])
+        pairs = interior_pairs(match_pairs(a, ang_a, tb, ang_b + pose[2], max_dist, angle_gate, period),
+                               len(a), len(b))
+        if len(pairs) == 0:
+            break
+        w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)
+        p, _ = gn_minimize(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol)
+        pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
+        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
+        if it > 1 and abs(prev - cost) < cost_tol:
+            converged = True
+            break
+        prev = cost
+    return p, it, converged
+
+
+def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                cov_along, cov_across, max_iter, cost_tol):
+    rows = [icp_gn(a, ang_a, b, ang_b, s, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                   cov_along, cov_across, max_iter, cost_tol) for s in np.asarray(starts, np.float64)]
+    return (np.array([r[0] for r in rows]).reshape(len(rows), -1), np.array([r[1] for r in rows], np.int64),
+            np.array([r[2] for r in rows], bool))
