@@ -3,8 +3,9 @@
 All three are read off a spatial curve and the hull image around it:
   * the *width profile* w(s): at every curve sample, the length of the chord of the hull
     perpendicular to the curve through that sample;
-  * the *nominal width* w₀: the median of w over the curve (the pipe is assumed to have
-    constant width, as the dissertation does for blooms and arches);
+  * the *nominal width* w₀: the median of w over the swept part of the curve (where w exceeds
+    four cells — not the bare body of the anchored half); the pipe is assumed to have constant
+    width, as the dissertation does for blooms and arches;
   * **bloom** — swelling at a tip: max w / w₀ ≥ ``bloom_ratio`` within ``tip_zone`` of a curve
     end (the swept tip met a void to one side: usually a junction);
   * **arch** — an internal swelling (same test, away from the tips);
@@ -70,9 +71,10 @@ def swellings(points, hull_img, grid: Grid, curve: int, bloom_ratio=1.4, arch_ra
     w = width_profile(pts, hull_img, grid)
     s = _arc(pts)
     length = s[-1]
-    w0 = float(np.median(w))
-    if w0 <= 0:
+    swept = w > 4.0 * grid.cell           # where the sweep filled more than the body's own width
+    if swept.sum() < 5:
         return []
+    w0 = float(np.median(w[swept]))
     ratio = w / w0
     out = []
     tip = (s <= tip_zone) | (s >= length - tip_zone)

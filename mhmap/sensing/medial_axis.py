@@ -146,6 +146,7 @@ def medial_axis(hull_img: np.ndarray, grid: Grid, min_branch: float = 0.15) -> M
     leaves = sorted(n for n in tree.nodes if tree.degree(n) <= 1)
     if tree.number_of_nodes() == 1:
         leaves = list(tree.nodes)
+    nx.set_node_attributes(tree, {n: float(dist[n[1], n[0]]) for n in tree.nodes}, "radius")
     # shift cells back to full-image indices
     mapping = {n: (n[0] + x0, n[1] + y0) for n in tree.nodes}
     tree = nx.relabel_nodes(tree, mapping)
@@ -153,22 +154,34 @@ def medial_axis(hull_img: np.ndarray, grid: Grid, min_branch: float = 0.15) -> M
     return MedialAxis(skeleton=full, tree=tree, leaves=leaves, grid=grid, pruned=pruned)
 
 
-def _smooth(pts: np.ndarray, sigma: float, spacing: float) -> np.ndarray:
-    """B-spline smoothing (splprep, s = m σ²) and uniform resampling at ``spacing``."""
-    length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+def _smooth(pts: np.ndarray, sigma, spacing: float) -> np.ndarray:
+    """Weighted B-spline smoothing (splprep with weights 1/σ_i and s = m) and uniform
+    resampling at ``spacing``. ``sigma`` is a scalar or one expected error per point."""
+    pts = np.asarray(pts, float)
+    sig = np.broadcast_to(np.asarray(sigma, float), (len(pts),)).copy()
+    keep = np.ones(len(pts), bool)
+    keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9
+    pts, sig = pts[keep], sig[keep]
+    length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+    if length <= 1e-9:
+        return pts[:1]
     n = max(int(round(length / spacing)) + 1, 2)
     if len(pts) >= 4:
-        keep = np.ones(len(pts), bool)
-        keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9
-        pts = pts[keep]
-    if len(pts) >= 4:
-        tck, _ = splprep([pts[:, 0], pts[:, 1]], s=len(pts) * sigma ** 2, k=3)
+        tck, _ = splprep([pts[:, 0], pts[:, 1]], w=1.0 / sig, s=float(len(pts)), k=3)
         dense = np.column_stack(splev(np.linspace(0.0, 1.0, max(10 * n, 50)), tck))
     else:
         dense = pts
-    if len(dense) < 2 or np.linalg.norm(dense[-1] - dense[0]) < 1e-9 and length < 1e-9:
-        return pts[:1]
     return resample_polyline(dense, n)
+
+
+def point_sigma(radius, cell: float, sigma: float, thin_sigma: float) -> np.ndarray:
+    """Expected lateral error of medial-axis pixels from the hull's inscribed radius there: where
+    the hull is no wider than the body (≤ 1.5 cells: an unswept, anchored stretch whose lateral
+    place in the pipe is unknown within the anchoring wave) σ = ``thin_sigma``; where it is
+    ≥ 3 cells, σ = ``sigma``; linear in between."""
+    r = np.asarray(radius, float) / cell
+    f = np.clip((3.0 - r) / 1.5, 0.0, 1.0)
+    return sigma + f * (thin_sigma - sigma)
 
 
 def _tip_direction(pts: np.ndarray, window: float, spacing: float) -> np.ndarray:
@@ -197,7 +210,7 @@ def _extend(pts, hull_img, grid: Grid, window, spacing, max_len):
 
 
 def spatial_curves(axis: MedialAxis, hull_img: np.ndarray, sigma: float = 0.025, spacing: float = 0.05,
-                   tip_window: float = 0.3, max_extrapolation: float = 3.0) -> list[SpatialCurve]:
+                   tip_window: float = 0.3, max_extrapolation: float = 3.0, thin_sigma: float = 0.12) -> list[SpatialCurve]:
     """All leaf-to-leaf spatial curves of a medial axis (``n choose 2`` of them)."""
     grid = axis.grid
     out = []
@@ -208,7 +221,8 @@ def spatial_curves(axis: MedialAxis, hull_img: np.ndarray, sigma: float = 0.025,
         pts = grid.to_point(np.array(path, float))
         if len(pts) < 2:
             continue
-        pts = _smooth(pts, sigma, spacing)
+        radius = [axis.tree.nodes[p].get("radius", 0.0) for p in path]
+        pts = _smooth(pts, point_sigma(radius, grid.cell, sigma, thin_sigma), spacing)
         if len(pts) < 2:
             continue
         pts, e1 = _extend(pts, hull_img, grid, tip_window, spacing, max_extrapolation)

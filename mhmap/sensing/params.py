@@ -22,7 +22,8 @@ class SensingConfig:
     # medial axis (2.4.3)
     min_branch: float = 0.15            # a leaf branch is real if it protrudes this far past the
                                         # inscribed disc at its branch point [m]
-    smooth_sigma: float = 0.025         # B-spline smoothing: expected rms pixel jitter [m]
+    smooth_sigma: float = 0.025         # B-spline smoothing: expected rms pixel jitter [m] in swept space
+    thin_sigma: float = 0.12            # ... where the hull is only the body (anchored, unswept) [m]
     spacing: float = 0.05               # resampling step of spatial curves [m]
     tip_window: float = 0.3             # arc length over which tip tangents are averaged [m]
     max_extrapolation: float = 3.0      # cap on tip extrapolation [m]

@@ -95,7 +95,8 @@ class SpatialSensor:
         t["hull"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         axis = medial_axis(himg, self.grid, cfg.min_branch)
-        curves = spatial_curves(axis, himg, cfg.smooth_sigma, cfg.spacing, cfg.tip_window, cfg.max_extrapolation)
+        curves = spatial_curves(axis, himg, cfg.smooth_sigma, cfg.spacing, cfg.tip_window, cfg.max_extrapolation,
+                                cfg.thin_sigma)
         t["axis"] = time.perf_counter() - t2
         t3 = time.perf_counter()
         feats = detect_features(curves, himg, self.grid, cfg.bloom_ratio, cfg.arch_ratio, cfg.tip_zone,
