@@ -143,3 +143,74 @@ def test_naive_and_axis_baselines_track_a_featured_pipe():
         assert np.hypot(*(rel_t - rel_e)[:2]) < 0.04
     again = naive_map(nodes, start_pose=truth[0])
     np.testing.assert_array_equal(again.poses, naive.poses)
+
+
+# ---------------------------------------------------------------- Gauss-Newton (default) vs Nelder-Mead
+
+@pytest.mark.parametrize("true", [(0.1, 0.1, 0.1), (-0.12, 0.05, -0.15)])
+def test_gn_and_nm_recover_known_offset_full(true):
+    c = wavy()
+    true = np.array(true)
+    src = transform_points(inverse(true), c.points)
+    res = {m: icp_full(c, src, (0.0, 0.0, 0.0), method=m) for m in ("gn", "gn_ref", "nm")}
+    for m, r in res.items():
+        assert r.converged, m
+        np.testing.assert_allclose(r.pose, true, atol=2e-3, err_msg=m)
+    np.testing.assert_allclose(res["gn"].pose, res["nm"].pose, atol=5e-4)
+    np.testing.assert_allclose(res["gn"].pose, res["gn_ref"].pose, atol=1e-9)
+    assert res["gn"].cost == pytest.approx(res["nm"].cost, rel=0.05, abs=1e-4)
+
+
+def test_gn_and_nm_agree_utheta_partial_overlap_on_longer_host():
+    host = Curve(np.column_stack([np.linspace(0, 6, 400), 0.6 * np.sin(1.1 * np.linspace(0, 6, 400))]),
+                 spline=False, samples=240)
+    src, frame = _partial(host, 2.0, 4.5)
+    guess = compose(frame, [0.2, 0.08, -0.12])
+    res = {m: icp_utheta(host, src, guess, method=m) for m in ("gn", "gn_ref", "nm")}
+    for m, r in res.items():
+        assert r.converged, m
+        assert r.arc == pytest.approx(3.25, abs=0.02), m
+        np.testing.assert_allclose(r.pose[:2], frame[:2], atol=0.02, err_msg=m)
+        assert abs(wrap_angle(r.pose[2] - frame[2])) < 0.01, m
+    assert res["gn"].arc == pytest.approx(res["nm"].arc, abs=2e-3)
+    assert res["gn"].dtheta == pytest.approx(res["nm"].dtheta, abs=2e-3)
+    assert res["gn"].arc == pytest.approx(res["gn_ref"].arc, abs=1e-9)
+    assert res["gn"].n_matches == res["nm"].n_matches
+
+
+def test_gn_and_nm_agree_on_extension_past_host_end():
+    host = wavy(length=4.0, n=160, amp=0.4, k=1.7)
+    ext = np.array([host_frame(host, a)[:2] for a in np.linspace(host.length - 1.5, host.length + 0.6, 100)])
+    frame = host_frame(host, host.length - 0.45)
+    src = transform_points(inverse(frame), ext)
+    gn = icp_utheta(host, src, arc0=host.length - 0.7, dtheta0=0.1)
+    nm = icp_utheta(host, src, arc0=host.length - 0.7, dtheta0=0.1, method="nm")
+    assert gn.converged and nm.converged
+    assert gn.arc == pytest.approx(host.length - 0.45, abs=0.02)
+    assert gn.arc == pytest.approx(nm.arc, abs=5e-3)
+    np.testing.assert_allclose(gn.pose[:2], nm.pose[:2], atol=5e-3)
+
+
+def test_utheta_many_equals_single_calls():
+    from mhmap.mapping.icp import icp_utheta_many
+    host = Curve(np.column_stack([np.linspace(0, 6, 400), 0.6 * np.sin(1.1 * np.linspace(0, 6, 400))]),
+                 spline=False, samples=240)
+    src, frame = _partial(host, 2.0, 4.5)
+    starts = np.array([[3.0, 0.1], [3.4, -0.1], [3.25, 0.0]])
+    many = icp_utheta_many(host, src, starts)
+    for (u, th), r in zip(starts, many):
+        one = icp_utheta(host, src, arc0=u, dtheta0=th)
+        np.testing.assert_array_equal(r.pose, one.pose)
+        assert (r.arc, r.dtheta, r.iterations, r.converged, r.n_matches) == \
+               (one.arc, one.dtheta, one.iterations, one.converged, one.n_matches)
+    poses = [compose(frame, d) for d in ([0.1, 0.05, 0.1], [-0.2, 0.0, -0.05])]
+    by_pose = icp_utheta_many(host, src, np.array(poses))
+    for p, r in zip(poses, by_pose):
+        np.testing.assert_array_equal(r.pose, icp_utheta(host, src, p).pose)
+    with pytest.raises(ICPError, match="inits"):
+        icp_utheta_many(host, src, np.zeros((2, 4)))
+
+
+def test_unknown_method_is_refused():
+    with pytest.raises(ICPError, match="method"):
+        icp_full(wavy(), wavy().points, (0, 0, 0), method="lbfgs")

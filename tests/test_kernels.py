@@ -103,3 +103,126 @@ def test_gicp_cost_one_pair_by_hand():
 def test_tangent_covariance_is_rotated_diag():
     c = R.tangent_covariances(np.array([math.pi / 2]), 0.05, 0.001)[0]
     np.testing.assert_allclose(c, [[0.001, 0.0], [0.0, 0.05]], atol=1e-15)
+
+
+# ---------------------------------------------------------------- Gauss-Newton / LM step of eq. 6.5
+
+def _host(rng, n=120):
+    from mhmap.geometry.curves import Curve
+    return Curve(random_curve(rng, n), spline=False, samples=n)
+
+
+def _gn_case(seed):
+    rng = np.random.default_rng(300 + seed)
+    a, aa, b, ab = pair(rng, 90, 60)
+    pose = rng.normal(0.0, [0.03, 0.03, 0.05])
+    pairs = K.interior_pairs(K.match_pairs(a, aa, b, ab, 0.2, math.pi / 4, math.pi), len(a), len(b))
+    return rng, a, aa, b, ab, pose, pairs
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gicp_weights_equal_and_consistent_with_cost(seed):
+    _, a, aa, b, ab, pose, pairs = _gn_case(seed)
+    w = K.gicp_weights(aa, ab, pose[2], pairs, 0.05, 0.001)
+    np.testing.assert_allclose(w, R.gicp_weights(aa, ab, pose[2], pairs, 0.05, 0.001), rtol=1e-10)
+    # weights taken at the pose's own θ reproduce eq. 6.5 exactly
+    assert K.weighted_cost(a, b, pose, pairs, w) == pytest.approx(
+        K.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001), rel=1e-10)
+    assert R.weighted_cost(a, b, pose, pairs, w) == pytest.approx(K.weighted_cost(a, b, pose, pairs, w), rel=1e-10)
+
+
+def _fd_jac(f, p, h=1e-6):
+    cols = []
+    for q in range(len(p)):
+        e = np.zeros(len(p))
+        e[q] = h
+        cols.append((f(p + e) - f(p - e)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_host_pose_jac_matches_pose_from_utheta_and_finite_differences(seed):
+    from mhmap.mapping.icp import pose_from_utheta
+    from mhmap.geometry.poses import inverse
+    rng = np.random.default_rng(400 + seed)
+    host = _host(rng)
+    unwrapped = np.unwrap(host.angles)
+    ref = np.array([0.1, -0.05, 0.3])
+    inv_ref = inverse(ref)
+    for u in (-0.4, 0.013, 0.37 * host.length, host.length - 0.02, host.length + 0.5):
+        p = np.array([u, rng.normal(0.0, 0.2)])
+        pose, jac = K.host_pose_jac(host.points, host.dist, unwrapped, inv_ref, p)
+        rp, rj = R.host_pose_jac(host.points, host.dist, unwrapped, inv_ref, p)
+        np.testing.assert_allclose(pose, rp, atol=1e-12)
+        np.testing.assert_allclose(jac, rj, atol=1e-12)
+        np.testing.assert_allclose(pose, pose_from_utheta(host, u, p[1], ref, unwrapped), atol=1e-12)
+        fd = _fd_jac(lambda q: K.host_pose_jac(host.points, host.dist, unwrapped, inv_ref, q)[0], p)
+        np.testing.assert_allclose(jac, fd, atol=1e-5)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gn_normal_equal_and_analytic(seed):
+    _, a, aa, b, ab, pose, pairs = _gn_case(seed)
+    w = K.gicp_weights(aa, ab, pose[2], pairs, 0.05, 0.001)
+    H, g, c = K.gn_normal(a, b, pose, np.eye(3), pairs, w)
+    rH, rg, rc = R.gn_normal(a, b, pose, np.eye(3), pairs, w)
+    np.testing.assert_allclose(H, rH, rtol=1e-10, atol=1e-8)
+    np.testing.assert_allclose(g, rg, rtol=1e-10, atol=1e-8)
+    assert c == pytest.approx(rc, rel=1e-10)
+    # gradient of the fixed-weight cost is 2 g; GN Hessian 2 H (exact in x, y: the cost is quadratic there)
+    grad = _fd_jac(lambda p: np.array(K.weighted_cost(a, b, p, pairs, w)), pose)
+    np.testing.assert_allclose(2 * g, grad, rtol=1e-5, atol=1e-4)
+    hess_xy = _fd_jac(lambda p: K.gn_normal(a, b, p, np.eye(3), pairs, w)[1], pose)
+    np.testing.assert_allclose(H[:2, :2], hess_xy[:2, :2], rtol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_solve_small_equals_numpy(seed):
+    rng = np.random.default_rng(500 + seed)
+    for n in (2, 3):
+        A = rng.normal(size=(n, n)) + n * np.eye(n)
+        r = rng.normal(size=n)
+        np.testing.assert_allclose(K.solve_small(A, r), np.linalg.solve(A, r), rtol=1e-12)
+    assert np.all(np.isnan(K.solve_small(np.zeros((2, 2)), np.ones(2))))
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("mode", [0, 1])
+def test_gn_minimize_step_equals_reference(seed, mode):
+    """One ICP iteration's LM minimization (matches and weights fixed): kernel == numpy twin,
+    and it lowers the fixed-weight cost."""
+    from mhmap.geometry.poses import inverse
+    rng = np.random.default_rng(600 + seed)
+    host = _host(rng, 150)
+    a, aa = host.points, host.angles
+    unwrapped = np.unwrap(aa)
+    seg = resample_polyline(a[30:110], 60)
+    ref_pt = np.array([*seg[30], aa[70]])              # source frame, near host sample 70
+    b = np.column_stack([np.cos(-ref_pt[2]) * (seg[:, 0] - ref_pt[0]) - np.sin(-ref_pt[2]) * (seg[:, 1] - ref_pt[1]),
+                         np.sin(-ref_pt[2]) * (seg[:, 0] - ref_pt[0]) + np.cos(-ref_pt[2]) * (seg[:, 1] - ref_pt[1])])
+    ab = tangent_angles(b)
+    inv_ref = inverse(np.array([0.0, 0.0, 0.0]))      # (u, θ) places the source frame itself
+    if mode == 0:
+        p0 = np.array([ref_pt[0], ref_pt[1], ref_pt[2]]) + rng.normal(0.0, [0.05, 0.05, 0.05])
+    else:
+        p0 = np.array([host.dist[70] + rng.normal(0.0, 0.1), rng.normal(0.0, 0.05)])
+    pose0, _ = K.params_pose_jac(mode, p0, a, host.dist, unwrapped, inv_ref)
+    c, s = math.cos(pose0[2]), math.sin(pose0[2])
+    tb = np.column_stack([pose0[0] + c * b[:, 0] - s * b[:, 1], pose0[1] + s * b[:, 0] + c * b[:, 1]])
+    pairs = K.interior_pairs(K.match_pairs(a, aa, tb, ab + pose0[2], 0.2, math.pi / 4, math.pi), len(a), len(b))
+    assert len(pairs) > 30
+    w = K.gicp_weights(aa, ab, pose0[2], pairs, 0.05, 0.001)
+    kp, kc = K.gn_minimize(a, b, p0, mode, a, host.dist, unwrapped, inv_ref, pairs, w, 1e-4)
+    rp, rc = R.gn_minimize(a, b, p0, mode, a, host.dist, unwrapped, inv_ref, pairs, w, 1e-4)
+    np.testing.assert_allclose(kp, rp, atol=1e-9)
+    assert kc == pytest.approx(rc, rel=1e-8, abs=1e-10)
+    assert kc < K.weighted_cost(a, b, pose0, pairs, w)
+    # the full loops agree too
+    args = (mode, host.dist, unwrapped, inv_ref, 0.2, math.pi / 4, math.pi, 0.05, 0.001, 50, 1e-4)
+    kl = K.icp_gn(a, aa, b, ab, p0, *args)
+    rl = R.icp_gn(a, aa, b, ab, p0, *args)
+    np.testing.assert_allclose(kl[0], rl[0], atol=1e-9)
+    assert kl[1:] == rl[1:]
+    # and the batched entry equals single calls
+    many = K.icp_gn_many(a, aa, b, ab, np.stack([p0, p0 * 1.01]), *args)
+    np.testing.assert_allclose(many[0][0], kl[0], atol=0)
