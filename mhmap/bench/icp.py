@@ -1,8 +1,13 @@
-"""``mhmap bench icp``: time per ICP call at 50/100/200 curve points (full (x, y, θ) and (u, θ)).
+"""``mhmap bench icp``: time per ICP call at 50/100/200 curve points (full (x, y, θ) and (u, θ)),
+for the three inner minimizations of :mod:`mhmap.mapping.icp` measured in this one run:
+``gn`` (Gauss-Newton/LM, numba), ``gn_ref`` (the same in numpy) and ``nm`` (Nelder-Mead).
 
 Source = a part of a wavy host curve, offset by (0.1 m, 0.1 m, 0.1 rad); the host has twice the
-source's points. Warm-up first, then the median over repeats in this one run; also prints the
-mean iterations and the final position error so a fast-but-wrong ICP is visible.
+source's points. Warm-up first, then the median and the minimum over repeats, methods interleaved so
+machine load hits them alike (on a shared machine the minimum is the steadier figure: calls of
+a few ms get pre-empted); prints iterations, the final position error, the speed ratios (of the
+minima) of NM and the numpy twin to the numba GN, and each method's pose difference from GN. Also times
+``icp_utheta_many`` (8 starts in one call) per start.
 """
 from __future__ import annotations
 
@@ -11,8 +16,10 @@ import time
 import numpy as np
 
 from ..geometry.curves import Curve, resample_polyline
-from ..geometry.poses import compose, inverse, transform_points
-from ..mapping.icp import icp_full, icp_utheta
+from ..geometry.poses import compose, inverse, transform_points, wrap_angle
+from ..mapping.icp import icp_full, icp_utheta, icp_utheta_many
+
+METHODS = ("gn", "gn_ref", "nm")
 
 
 def _case(n):
@@ -25,20 +32,47 @@ def _case(n):
 
 def main(args) -> int:
     quick = bool(getattr(args, "quick", False))
-    repeats = 3 if quick else 15
-    print(f"{'form':<8}{'n':>5}{'median [ms]':>13}{'iters':>7}{'pos err [mm]':>14}")
+    repeats = 3 if quick else 11
+    print(f"{'form':<8}{'n':>5}{'method':>8}{'median [ms]':>13}{'min [ms]':>10}{'iters':>7}{'pos err [mm]':>14}"
+          f"{'vs gn':>8}{'vs gn: dpos [um], dth [urad]':>30}")
     for n in (50, 100, 200):
         host, src, frame = _case(n)
         guess = compose(frame, [0.1, 0.1, 0.1])
-        for form, call in (("x,y,th", lambda: icp_full(host, src, guess)),
-                           ("u,th", lambda: icp_utheta(host, src, guess))):
-            call()                                   # warm-up
-            times, its, errs = [], [], []
+        forms = (("x,y,th", lambda m: icp_full(host, src, guess, method=m)),
+                 ("u,th", lambda m: icp_utheta(host, src, guess, method=m)))
+        for form, call in forms:
+            times = {m: [] for m in METHODS}
+            last = {}
+            for m in METHODS:
+                call(m)                                  # warm-up (numba compile/cache load)
             for _ in range(repeats):
-                t0 = time.perf_counter()
-                r = call()
-                times.append(time.perf_counter() - t0)
-                its.append(r.iterations)
-                errs.append(float(np.hypot(*(r.pose[:2] - frame[:2]))))
-            print(f"{form:<8}{n:>5}{np.median(times) * 1e3:>13.2f}{np.mean(its):>7.1f}{np.mean(errs) * 1e3:>14.2f}")
+                for m in METHODS:
+                    t0 = time.perf_counter()
+                    last[m] = call(m)
+                    times[m].append(time.perf_counter() - t0)
+            gn_t = np.min(times["gn"])
+            for m in METHODS:
+                r = last[m]
+                err = float(np.hypot(*(r.pose[:2] - frame[:2])))
+                med, tmin = np.median(times[m]), np.min(times[m])
+                diff = ""
+                if m != "gn":
+                    g = last["gn"].pose
+                    diff = f"{np.hypot(*(g[:2] - r.pose[:2])) * 1e6:.2f}, {abs(wrap_angle(g[2] - r.pose[2])) * 1e6:.2f}"
+                print(f"{form:<8}{n:>5}{m:>8}{med * 1e3:>13.3f}{tmin * 1e3:>10.3f}{r.iterations:>7d}{err * 1e3:>14.3f}"
+                      f"{tmin / gn_t:>7.1f}x{diff:>30}")
+        # batched starts, one numba call
+        starts = np.array([[3.0 + 0.05 * k, 0.02 * (k - 4)] for k in range(8)])
+        icp_utheta_many(host, src, starts)
+        tb, ts = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            icp_utheta_many(host, src, starts)
+            tb.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for u, th in starts:
+                icp_utheta(host, src, arc0=u, dtheta0=th)
+            ts.append(time.perf_counter() - t0)
+        print(f"{'u,th x8':<8}{n:>5}{'many':>8}{np.median(tb) / 8 * 1e3:>13.3f}{np.min(tb) / 8 * 1e3:>10.3f}"
+              f"  per start (8 single calls: median {np.median(ts) / 8 * 1e3:.3f}, min {np.min(ts) / 8 * 1e3:.3f})")
     return 0

@@ -1,4 +1,6 @@
-"""``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference.
+"""``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference
+(matching, the eq. 6.5 cost, and the Gauss-Newton normal equations / LM minimization of one ICP
+iteration).
 
 Both are warmed up first (numba compiled or loaded from cache), then timed on the same inputs in
 this one run; the table prints the median time per call and the ratio reference / kernel.
@@ -49,12 +51,18 @@ def main(args) -> int:
         a, aa, b, ab = _curves(rng, n)
         pairs = K.match_pairs(a, aa, b, ab, 0.2, gate, per)
         pose = np.array([0.01, -0.02, 0.03])
+        ip = K.interior_pairs(pairs, n, n)
+        w = K.gicp_weights(aa, ab, pose[2], ip, 0.05, 0.001)
+        eye, none = np.eye(3), np.zeros(0)
         cases = {
             "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
                             lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
             "closest_indices": (lambda: K.closest_indices(a, b), lambda: R.closest_indices(a, b)),
             "gicp_cost": (lambda: K.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001),
                           lambda: R.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001)),
+            "gn_normal": (lambda: K.gn_normal(a, b, pose, eye, ip, w), lambda: R.gn_normal(a, b, pose, eye, ip, w)),
+            "gn_minimize": (lambda: K.gn_minimize(a, b, pose, 0, a, none, none, pose, ip, w, 1e-4),
+                            lambda: R.gn_minimize(a, b, pose, 0, a, none, none, pose, ip, w, 1e-4)),
         }
         for name, (fast, ref) in cases.items():
             tk = median_time(fast, repeats, budget)
