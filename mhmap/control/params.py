@@ -39,7 +39,7 @@ class GaitConfig:
     obst_eps: float = 0.01               # m: tip moved less than this over the window ...
     obst_gap: float = 0.10               # m: ... while the commanded tip is this far ahead
     # slip flag: spread of the body-frame estimates of the active references [m]
-    slip_spread: float = 0.05
+    slip_spread: float = 0.75             # uncalibrated: 0.05 flagged every good Bullet step
     # sweeps (section 5.13)
     curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
     curl_top_from: int = 6
