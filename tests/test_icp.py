@@ -214,3 +214,22 @@ def test_utheta_many_equals_single_calls():
 def test_unknown_method_is_refused():
     with pytest.raises(ICPError, match="method"):
         icp_full(wavy(), wavy().points, (0, 0, 0), method="lbfgs")
+
+
+def test_gn_stops_on_a_match_cycle_where_nm_runs_to_max_iter():
+    """Noisy source in (u, θ): the match set toggles between two sets (cost alternates by more
+    than cost_tol); GN detects the exact 2-cycle and stops, at NM's answer to 0.1 mm."""
+    t = np.linspace(0.0, 6.0, 1200)
+    host = Curve(np.column_stack([t, 0.5 * np.sin(1.3 * t)]), spline=False, samples=200)
+    src, frame = _partial(host, 1.5, 4.5, 100)
+    src = src + np.random.default_rng(0).normal(0.0, 0.005, src.shape)
+    guess = compose(frame, [0.1, -0.1, 0.1])
+    gn = icp_utheta(host, src, guess)
+    nm = icp_utheta(host, src, guess, method="nm")
+    assert not nm.converged and nm.iterations == ICPConfig().max_iter
+    assert not gn.converged and gn.iterations < 15
+    np.testing.assert_allclose(gn.pose[:2], nm.pose[:2], atol=1e-4)
+    assert np.hypot(*(gn.pose[:2] - frame[:2])) < 0.02
+    ref = icp_utheta(host, src, guess, method="gn_ref")
+    assert ref.iterations == gn.iterations
+    np.testing.assert_allclose(ref.pose, gn.pose, atol=1e-9)

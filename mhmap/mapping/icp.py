@@ -11,7 +11,9 @@ The inner minimization is chosen by ``method``:
 
 * ``"gn"`` (default): Levenberg–Marquardt / Gauss-Newton steps with analytic Jacobians, the
   generalized-ICP weights (C_a + R C_b Rᵀ)⁻¹ held fixed within an iteration; the whole loop
-  runs in one numba call (:func:`mhmap.mapping.kernels.icp_gn`).
+  runs in one numba call (:func:`mhmap.mapping.kernels.icp_gn`). It also stops (not
+  converged) on an exact 2-cycle of the match set, which noisy curves produce and which
+  otherwise runs to ``max_iter`` without changing the pose by more than micrometres.
 * ``"gn_ref"``: the same loop in plain numpy (:mod:`mhmap.mapping.kernels_ref`), for tests and
   the benchmark's speed ratio.
 * ``"nm"``: scipy Nelder-Mead on the exact eq. 6.5 cost (weights re-evaluated with θ), the

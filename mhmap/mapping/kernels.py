@@ -407,18 +407,29 @@ def _placed(pose, b, ang_b):
     return tb, ang_b + pose[2]
 
 
+CYCLE_TOL = 1e-10         # parameters this close to those of two iterations before = a 2-cycle
+
+
 @njit(cache=True)
 def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
            cov_along, cov_across, max_iter, cost_tol):
     """The ICP loop of section 6.2.2 with :func:`gn_minimize` as the inner minimization: per
     iteration re-match (gated, both ways, end-point pairs dropped), weights at the current
     pose, LM with both fixed, then the eq. 6.5 cost of those pairs at the new pose; stop when it
-    changes by less than ``cost_tol`` or after ``max_iter``. For mode 1 the host is ``a`` itself
-    with sample arc lengths ``host_dist`` and unwrapped tangents ``host_ang`` (unused in mode 0).
-    Returns (params, iterations, converged)."""
+    changes by less than ``cost_tol`` (converged) or after ``max_iter``. For mode 1 the host is
+    ``a`` itself with sample arc lengths ``host_dist`` and unwrapped tangents ``host_ang``
+    (unused in mode 0). Returns (params, iterations, converged).
+
+    Match cycles: on noisy curves the match set can toggle between two sets whose optima differ
+    by micrometres, and the cost then alternates by more than ``cost_tol`` for ever. The step is
+    deterministic, so when the parameters come back to those of two iterations before (within
+    ``CYCLE_TOL``) the rest of the run would only repeat the pair: the loop stops there (not
+    converged) and returns the lower-cost member of the pair."""
     na = a.shape[0]
     p = params0.copy()
     prev = np.inf
+    p_prev = p.copy()          # params after the previous iteration
+    p_prev2 = p.copy()         # and the one before
     converged = False
     it = 0
     for it in range(1, max_iter + 1):
@@ -434,6 +445,12 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
         if it > 1 and abs(prev - cost) < cost_tol:
             converged = True
             break
+        if it > 2 and np.max(np.abs(p - p_prev2)) < CYCLE_TOL:
+            if prev < cost:
+                p = p_prev
+            break
+        p_prev2 = p_prev
+        p_prev = p.copy()
         prev = cost
     return p, it, converged
 

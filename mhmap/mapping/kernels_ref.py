@@ -88,6 +88,7 @@ LM_LAMBDA0 = 1e-6
 LM_MAX_INNER = 8
 LM_MAX_TRIES = 8
 LM_STEP_TOL = 1e-9
+CYCLE_TOL = 1e-10
 
 
 def gicp_weights(ang_a, ang_b, th, pairs, cov_along, cov_across):
@@ -214,9 +215,11 @@ def interior_pairs(pairs, na, nb):
 
 def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
            cov_along, cov_across, max_iter, cost_tol):
-    """The ICP loop of section 6.2.2 with :func:`gn_minimize` inside; returns (params, iterations, converged)."""
+    """The ICP loop of section 6.2.2 with :func:`gn_minimize` inside, stopping on cost change,
+    ``max_iter`` or a 2-cycle (as the kernel); returns (params, iterations, converged)."""
     p = np.array(params0, np.float64)
     prev, converged, it = np.inf, False, 0
+    p_prev = p_prev2 = p.copy()
     for it in range(1, max_iter + 1):
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
         c, s = np.cos(pose[2]), np.sin(pose[2])
@@ -232,7 +235,11 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
         if it > 1 and abs(prev - cost) < cost_tol:
             converged = True
             break
-        prev = cost
+        if it > 2 and np.max(np.abs(p - p_prev2)) < CYCLE_TOL:
+            if prev < cost:
+                p = p_prev
+            break
+        p_prev2, p_prev, prev = p_prev, p.copy(), cost
     return p, it, converged
 
 
