@@ -165,11 +165,11 @@ class SyntheticSource:
         self.reach = reach
         self.slither = int(slither)
         self.field = FreeField(self.world)
-        self.margin = robot.seg_width / 2.0 + 1.5 * self.field.res
+        self.margin = robot.seg_width / 2.0 + 2.5 * self.field.res    # raster error of the distance field
         self.half_span = 0.5 * robot.seg_length * robot.n_segments + 0.6     # track needed each side [m]
 
     # ---------------------------------------------------------------- body geometry
-    def body_points(self, phi, pose, per_segment: int = 3) -> np.ndarray:
+    def body_points(self, phi, pose, per_segment: int = 4) -> np.ndarray:
         jp = joint_points(phi, self.robot.seg_length, root=self.robot.body_index, root_pose=pose)
         t = np.linspace(0.0, 1.0, per_segment + 1)[:-1]
         mid = jp[:-1, None, :] + t[None, :, None] * np.diff(jp, axis=0)[:, None, :]
@@ -183,7 +183,7 @@ class SyntheticSource:
         """Does the posture keep every segment inside the free space (with the raster margin)?"""
         f = self.field
         return bool(_fits_kernel(np.ascontiguousarray(phi, dtype=np.float64), np.asarray(pose, np.float64), f.dist,
-                                 f.ox, f.oy, f.res, self.robot.seg_length, self.robot.body_index, self.margin, 3))
+                                 f.ox, f.oy, f.res, self.robot.seg_length, self.robot.body_index, self.margin, 4))
 
     def _wave_base(self, track: Track, m: float):
         key = (id(track), len(track.nodes), round(track.length, 6), round(m, 6))

@@ -3,7 +3,8 @@
 The alpha hull is built from the Delaunay triangulation of the free-cell centres (scipy): a
 triangle is kept when its circumradius is below the radius ``alpha`` — no empty circle of that
 radius fits between its corners, which is the alpha-shape criterion of section 2.4.2 — and the
-kept triangles are merged with shapely. ``alpha = ∞`` gives the convex hull.
+kept triangles are merged with shapely (``coverage_union_all``: the triangles of a
+triangulation never overlap, so the fast coverage union is exact). ``alpha = ∞`` gives the convex hull.
 """
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ def alpha_hull(points, alpha: float):
     keep = radius < alpha
     if not keep.any():
         return Polygon()
-    geom = shapely.union_all(shapely.polygons(corners[keep]))
+    # a Delaunay triangulation is a valid polygon coverage: the fast coverage union applies
+    geom = shapely.coverage_union_all(shapely.polygons(corners[keep]))
     return _clean(geom)
 
 

@@ -78,7 +78,9 @@ class SpatialSensor:
         cfg = self.cfg
         t = {}
         t0 = time.perf_counter()
-        snapshots = np.asarray(snapshots, float).reshape(-1, cfg.robot.n_joints)
+        snapshots = np.asarray(snapshots, float)
+        if snapshots.ndim != 2 or snapshots.shape[1] != cfg.robot.n_joints:
+            raise SensingError(f"snapshots must have shape (S, {cfg.robot.n_joints}), got {snapshots.shape}")
         poses = np.asarray(poses, float).reshape(-1, 3)
         if len(snapshots) == 0:
             raise SensingError("the sweep has no snapshots")

@@ -128,7 +128,9 @@ def posture_image(snapshots, poses, robot: RobotConfig = RobotConfig(), posture:
                   method: str = "numba") -> PostureImage:
     """The posture image I_k of one sweep (section 2.3.1)."""
     grid = Grid.from_config(robot, posture)
-    snapshots = np.asarray(snapshots, float).reshape(-1, robot.n_joints)
+    snapshots = np.asarray(snapshots, float)
+    if snapshots.ndim == 1:
+        snapshots = snapshots[None]
     poses = np.asarray(poses, float).reshape(-1, 3)
     rects = snapshot_rectangles(snapshots, poses, robot)
     img = rasterize(rects, grid, method)
