@@ -1,0 +1,111 @@
+"""The junction mapping method (section 7.2, Algorithms 10–12).
+
+Per node k (Algorithm 10, one node at a time so it works for any sweep/action sequence):
+
+1. Prediction X̂_k = X_{k−1} ⊕ motion_k (the brain's GPAC-frame odometry, record.motion; the
+   overlap/step constraint of Algorithm 10 is replaced by this motion estimate).
+2. MOTIONONSKELETONS (Algorithm 11): ICP of the node's spatial curve on every global splice of
+   the skeleton map from X̂_k; the best result by the utility of 8.10.5 (extension allowed: at
+   the frontier every fit extends the map) becomes X_k.
+3. ADDTOSKELETONS (Algorithm 12 / 7.2.3): point-soup divergence test; a diverging node starts a
+   child skeleton; otherwise it joins the most junior overlapped skeletons.
+4. Localization on the map (8.10) when the node is contained in the map: splices chosen by
+   the neighbourhood rule, ICP from spaced initial poses, filter (extension/divergence rejected)
+   and utility; the best accepted result replaces X_k.
+5. GENSKELETONS (Algorithm 13) for the touched skeletons, then skeleton merging (8.12).
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import MhmapConfig
+from ..geometry.poses import compose
+from .localize import LocalizeParams, best, localize
+from .skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class JunctionParams:
+    skeleton_map: SkeletonMapParams = field(default_factory=SkeletonMapParams)
+    localize: LocalizeParams = field(default_factory=LocalizeParams)
+    relocalize: bool = True         # step 4 (8.10) for contained nodes
+    merge: bool = True              # step 5 (8.12)
+
+
+class JunctionMapper:
+    """Incremental junction mapper; ``add_node(record, sensed)`` returns X_k (GPAC frame, world)."""
+
+    kind = "junction"
+
+    def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
+                 params: JunctionParams = JunctionParams()):
+        self.cfg = cfg
+        self.rng = rng
+        self.params = params
+        self.map = SkeletonMap(cfg.divergence, cfg.icp, params.skeleton_map)
+        self.origin = np.zeros(3)
+        self.order: list[int] = []
+        self.last: np.ndarray | None = None
+        self.log: list[dict] = []
+
+    def set_origin(self, pose) -> None:
+        """The pose of the first node's GPAC frame in the world (from the known start pose)."""
+        self.origin = np.asarray(pose, float).reshape(3)
+
+    def add_node(self, record, sensed) -> np.ndarray:
+        ng = node_geometry(record, sensed, self.cfg.robot, self.cfg.gpac)
+        k = ng.node
+        c = self.cfg
+        info: dict = {"node": k}
+        if self.last is None:
+            x = self.origin.copy()
+        else:
+            pred = compose(self.last, record.motion)
+            x = pred
+            splices = self.map.global_splices()
+            # an in-place node (action '0': the other sweep of the same rest posture) keeps the
+            # pose: the in-place constraint of 6.2.3 with the GPAC frame unchanged
+            if splices and record.action != "0":
+                cands = localize(ng.curve, pred, splices, icp=c.icp, div=c.divergence, loc=c.localization,
+                                 params=self.params.localize, spaced=False, neighbourhood=True, allow_extension=True)
+                b = best(cands, self.params.localize, motion=True)
+                if b is not None:
+                    x = b.pose
+                info["motion"] = None if b is None else {"splice": b.splice, "kind": b.kind, "utility": round(b.utility, 3)}
+        res = self.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
+        info["add"] = res["kind"]
+        if self.params.relocalize and res["kind"] == "contained" and self.last is not None:
+            splices = self.map.global_splices()
+            cands = localize(ng.curve, x, splices, icp=c.icp, div=c.divergence, loc=c.localization,
+                             params=self.params.localize, spaced=True, neighbourhood=True, allow_extension=False)
+            b = best(cands, self.params.localize, motion=True)
+            if b is not None:
+                self.map.set_node_pose(k, b.pose)
+                info["localized"] = {"splice": b.splice, "utility": round(b.utility, 3),
+                                     "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 3)}
+        self.map.regenerate(res["skeletons"])
+        if self.params.merge:
+            merged = self.map.merge_skeletons()
+            if merged:
+                info["merged"] = merged
+        self.order.append(k)
+        self.last = self.map.node_pose(k)
+        self.log.append(info)
+        log.debug("node %d: %s", k, info)
+        return self.last
+
+    @property
+    def poses(self) -> np.ndarray:
+        return np.array([self.map.node_pose(k) for k in self.order]).reshape(-1, 3)
+
+    @property
+    def node_ids(self) -> list[int]:
+        return list(self.order)
+
+    def to_map_dict(self) -> dict:
+        return self.map.to_map_dict()

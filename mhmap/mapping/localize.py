@@ -1,0 +1,180 @@
+"""Localization of a pose on the skeleton map (section 8.10) and motion on all splices
+(Algorithm 11).
+
+Steps of 8.10.1: (1) choose the splices (8.10.2), (2) spaced initial poses on each (8.10.3),
+(3) ICP in (u, θ) from each (:func:`mhmap.mapping.icp.icp_utheta`), (4) collate, filter and
+score (8.10.5), (5) keep the best.
+
+Decisions:
+
+* **Neighbourhood rule (8.10.2).** A junction farther than the neighbourhood from the pose is
+  treated as a terminal. Equivalently, and without enumerating junctions, every global splice is
+  cropped to its stretch within ``crop_radius`` of the pose and crops that coincide (within
+  ``dedupe_dist``) are kept once: splices that differ only beyond the neighbourhood collapse to
+  one, those that differ at a nearby junction stay distinct.
+* **Initial poses (8.10.3).** On each splice, from the arc closest to the predicted pose, at
+  spacing S_d = ``init_spacing`` while within D_n = ``init_radius`` of the prediction.
+* **Filter and utility (8.10.5)** exactly as listed there (LocalizationConfig). For motion
+  estimation at the frontier every fit extends the map, so :func:`best` can accept extensions
+  (``allow_extension``), still subject to the contiguity, distance and angle gates.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..config import DivergenceConfig, ICPConfig, LocalizationConfig
+from ..geometry.curves import Curve
+from ..geometry.poses import wrap_angle
+from .divergence import compute_divergence
+from .icp import ICPResult, icp_utheta, reference_point, utheta_from_pose
+from .overlap import compare
+
+
+@dataclass(frozen=True)
+class LocalizeParams:
+    init_spacing: float = 0.25        # S_d [m]
+    init_radius: float = 0.55         # D_n [m]
+    crop_radius: float = 3.5          # neighbourhood of the pose [m]
+    dedupe_dist: float = 0.1          # crops closer than this (mean) are one splice [m]
+    min_splice_len: float = 0.5
+    motion_sigma: float = 0.05        # σ of the Gaussian motion bias of 8.6 [m]
+    motion_gate: float = 0.12         # motion fits farther than this from the prediction are refused [m]
+    motion_sigma_theta: float = 0.03  # σ of the heading bias [rad]
+    motion_gate_theta: float = 0.06   # heading changes beyond this are refused [rad]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    pose: np.ndarray
+    splice: int
+    arc: float
+    cost: float
+    n_matches: int
+    contig_frac: float
+    ang_diff: float
+    overlap_sum: float
+    pos_dist: float
+    ang_dist: float
+    kind: str
+    utility: float
+    rejected: str | None          # reason or None
+
+
+def utility(ang_diff: float, contig_frac: float, pos_dist: float, ext_or_div: bool) -> float:
+    """utilVal of 8.10.5."""
+    return (0.5 - ang_diff) / 0.5 + (contig_frac - 0.5) / 0.5 + (3.0 - pos_dist) / 3.0 + 1.0 - (0.5 if ext_or_div else 0.0)
+
+
+def crop_splice(splice: np.ndarray, xy, radius: float) -> np.ndarray | None:
+    """The contiguous stretch of ``splice`` within ``radius`` of ``xy`` around its closest point."""
+    d = np.hypot(*(splice - np.asarray(xy)[:2]).T)
+    i = int(np.argmin(d))
+    if d[i] > radius:
+        return None
+    a = i
+    while a > 0 and d[a - 1] <= radius:
+        a -= 1
+    b = i
+    while b < len(splice) - 1 and d[b + 1] <= radius:
+        b += 1
+    return splice[a:b + 1]
+
+
+def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    da, _ = cKDTree(b).query(a)
+    db, _ = cKDTree(a).query(b)
+    return max(float(da.mean()), float(db.mean())) < tol and abs(len(a) - len(b)) <= max(3, 0.1 * len(a))
+
+
+def choose_splices(splices, pose, params: LocalizeParams = LocalizeParams()) -> list[np.ndarray]:
+    """Splices for localizing near ``pose`` under the neighbourhood rule (8.10.2)."""
+    out: list[np.ndarray] = []
+    for s in splices:
+        c = crop_splice(np.asarray(s, float), pose, params.crop_radius)
+        if c is None or len(c) < 3 or np.sum(np.hypot(*np.diff(c, axis=0).T)) < params.min_splice_len:
+            continue
+        if any(_same(c, o, params.dedupe_dist) for o in out):
+            continue
+        out.append(c)
+    return out
+
+
+def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeParams, spaced: bool = True) -> tuple[list[float], float]:
+    arc0, dth0 = utheta_from_pose(host, pred_pose, ref)
+    if not spaced:
+        return [arc0], dth0
+    arcs = [arc0]
+    n = int(params.init_radius / params.init_spacing)
+    for j in range(1, n + 1):
+        for sgn in (1, -1):
+            arcs.append(arc0 + sgn * j * params.init_spacing)
+    return arcs, dth0
+
+
+def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
+             icp: ICPConfig, div: DivergenceConfig, loc: LocalizationConfig, allow_extension: bool) -> Candidate:
+    """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
+    ov = compare(host, curve, pose, icp, div)
+    dv = compute_divergence(host, curve, pose, div, icp)
+    pos_dist = float(np.hypot(pose[0] - pred_pose[0], pose[1] - pred_pose[1]))
+    ang_dist = abs(float(wrap_angle(pose[2] - pred_pose[2])))
+    ext_div = dv.is_extension or dv.is_divergence
+    ang = ov.ang_diff if math.isfinite(ov.ang_diff) else math.pi
+    u = utility(ang, ov.contig_frac, pos_dist, ext_div)
+    reason = None
+    if dv.is_extension and not allow_extension:
+        reason = "extension"
+    elif dv.is_divergence and not allow_extension:
+        reason = "divergence"
+    elif ov.contig_frac <= loc.min_contig_frac:
+        reason = "contiguity"
+    elif pos_dist >= loc.max_pos_dist:
+        reason = "position"
+    elif ang > loc.max_ang_diff:
+        reason = "angle"
+    return Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
+                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
+
+
+def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
+             div: DivergenceConfig = DivergenceConfig(), loc: LocalizationConfig = LocalizationConfig(),
+             params: LocalizeParams = LocalizeParams(), spaced: bool = True, neighbourhood: bool = True,
+             allow_extension: bool = False) -> list[Candidate]:
+    """ICP of ``curve`` (points in its own frame, the node's GPAC frame) on each splice (world)
+    from initial poses near ``pred_pose`` (world); every result evaluated (8.10.5)."""
+    pred_pose = np.asarray(pred_pose, float)
+    curve = np.asarray(curve, float)
+    hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
+    _, ref = reference_point(curve)
+    out = []
+    for si, h in enumerate(hosts):
+        host = Curve(h, spline=False, samples=len(h))
+        arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
+        for a0 in arcs:
+            r: ICPResult = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp)
+            if r.n_matches == 0:
+                continue
+            out.append(evaluate(h, curve, r.pose, pred_pose, si, r.arc, r.cost, icp, div, loc, allow_extension))
+    return out
+
+
+def best(cands: list[Candidate], params: LocalizeParams | None = None, motion: bool = False) -> Candidate | None:
+    """Sort by utility and take the best unrejected result (8.10.5). With ``motion`` (motion
+    estimation, 8.6) the utility is biased by a Gaussian of the distance from the motion
+    prediction and fits beyond ``motion_gate`` are refused: along a featureless pipe ICP slides
+    freely and the odometry is the better estimate."""
+    ok = [c for c in cands if c.rejected is None]
+    if motion:
+        p = params or LocalizeParams()
+        ok = [c for c in ok if c.pos_dist <= p.motion_gate and c.ang_dist <= p.motion_gate_theta]
+        if not ok:
+            return None
+        return max(ok, key=lambda c: (c.utility - 0.5 * (c.pos_dist / p.motion_sigma) ** 2
+                                      - 0.5 * (c.ang_dist / p.motion_sigma_theta) ** 2, -c.pos_dist))
+    if not ok:
+        return None
+    return max(ok, key=lambda c: (c.utility, -c.pos_dist))

@@ -1,0 +1,372 @@
+"""Skeleton generation from posture-image hulls (section 7.2.2, Algorithm 9; section 6.3.1).
+
+Steps (Algorithm 9 / 6.3.1):
+
+1. The alpha hulls of the posture images, already placed in one frame, are united (shapely
+   ``unary_union``). The dissertation fills the hulls with points and takes the alpha shape of
+   the point union; a morphological closing of the polygon union (buffer +r then −r, r =
+   ``SkeletonParams.closing``) is the same shape up to the alpha radius and needs no point fill.
+2. The polygon is rasterized at the posture-image cell size (OpenCV ``fillPoly``) and thinned
+   (scikit-image ``skeletonize``).
+3. The skeleton pixels become a graph (8-neighbours, networkx), reduced to its minimum spanning
+   tree; leaf spurs shorter than ``min_branch`` are pruned (6.3.1 snips leaves; pruning spurs by
+   length removes the same hull-bump artefacts and keeps real branches).
+4. The tree is cut into polylines between key nodes (leaves and branch nodes), each resampled
+   and smoothed, and every leaf polyline is extrapolated along its tip tangent to the polygon
+   boundary (6.3.1).
+5. The leaf-to-leaf paths are the splices (``computeSplices``).
+
+The result, :class:`SkeletonGeometry`, is immutable and lives in whatever frame the hulls were
+given in; :meth:`SkeletonGeometry.transformed` moves it rigidly (this is how a skeleton map moves
+a child skeleton with its branch point without regenerating it).
+"""
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import cv2
+import networkx as nx
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.ops import unary_union
+from skimage.morphology import skeletonize
+
+from ..geometry.curves import resample_polyline
+from ..geometry.poses import transform_points
+
+log = logging.getLogger(__name__)
+
+
+class SkeletonError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class SkeletonParams:
+    cell: float = 0.05            # raster cell = posture-image cell s_p
+    closing: float = 0.1          # alpha-shape closing radius [m]
+    min_branch: float = 0.6       # leaf spurs shorter than this are pruned [m]
+    spacing: float = 0.05         # polyline resampling step [m]
+    smooth: float = 1.5           # Gaussian smoothing of polylines [samples]
+    max_extrapolation: float = 0.6  # cap on tip extrapolation to the boundary [m]
+    tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
+    tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
+                                  # thinning of a rounded or square end bends towards a corner) [m]
+
+
+def as_polygon(hull) -> Polygon:
+    """A shapely polygon from a Polygon or an (n, 2) ring."""
+    if isinstance(hull, (Polygon, MultiPolygon)):
+        return hull
+    pts = np.asarray(hull, float).reshape(-1, 2)
+    if len(pts) < 3:
+        raise SkeletonError(f"a hull needs at least 3 points, got {len(pts)}")
+    return Polygon(pts).buffer(0)
+
+
+def transform_polygon(pose, poly) -> Polygon:
+    """Polygon given in frame ``pose`` expressed in the parent frame."""
+    poly = as_polygon(poly)
+    if isinstance(poly, MultiPolygon):
+        return MultiPolygon([transform_polygon(pose, p) for p in poly.geoms])
+    ext = transform_points(pose, np.asarray(poly.exterior.coords))
+    holes = [transform_points(pose, np.asarray(h.coords)) for h in poly.interiors]
+    return Polygon(ext, holes)
+
+
+def polyline_length(p) -> float:
+    p = np.asarray(p, float)
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
+def smooth_polyline(pts, spacing: float, sigma: float, keep_ends: bool = True) -> np.ndarray:
+    """Resample ``pts`` every ``spacing`` metres and Gaussian-smooth (ends kept fixed)."""
+    pts = np.asarray(pts, float)
+    L = polyline_length(pts)
+    if L < 1e-9:
+        return pts[:1].copy()
+    n = max(2, int(round(L / spacing)) + 1)
+    r = resample_polyline(pts, n)
+    if sigma > 0 and n > 4:
+        s = np.column_stack([gaussian_filter1d(r[:, 0], sigma, mode="nearest"),
+                             gaussian_filter1d(r[:, 1], sigma, mode="nearest")])
+        if keep_ends:
+            s[0], s[-1] = r[0], r[-1]
+        r = s
+    return r
+
+
+@dataclass(frozen=True)
+class SkeletonGeometry:
+    """A skeleton tree in one frame.
+
+    ``nodes`` (k, 2): key nodes (leaves — at the extrapolated tips — and branch nodes);
+    ``edges``: (i, j, polyline from node i to node j); ``leaves``/``branches``: node indices;
+    ``splices``: leaf-to-leaf polylines (i, j, polyline); ``polygon``: the alpha shape."""
+    nodes: np.ndarray
+    edges: tuple
+    leaves: tuple
+    branches: tuple
+    splices: tuple
+    polygon: Polygon | None = field(default=None, compare=False)
+
+    @property
+    def polylines(self) -> list[np.ndarray]:
+        return [e[2] for e in self.edges]
+
+    @property
+    def terminals(self) -> np.ndarray:
+        return self.nodes[list(self.leaves)].reshape(-1, 2)
+
+    @property
+    def branch_points(self) -> np.ndarray:
+        return self.nodes[list(self.branches)].reshape(-1, 2)
+
+    def junction_points(self, min_arm: float) -> np.ndarray:
+        """Branch nodes with at least three arms reaching ``min_arm`` or farther (the arm's
+        reach is the longest path out of the node through that edge): real junctions inside one
+        skeleton tree, not hull-bump spurs."""
+        if not self.branches:
+            return np.zeros((0, 2))
+        kg = nx.Graph()
+        for i, j, pl in self.edges:
+            kg.add_edge(i, j, weight=polyline_length(pl))
+        out = []
+        for b in self.branches:
+            arms = 0
+            for nb in kg.neighbors(b):
+                h = kg.copy()
+                h.remove_edge(b, nb)
+                reach = kg[b][nb]["weight"] + max(nx.single_source_dijkstra_path_length(h, nb).values())
+                arms += reach >= min_arm
+            if arms >= 3:
+                out.append(self.nodes[b])
+        return np.array(out).reshape(-1, 2)
+
+    def points(self) -> np.ndarray:
+        """All polyline points (the skeleton's point soup)."""
+        if not self.edges:
+            return self.nodes.copy()
+        return np.vstack([e[2] for e in self.edges])
+
+    @property
+    def length(self) -> float:
+        return float(sum(polyline_length(e[2]) for e in self.edges))
+
+    def transformed(self, pose) -> "SkeletonGeometry":
+        """This skeleton moved rigidly by ``pose`` (geometry given in frame ``pose``)."""
+        tp = lambda p: transform_points(pose, p)
+        return SkeletonGeometry(
+            nodes=tp(self.nodes), edges=tuple((i, j, tp(p)) for i, j, p in self.edges),
+            leaves=self.leaves, branches=self.branches,
+            splices=tuple((i, j, tp(p)) for i, j, p in self.splices),
+            polygon=None if self.polygon is None else transform_polygon(pose, self.polygon))
+
+
+def union_shape(hulls: Sequence, closing: float) -> Polygon:
+    """Alpha shape of the union of hulls (Algorithm 9, first three lines; see module doc)."""
+    polys = [as_polygon(h) for h in hulls]
+    polys = [p for p in polys if not p.is_empty and p.area > 0]
+    if not polys:
+        raise SkeletonError("no non-empty hulls to build a skeleton from")
+    u = unary_union(polys)
+    if closing > 0:
+        u = u.buffer(closing, join_style=1).buffer(-closing, join_style=1)
+    if isinstance(u, MultiPolygon):
+        parts = sorted(u.geoms, key=lambda g: g.area, reverse=True)
+        log.debug("hull union has %d parts; keeping the largest (%.2f of %.2f m²)", len(parts), parts[0].area, u.area)
+        u = parts[0]
+    if u.is_empty:
+        raise SkeletonError("the hull union is empty")
+    return u
+
+
+def rasterize(poly: Polygon, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Binary image of ``poly`` (row = y, col = x) and the world position of pixel (0, 0)."""
+    minx, miny, maxx, maxy = poly.bounds
+    pad = 3
+    origin = np.array([minx - pad * cell, miny - pad * cell])
+    w = int(math.ceil((maxx - minx) / cell)) + 2 * pad + 1
+    h = int(math.ceil((maxy - miny) / cell)) + 2 * pad + 1
+    img = np.zeros((h, w), np.uint8)
+
+    def px(ring):
+        c = (np.asarray(ring.coords)[:, :2] - origin) / cell
+        return np.round(c).astype(np.int32).reshape(-1, 1, 2)
+
+    cv2.fillPoly(img, [px(poly.exterior)], 1)
+    holes = [px(r) for r in poly.interiors]
+    if holes:
+        cv2.fillPoly(img, holes, 0)
+    return img, origin
+
+
+def pixel_tree(img: np.ndarray, origin: np.ndarray, cell: float) -> nx.Graph:
+    """Minimum spanning tree of the 8-connected skeleton pixels of ``img`` (nodes carry 'xy')."""
+    sk = skeletonize(img.astype(bool))
+    rr, cc = np.nonzero(sk)
+    if len(rr) == 0:
+        raise SkeletonError("the skeletonized image is empty")
+    index = {(r, c): k for k, (r, c) in enumerate(zip(rr, cc))}
+    g = nx.Graph()
+    for k, (r, c) in enumerate(zip(rr, cc)):
+        g.add_node(k, xy=origin + cell * np.array([c, r], float))
+    for (r, c), k in index.items():
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            m = index.get((r + dr, c + dc))
+            if m is not None:
+                g.add_edge(k, m, weight=math.hypot(dr, dc) * cell)
+    if not nx.is_connected(g):
+        comp = max(nx.connected_components(g), key=len)
+        g = g.subgraph(comp).copy()
+    return nx.minimum_spanning_tree(g)
+
+
+def _chain(t: nx.Graph, start, nxt):
+    """Walk from ``start`` through ``nxt`` along degree-2 nodes to the next key node."""
+    path = [start, nxt]
+    prev, cur = start, nxt
+    while t.degree(cur) == 2:
+        a, b = list(t.neighbors(cur))
+        prev, cur = cur, (b if a == prev else a)
+        path.append(cur)
+    return path
+
+
+def prune_spurs(t: nx.Graph, min_branch: float) -> nx.Graph:
+    """Remove leaf branches shorter than ``min_branch`` (shortest first) while the tree keeps
+    at least two leaves."""
+    t = t.copy()
+    while True:
+        spurs = []
+        for leaf in [n for n in t.nodes if t.degree(n) == 1]:
+            path = _chain(t, leaf, next(iter(t.neighbors(leaf))))
+            end = path[-1]
+            if t.degree(end) >= 3:
+                L = sum(t[a][b]["weight"] for a, b in zip(path, path[1:]))
+                if L < min_branch:
+                    spurs.append((L, path))
+        if not spurs:
+            return t
+        spurs.sort(key=lambda s: s[0])
+        _, path = spurs[0]
+        t.remove_nodes_from(path[:-1])
+
+
+def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonParams) -> np.ndarray:
+    """Extend a polyline (ending at its tip) along the tip tangent to the polygon boundary."""
+    if len(tip_line) < 2:
+        return tip_line
+    dd = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(tip_line, axis=0).T))])
+    if dd[-1] > p.tip_trim + p.tip_window:
+        tip_line = tip_line[dd <= dd[-1] - p.tip_trim]
+    tip = tip_line[-1]
+    back = tip_line[::-1]
+    d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(back, axis=0).T))])
+    k = int(np.searchsorted(d, p.tip_window))
+    k = min(max(k, 1), len(back) - 1)
+    v = tip - back[k]
+    nv = math.hypot(*v)
+    if nv < 1e-9:
+        return tip_line
+    v /= nv
+    ray = LineString([tip, tip + v * p.max_extrapolation])
+    inter = ray.intersection(poly)
+    end = None
+    if not inter.is_empty:
+        geoms = getattr(inter, "geoms", [inter])
+        for g in geoms:
+            c = np.asarray(g.coords)
+            if len(c) >= 2 and np.linalg.norm(c[0] - tip) < 1e-6:
+                end = c[-1]
+                break
+    if end is None or np.linalg.norm(end - tip) < p.spacing * 0.5:
+        return tip_line
+    n = max(2, int(math.ceil(np.linalg.norm(end - tip) / p.spacing)) + 1)
+    ext = tip + np.outer(np.linspace(0, 1, n)[1:], end - tip)
+    return np.vstack([tip_line, ext])
+
+
+def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonParams = SkeletonParams()) -> SkeletonGeometry:
+    """Key nodes, smoothed edge polylines (leaf tips extrapolated) and splices of a pixel tree."""
+    if t.number_of_nodes() == 1 or t.number_of_edges() == 0:
+        n0 = next(iter(t.nodes))
+        xy = np.asarray(t.nodes[n0]["xy"], float)
+        return SkeletonGeometry(nodes=xy.reshape(1, 2), edges=(), leaves=(0,), branches=(), splices=(), polygon=poly)
+    key = [n for n in t.nodes if t.degree(n) != 2]
+    kid = {n: i for i, n in enumerate(key)}
+    seen = set()
+    raw_edges = []
+    for n in key:
+        for nb in t.neighbors(n):
+            path = _chain(t, n, nb)
+            sig = (min(path[0], path[-1]), max(path[0], path[-1]), min(path[1], path[-2]))
+            if sig in seen:
+                continue
+            seen.add(sig)
+            raw_edges.append(path)
+    leaves = [kid[n] for n in key if t.degree(n) == 1]
+    branches = [kid[n] for n in key if t.degree(n) >= 3]
+    nodes = np.array([t.nodes[n]["xy"] for n in key], float)
+    edges = []
+    for path in raw_edges:
+        i, j = kid[path[0]], kid[path[-1]]
+        pts = np.array([t.nodes[n]["xy"] for n in path], float)
+        pl = smooth_polyline(pts, p.spacing, p.smooth)
+        # leaf ends: extrapolate to the boundary
+        if poly is not None and t.degree(path[-1]) == 1:
+            pl = _extrapolate(pl, poly, p)
+        if poly is not None and t.degree(path[0]) == 1:
+            pl = _extrapolate(pl[::-1], poly, p)[::-1]
+        edges.append((i, j, pl))
+    nodes = nodes.copy()
+    for i, j, pl in edges:
+        if i in leaves:
+            nodes[i] = pl[0]
+        if j in leaves:
+            nodes[j] = pl[-1]
+    splices = compute_splices(nodes, edges, leaves, p)
+    return SkeletonGeometry(nodes=nodes, edges=tuple(edges), leaves=tuple(leaves), branches=tuple(branches),
+                            splices=tuple(splices), polygon=poly)
+
+
+def compute_splices(nodes, edges, leaves, p: SkeletonParams = SkeletonParams()) -> list:
+    """All leaf-to-leaf paths of the key-node tree (``computeSplices``), as smoothed polylines."""
+    kg = nx.Graph()
+    for k, (i, j, pl) in enumerate(edges):
+        kg.add_edge(i, j, k=k)
+    out = []
+    for a, b in itertools.combinations(sorted(leaves), 2):
+        if a not in kg or b not in kg:
+            continue
+        path = nx.shortest_path(kg, a, b)
+        pieces = []
+        for u, v in zip(path, path[1:]):
+            i, j, pl = edges[kg[u][v]["k"]]
+            pieces.append(pl if i == u else pl[::-1])
+        pts = np.vstack([pieces[0]] + [q[1:] for q in pieces[1:]])
+        out.append((a, b, smooth_polyline(pts, p.spacing, p.smooth)))
+    if not out and edges:
+        out.append((edges[0][0], edges[0][1], edges[0][2]))
+    return out
+
+
+def generate_skeleton(hulls: Sequence, params: SkeletonParams = SkeletonParams()) -> SkeletonGeometry:
+    """Algorithm 9: the skeleton tree and splices of the union of ``hulls`` (all in one frame)."""
+    poly = union_shape(hulls, params.closing)
+    img, origin = rasterize(poly, params.cell)
+    t = pixel_tree(img, origin, params.cell)
+    t = prune_spurs(t, params.min_branch)
+    return skeleton_from_tree(t, poly, params)
+
+
+def longest_splice(skel: SkeletonGeometry) -> np.ndarray:
+    """The longest leaf-to-leaf path (the axis of section 6.3.1)."""
+    if not skel.splices:
+        return skel.points()
+    return max((s[2] for s in skel.splices), key=polyline_length)

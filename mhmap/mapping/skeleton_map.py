@@ -1,0 +1,576 @@
+"""Skeleton maps of chapter 7 (sections 7.2.1–7.2.3) and their merging (section 8.12).
+
+Representation (chosen so the particle filter of 8.14–8.16 can hold many cheap copies):
+
+* Every skeleton has a **local frame**. The root's local frame is the world; a child's local
+  frame is its **branch point** b_i = (x, y, θ) (eq. 8.6) expressed in its parent's frame: the
+  origin on the parent skeleton, θ the parent's tangent there (7.2.1).
+* A node's pose is stored in the frame of its *owner* skeleton (the skeleton it was first added
+  to). Member hulls and skeleton geometry are stored in the local frame too.
+* So moving a branch point is a transform, not a recomputation: :meth:`SkeletonMap.with_branch`
+  replaces one small pose, and the child's geometry, its members' poses and all its
+  descendants follow. Node data (curves, hulls) and skeleton geometry are immutable and shared
+  between copies; :meth:`SkeletonMap.copy` copies only dictionaries of small records.
+
+Operations: global terminals and splices across merged skeletons (7.2.3, merge distance 0.2),
+adding a pose with the point-soup divergence test and the membership rule (7.2.1 / 7.2.3),
+regeneration of skeletons (Algorithm 13) and merging of skeletons (8.12: a child contained in its
+parent, and two siblings that are the same arm).
+"""
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import logging
+import math
+from dataclasses import dataclass, field, replace
+from typing import Iterable
+
+import networkx as nx
+import numpy as np
+from scipy.spatial import cKDTree
+from shapely.geometry import Polygon
+
+from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig
+from ..geometry.gpac import gpac
+from ..geometry.poses import compose, inverse, relative, transform_points, wrap_angle
+from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
+from .skeleton import (SkeletonGeometry, SkeletonParams, as_polygon, generate_skeleton, polyline_length,
+                       smooth_polyline, transform_polygon)
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SkeletonMapParams:
+    """Parameters of the skeleton map that the text leaves implicit (decisions, documented)."""
+    skeleton: SkeletonParams = field(default_factory=SkeletonParams)
+    member_dist: float = 0.2          # a skeleton is overlapped if one of its points is this close to the curve
+    terminal_contained: float = 0.3   # a terminal within this of another skeleton is not a global terminal
+    terminal_merge: float = 0.4       # terminals closer than this are one terminal
+    min_diverge_len: float = 0.5      # the far (> DIV_DIST) run at a diverging tip must be this long [m]
+    contained_frac: float = 0.9       # 8.12: a child with this fraction of its points near its parent merges
+    sibling_frac: float = 0.6         # 8.12: siblings whose off-parent parts overlap this much merge
+    junction_cluster: float = 0.4     # branch points closer than this are reported as one junction
+    min_arm: float = 1.0              # a branch node inside one skeleton is a junction if 3 arms reach this far
+
+
+@dataclass(frozen=True)
+class NodeData:
+    """What the map keeps of a node: its spatial curve and alpha hull in the node's GPAC frame."""
+    node: int
+    curve: np.ndarray        # (n, 2)
+    hull: Polygon
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    id: int
+    parent: int | None
+    frame: np.ndarray                    # pose of the local frame in the parent's frame (root: world)
+    members: tuple = ()
+    geometry: SkeletonGeometry | None = None   # in the local frame
+
+
+class SkeletonMap:
+    """A set of skeletons with parent/child branch points and members (7.2.1)."""
+
+    def __init__(self, div: DivergenceConfig = DivergenceConfig(), icp: ICPConfig = ICPConfig(),
+                 params: SkeletonMapParams = SkeletonMapParams()):
+        self.div = div
+        self.icp = icp
+        self.params = params
+        self.skeletons: dict[int, Skeleton] = {}
+        self.nodes: dict[int, NodeData] = {}
+        self.owner: dict[int, tuple[int, np.ndarray]] = {}   # node -> (skeleton id, pose in its frame)
+        self.next_id = 0
+        self._cache: dict = {}
+
+    # ------------------------------------------------------------------ copying / frames
+    def copy(self) -> "SkeletonMap":
+        m = SkeletonMap.__new__(SkeletonMap)
+        m.div, m.icp, m.params = self.div, self.icp, self.params
+        m.skeletons = dict(self.skeletons)
+        m.nodes = dict(self.nodes)
+        m.owner = dict(self.owner)
+        m.next_id = self.next_id
+        m._cache = {}
+        return m
+
+    def __getstate__(self):
+        d = dict(self.__dict__)
+        d["_cache"] = {}
+        return d
+
+    def _invalidate(self):
+        self._cache = {}
+
+    def world_frame(self, sid: int) -> np.ndarray:
+        s = self.skeletons[sid]
+        if s.parent is None:
+            return np.asarray(s.frame, float)
+        return compose(self.world_frame(s.parent), s.frame)
+
+    def children(self, sid: int) -> list[int]:
+        return sorted(k for k, s in self.skeletons.items() if s.parent == sid)
+
+    def ancestors(self, sid: int) -> list[int]:
+        out = []
+        p = self.skeletons[sid].parent
+        while p is not None:
+            out.append(p)
+            p = self.skeletons[p].parent
+        return out
+
+    def node_pose(self, k: int) -> np.ndarray:
+        sid, lp = self.owner[k]
+        return compose(self.world_frame(sid), lp)
+
+    def set_node_pose(self, k: int, world_pose) -> None:
+        sid, _ = self.owner[k]
+        self.owner[k] = (sid, relative(self.world_frame(sid), np.asarray(world_pose, float)))
+        self._invalidate()
+
+    @property
+    def node_ids(self) -> list[int]:
+        return sorted(self.owner)
+
+    def with_branch(self, sid: int, frame) -> "SkeletonMap":
+        """A copy with skeleton ``sid``'s branch point (frame in its parent) replaced; the child
+        geometry, its members and its descendants move with it."""
+        m = self.copy()
+        m.skeletons[sid] = replace(m.skeletons[sid], frame=np.asarray(frame, float))
+        return m
+
+    def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
+        """The frame (in the parent's frame) at arc length ``arc`` along the parent's longest
+        splice: the grid of branch locations of 8.15 moves a branch with this."""
+        s = self.skeletons[sid]
+        if s.parent is None:
+            raise ValueError(f"skeleton {sid} is the root and has no branch point")
+        g = self.skeletons[s.parent].geometry
+        if g is None or not g.splices:
+            raise ValueError(f"parent skeleton {s.parent} has no splice")
+        host = max((p[2] for p in g.splices), key=polyline_length)
+        d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(host, axis=0).T))])
+        a = float(np.clip(arc, 0.0, d[-1]))
+        x, y = np.interp(a, d, host[:, 0]), np.interp(a, d, host[:, 1])
+        i = int(np.clip(np.searchsorted(d, a), 1, len(host) - 1))
+        th = math.atan2(*(host[i] - host[i - 1])[::-1])
+        return np.array([x, y, th])
+
+    # ------------------------------------------------------------------ world geometry
+    def world_geometry(self, sid: int) -> SkeletonGeometry | None:
+        key = ("geom", sid)
+        if key not in self._cache:
+            g = self.skeletons[sid].geometry
+            self._cache[key] = None if g is None else g.transformed(self.world_frame(sid))
+        return self._cache[key]
+
+    def world_curve(self, k: int, pose=None) -> np.ndarray:
+        return transform_points(self.node_pose(k) if pose is None else pose, self.nodes[k].curve)
+
+    def world_hull(self, k: int) -> Polygon:
+        return transform_polygon(self.node_pose(k), self.nodes[k].hull)
+
+    def skeleton_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """All skeleton points in the world and the skeleton id of each."""
+        key = ("soup",)
+        if key not in self._cache:
+            pts, ids = [], []
+            for sid in sorted(self.skeletons):
+                g = self.world_geometry(sid)
+                if g is None:
+                    continue
+                p = g.points()
+                pts.append(p)
+                ids.append(np.full(len(p), sid))
+            self._cache[key] = (np.vstack(pts), np.concatenate(ids)) if pts else (np.zeros((0, 2)), np.zeros(0, int))
+        return self._cache[key]
+
+    # ------------------------------------------------------------------ generation (Algorithm 13)
+    def regenerate(self, sids: Iterable[int] | None = None) -> None:
+        """Rebuild the geometry of skeletons ``sids`` (default all) from their members' hulls
+        placed in each skeleton's local frame (Algorithm 13 + Algorithm 9)."""
+        sids = sorted(self.skeletons) if sids is None else sorted(set(sids))
+        for sid in sids:
+            s = self.skeletons[sid]
+            if not s.members:
+                continue
+            wf = self.world_frame(sid)
+            hulls = [transform_polygon(relative(wf, self.node_pose(k)), self.nodes[k].hull) for k in s.members]
+            geom = generate_skeleton(hulls, self.params.skeleton)
+            self.skeletons[sid] = replace(s, geometry=geom)
+        self._invalidate()
+
+    # ------------------------------------------------------------------ global terminals / splices (7.2.3)
+    def global_terminals(self) -> np.ndarray:
+        key = ("terminals",)
+        if key in self._cache:
+            return self._cache[key]
+        pts, ids = self.skeleton_points()
+        out = []
+        for sid in sorted(self.skeletons):
+            g = self.world_geometry(sid)
+            if g is None:
+                continue
+            others = pts[ids != sid]
+            tree = cKDTree(others) if len(others) else None
+            for t in g.terminals:
+                if tree is not None and tree.query(t)[0] <= self.params.terminal_contained:
+                    continue
+                if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
+                    continue
+                out.append(np.asarray(t, float))
+        res = np.array(out).reshape(-1, 2)
+        self._cache[key] = res
+        return res
+
+    def merged_graph(self) -> tuple[nx.Graph, np.ndarray]:
+        """All skeleton trees in the world joined by edges between points of different
+        skeletons closer than the merge distance (0.2, 7.2.3). Nodes are indices into the
+        returned point array."""
+        key = ("graph",)
+        if key in self._cache:
+            return self._cache[key]
+        pts, owner, g = [], [], nx.Graph()
+        for sid in sorted(self.skeletons):
+            geom = self.world_geometry(sid)
+            if geom is None:
+                continue
+            key_index = {}
+            for i, j, pl in geom.edges:
+                idx = []
+                for n, p in enumerate(pl):
+                    kn = i if n == 0 else j if n == len(pl) - 1 else None
+                    if kn is not None and kn in key_index:
+                        idx.append(key_index[kn])
+                        continue
+                    pts.append(p)
+                    owner.append(sid)
+                    idx.append(len(pts) - 1)
+                    if kn is not None:
+                        key_index[kn] = idx[-1]
+                for a, b in zip(idx, idx[1:]):
+                    g.add_edge(a, b, weight=float(np.hypot(*(pts[a] - pts[b]))))
+        P = np.array(pts).reshape(-1, 2)
+        own = np.array(owner)
+        if len(P):
+            for a, b in cKDTree(P).query_pairs(self.div.merge_dist):
+                if own[a] != own[b]:
+                    g.add_edge(a, b, weight=float(np.hypot(*(P[a] - P[b]))))
+        self._cache[key] = (g, P)
+        return g, P
+
+    def global_splices(self) -> list[np.ndarray]:
+        """Terminal-to-terminal paths of the merged graph (7.2.3), smoothed, in the world."""
+        key = ("splices",)
+        if key in self._cache:
+            return self._cache[key]
+        g, P = self.merged_graph()
+        terms = self.global_terminals()
+        out = []
+        if len(P) and len(terms) >= 2:
+            tree = cKDTree(P)
+            tidx = [int(tree.query(t)[1]) for t in terms]
+            for a, b in itertools.combinations(range(len(tidx)), 2):
+                try:
+                    path = nx.dijkstra_path(g, tidx[a], tidx[b])
+                except nx.NetworkXNoPath:
+                    continue
+                if len(path) < 2:
+                    continue
+                pl = smooth_polyline(P[path], self.params.skeleton.spacing, self.params.skeleton.smooth)
+                if len(pl) >= 3:
+                    out.append(pl)
+        if not out:
+            for sid in sorted(self.skeletons):
+                geom = self.world_geometry(sid)
+                if geom is not None:
+                    out.extend(s[2] for s in geom.splices if len(s[2]) >= 3)
+        self._cache[key] = out
+        return out
+
+    # ------------------------------------------------------------------ adding poses (7.2.3)
+    def classify(self, curve_world: np.ndarray):
+        """Point-soup divergence of a world curve against all skeletons (7.2.3)."""
+        skels = []
+        sids = []
+        for sid in sorted(self.skeletons):
+            g = self.world_geometry(sid)
+            if g is not None and g.edges:
+                skels.append(g.polylines)
+                sids.append(sid)
+        if not skels:
+            return None, sids
+        return point_soup_divergence(curve_world, skels, terminals=self.global_terminals(), cfg=self.div), sids
+
+    def overlapped_skeletons(self, curve_world: np.ndarray) -> list[int]:
+        pts, ids = self.skeleton_points()
+        if not len(pts):
+            return []
+        d, i = cKDTree(curve_world).query(pts)
+        return sorted(set(ids[d <= self.params.member_dist].tolist()))
+
+    def most_junior(self, sids: list[int]) -> list[int]:
+        """Of overlapped skeletons, those that are no ancestor of another one (7.2.3)."""
+        s = set(sids)
+        anc = set()
+        for sid in s:
+            anc.update(self.ancestors(sid))
+        return sorted(s - anc)
+
+    def _far_run(self, div, tip: str, spacing: float) -> float:
+        far = div.far if tip == "start" else div.far[::-1]
+        n = 0
+        while n < len(far) and far[n]:
+            n += 1
+        return n * spacing
+
+    def add_pose(self, k: int, world_pose, curve: np.ndarray, hull, *, regenerate: bool = True) -> dict:
+        """Add node ``k`` at ``world_pose`` (its GPAC frame in the world) with its spatial curve
+        and hull in its GPAC frame. Returns {'kind', 'skeletons', 'new'}.
+
+        First pose: the root skeleton. Otherwise the point-soup divergence test (7.2.3): a
+        diverging curve starts a new child skeleton whose branch point is on the skeleton the
+        curve leaves; else the pose joins the most junior overlapped skeletons."""
+        curve = np.asarray(curve, float)
+        self.nodes[k] = NodeData(k, curve, as_polygon(hull))
+        world_pose = np.asarray(world_pose, float)
+        if not self.skeletons:
+            sid = self._new_skeleton(None, np.zeros(3), (k,))
+            self.owner[k] = (sid, world_pose.copy())
+            if regenerate:
+                self.regenerate([sid])
+            return {"kind": "root", "skeletons": [sid], "new": sid}
+        cw = transform_points(world_pose, curve)
+        div, sids = self.classify(cw)
+        kind = CONTAINED if div is None else div.kind
+        if kind == DIVERGING:
+            spacing = polyline_length(cw) / max(len(cw) - 1, 1)
+            pts = [p for p in div.points if self._far_run(div, p.tip, spacing) >= self.params.min_diverge_len
+                   and self._leaves_at_angle(cw, p, sids)]
+            if pts:
+                dp = pts[0]
+                parent = sids[dp.skeleton]
+                frame_w = self._frame_on(parent, dp.xy)
+                frame = relative(self.world_frame(parent), frame_w)
+                sid = self._new_skeleton(parent, frame, (k,))
+                self.owner[k] = (sid, relative(frame_w, world_pose))
+                if regenerate:
+                    self.regenerate([sid])
+                log.debug("node %d diverges from skeleton %d: new skeleton %d at %s", k, parent, sid, np.round(frame_w, 2))
+                return {"kind": DIVERGING, "skeletons": [sid], "new": sid}
+            kind = EXTENDING if div.extending_tips else CONTAINED
+        over = self.overlapped_skeletons(cw)
+        if not over:
+            over = [max(self.skeletons)]
+        targets = self.most_junior(over)
+        for sid in targets:
+            s = self.skeletons[sid]
+            self.skeletons[sid] = replace(s, members=tuple(sorted(set(s.members) | {k})))
+        own = targets[-1]
+        self.owner[k] = (own, relative(self.world_frame(own), world_pose))
+        self._invalidate()
+        if regenerate:
+            self.regenerate(targets)
+        return {"kind": kind, "skeletons": targets, "new": None}
+
+    def _leaves_at_angle(self, cw: np.ndarray, dp, sids) -> bool:
+        """The diverging part leaves the skeleton at more than DIV_ANG (7.1): a curve running
+        parallel to a skeleton at an offset (a pose error) is no branch."""
+        tip = cw[0] if dp.tip == "start" else cw[-1]
+        v = tip - cw[dp.curve_index]
+        if np.hypot(*v) < 1e-9:
+            return False
+        th = self._frame_on(sids[dp.skeleton], dp.xy)[2]
+        d = abs(float(wrap_angle(math.atan2(v[1], v[0]) - th)))
+        d = min(d, math.pi - d)
+        return d > self.div.div_ang
+
+    def _new_skeleton(self, parent, frame, members) -> int:
+        sid = self.next_id
+        self.next_id += 1
+        self.skeletons[sid] = Skeleton(sid, parent, np.asarray(frame, float), tuple(members), None)
+        self._invalidate()
+        return sid
+
+    def _frame_on(self, sid: int, xy) -> np.ndarray:
+        """World pose on skeleton ``sid`` at its point closest to ``xy``, θ along its polyline."""
+        g = self.world_geometry(sid)
+        best = None
+        for _, _, pl in g.edges:
+            if len(pl) < 2:
+                continue
+            d = np.hypot(*(pl - np.asarray(xy)[:2]).T)
+            i = int(np.argmin(d))
+            if best is None or d[i] < best[0]:
+                a, b = max(i - 1, 0), min(i + 1, len(pl) - 1)
+                v = pl[b] - pl[a]
+                best = (d[i], np.array([pl[i, 0], pl[i, 1], math.atan2(v[1], v[0])]))
+        if best is None:
+            return np.array([*np.asarray(xy)[:2], 0.0])
+        return best[1]
+
+    # ------------------------------------------------------------------ merging (8.12)
+    def _reparent_members(self, src: int, dst: int) -> None:
+        for k, (sid, lp) in list(self.owner.items()):
+            if sid == src:
+                self.owner[k] = (dst, relative(self.world_frame(dst), compose(self.world_frame(src), lp)))
+        for cid in self.children(src):
+            c = self.skeletons[cid]
+            wf = self.world_frame(cid)
+            self.skeletons[cid] = replace(c, parent=dst, frame=relative(self.world_frame(dst), wf))
+        d, s = self.skeletons[dst], self.skeletons[src]
+        self.skeletons[dst] = replace(d, members=tuple(sorted(set(d.members) | set(s.members))))
+        del self.skeletons[src]
+        self._invalidate()
+
+    def _near_fraction(self, pts: np.ndarray, other: np.ndarray, dist: float) -> float:
+        if not len(pts) or not len(other):
+            return 0.0
+        d, _ = cKDTree(other).query(pts)
+        return float(np.mean(d <= dist))
+
+    def merge_skeletons(self) -> list[tuple[int, int]]:
+        """Section 8.12: merge a child contained in its parent into it (parent–child
+        comparison), and two children of one parent that are the same arm (sibling
+        comparison). Returns the (merged, into) pairs."""
+        merged = []
+        changed = True
+        while changed:
+            changed = False
+            for sid in sorted(self.skeletons):
+                s = self.skeletons[sid]
+                if s.parent is None or self.world_geometry(sid) is None:
+                    continue
+                pg = self.world_geometry(s.parent)
+                if pg is None:
+                    continue
+                cp, pp = self.world_geometry(sid).points(), pg.points()
+                if self._near_fraction(cp, pp, self.div.div_dist) >= self.params.contained_frac:
+                    into = s.parent
+                    self._reparent_members(sid, into)
+                    self.regenerate([into])
+                    merged.append((sid, into))
+                    changed = True
+                    break
+                for oid in self.children(s.parent):
+                    if oid >= sid or self.world_geometry(oid) is None:
+                        continue
+                    op = self.world_geometry(oid).points()
+                    a = cp[cKDTree(pp).query(cp)[0] > self.div.div_dist]
+                    b = op[cKDTree(pp).query(op)[0] > self.div.div_dist]
+                    if len(a) < 3 or len(b) < 3:
+                        continue
+                    f = max(self._near_fraction(a, b, self.div.div_dist), self._near_fraction(b, a, self.div.div_dist))
+                    if f >= self.params.sibling_frac:
+                        self._reparent_members(sid, oid)
+                        self.regenerate([oid])
+                        merged.append((sid, oid))
+                        changed = True
+                        break
+                if changed:
+                    break
+        return merged
+
+    # ------------------------------------------------------------------ output
+    def junctions(self) -> list[dict]:
+        """One junction per branch point the map believes in: branch points closer than
+        ``junction_cluster`` are one junction (an X's two children share one)."""
+        out = []
+        for sid in sorted(self.skeletons):
+            s = self.skeletons[sid]
+            if s.parent is None:
+                continue
+            xy = self.world_frame(sid)[:2]
+            for j in out:
+                if np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster:
+                    j["children"].append(sid)
+                    break
+            else:
+                out.append({"xy": [float(xy[0]), float(xy[1])], "parent": s.parent, "child": sid, "children": [sid]})
+        # junctions inside one skeleton's tree (7.2.1: a skeleton keeps the whole tree)
+        for sid in sorted(self.skeletons):
+            g = self.world_geometry(sid)
+            if g is None:
+                continue
+            for xy in g.junction_points(self.params.min_arm):
+                if any(np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster for j in out):
+                    continue
+                out.append({"xy": [float(xy[0]), float(xy[1])], "parent": sid, "child": sid, "children": [],
+                            "internal": True})
+        return out
+
+    def to_map_dict(self, hypotheses: dict | None = None) -> dict:
+        sk = []
+        for sid in sorted(self.skeletons):
+            s = self.skeletons[sid]
+            g = self.world_geometry(sid)
+            bp = None
+            if s.parent is not None:
+                bp = [round(float(v), 6) for v in self.world_frame(sid)]
+            sk.append({"id": sid, "parent": s.parent, "branch_point": bp,
+                       "polylines": [] if g is None else [np.round(p, 6).tolist() for p in g.polylines],
+                       "members": [int(k) for k in s.members]})
+        return {"frame": "world", "skeletons": sk, "junctions": self.junctions(), "hypotheses": hypotheses or {}}
+
+
+# ---------------------------------------------------------------------- node inputs
+# What every mapper takes from a sensed node: its spatial curve and alpha hull in the node's
+# GPAC frame (section 6.1: X_k is the pose of the GPAC frame; section 4.4). A curve in the node
+# (body) frame is moved to the GPAC frame by inverse(gpac_in_body), gpac_in_body =
+# gpac_frame(rest_phi); node-frame geometry is placed in the world by
+# compose(X_k, inverse(gpac_in_body)). Of the sensed spatial curves (all leaf-to-leaf splices)
+# the mapper uses the one that follows the body: smallest mean distance from the rest posture's
+# GPAC (the body lies in the pipe it senses), ties to the longest.
+
+
+class NodeInputError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class NodeGeometry:
+    node: int
+    action: str
+    sweep: str
+    gpac_in_body: np.ndarray     # pose of the GPAC frame in the node (body) frame
+    curve: np.ndarray            # (n, 2) spatial curve, GPAC frame
+    hull: Polygon                # alpha hull, GPAC frame
+
+
+def _curve_points(c) -> np.ndarray:
+    return np.asarray(getattr(c, "points", c), float).reshape(-1, 2)
+
+
+def choose_curve(curves, body_curve: np.ndarray) -> np.ndarray:
+    """The spatial curve closest (mean distance) to the body's GPAC points."""
+    best, key = None, None
+    tree = cKDTree(body_curve)
+    for c in curves:
+        p = _curve_points(c)
+        if len(p) < 3:
+            continue
+        d = float(np.mean(tree.query(p)[0]))
+        L = float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
+        k = (round(d, 3), -L)
+        if key is None or k < key:
+            best, key = p, k
+    return best
+
+
+def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig()) -> NodeGeometry:
+    """Curve and hull of one sensed node in its GPAC frame."""
+    body = gpac(record.rest_phi, robot, gcfg)
+    gib = body.frame_at_half()
+    curves = list(getattr(sensed, "curves", None) or [])
+    curve = choose_curve(curves, body.points) if curves else None
+    if curve is None:
+        curve = body.points           # the instantaneous-shot fallback: the body's own posture
+    hull = getattr(sensed, "hull", None)
+    if hull is None or getattr(hull, "is_empty", False):
+        raise NodeInputError(f"node {record.node}: the sensed node has no hull")
+    inv = inverse(gib)
+    return NodeGeometry(int(record.node), record.action, record.sweep, gib, transform_points(inv, curve),
+                        transform_polygon(inv, as_polygon(hull)))
