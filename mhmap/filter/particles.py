@@ -21,7 +21,7 @@ Update (8.14.1):
    8.10.5 rejections contigFrac ≤ 0.5, posDist ≥ 3.0 and angDiff > 0.7 apply. Extension and
    divergence are *not* rejections here (the filter runs before the node is added, so a node
    entering unexplored pipe must extend); they cost 0.5 of utility as in 8.10.5.
-4. **Best fit per particle**: the accepted fit of highest 8.10.5 utility.
+4. **Best fit per particle**: the accepted fit of highest likelihood (step 5), utility breaking ties.
 5. **Likelihood**: log L = −½(overlap_mean/σ_fit)² + log contigFrac − ½(posDist/σ_p)²
    − ½(Δθ/σ_a)² — the fit quality times the Gaussian bias towards the motion estimate of 8.6.
    A particle with no accepted fit gets log L = ``REJECTED_LOGL`` (very unlikely, never
@@ -250,17 +250,25 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     return evaluate_fit(ctx, job, pose, arc, dth)
 
 
-def best_fits(fits: Sequence[Fit], per_particle) -> list[Fit | None]:
-    """Step 4: per particle, the accepted fit of highest utility (else the best rejected one)."""
+def best_fits(fits: Sequence[Fit], per_particle, predicted=None, cfg: FilterConfig = FilterConfig()) -> list[Fit | None]:
+    """Step 4: per particle, the accepted fit of highest likelihood — fit quality plus the
+    motion bias against the particle's own predicted pose (8.6); 8.10.5 utility breaks ties.
+    With no accepted fit, the rejected fit of highest utility (it carries REJECTED_LOGL)."""
     out = []
-    for jobs in per_particle:
+    for i, jobs in enumerate(per_particle):
         cand = [fits[j] for j in jobs]
         if not cand:
             out.append(None)
             continue
         acc = [f for f in cand if f.accepted]
-        pool = acc or cand
-        out.append(max(pool, key=lambda f: (f.utility, f.log_lik, -f.splice)))
+        if acc:
+            if predicted is None:
+                key = lambda f: (f.log_lik, f.utility, -f.splice)
+            else:
+                key = lambda f: (f.log_lik + motion_log_lik(f.pose, predicted[i], cfg), f.utility, -f.splice)
+            out.append(max(acc, key=key))
+        else:
+            out.append(max(cand, key=lambda f: (f.utility, -f.splice)))
     return out
 
 
@@ -358,6 +366,6 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     fits = evaluate(fit_job, ctx, jobs, entropy=entropy, node=node,
                     n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
                     backend=cfg.backend if backend is None else backend)
-    best = best_fits(fits, per)
+    best = best_fits(fits, per, pred, cfg)
     placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
     return PoseUpdate(placed, ll, moved, pred, jobs, fits, best)
