@@ -7,6 +7,11 @@ by the node's **true** pose. Writes ``curves.json``
 experience itself (``experience.npz``) and, unless ``--no-pictures``, one PNG per node
 (``pictures/node_XXXX.png``: posture image, alpha hull, medial axis and curves in the node frame;
 the curves over the true walls in the world frame).
+
+Sources: ``synthetic`` (default; :mod:`sim.synthetic`, the explore route) or ``bullet``
+(:mod:`sim.bullet_source`: the initial anchor then ``args.steps`` (default 3) forward concertina
+steps in Bullet, a front and a back sweep at every rest posture). Bullet nodes also carry, in
+curves.json, ``snapshot_pose_error``: the brain's snapshot poses against the true ones.
 """
 from __future__ import annotations
 
@@ -19,35 +24,49 @@ import numpy as np
 
 from mhmap.geometry.poses import transform_points
 from mhmap.sensing import SpatialSensor
+from sim.bullet_source import snapshot_pose_error
 
 log = logging.getLogger(__name__)
 
 
+DEFAULT_BULLET_STEPS = 3
+
+
 def _experience(args):
     from mhmap.cli import UserError
-    source = getattr(args, "source", "synthetic") or "synthetic"
-    if source == "bullet":
-        try:
-            import sim.bullet_probe  # noqa: F401
-            from sim import control_stack  # noqa: F401  (the locomotion issue's sweeps)
-        except ImportError:
-            raise UserError("bullet source not available yet") from None
-        raise UserError("bullet source not available yet")
-    if source != "synthetic":
-        raise UserError(f"unknown source {source!r} (synthetic, bullet)")
-    from sim.synthetic import SyntheticSource
     from sim.worlds import load_world
+    source = getattr(args, "source", "synthetic") or "synthetic"
+    if source not in ("synthetic", "bullet"):
+        raise UserError(f"unknown source {source!r} (synthetic, bullet)")
     world = load_world(args.world)
+    if source == "bullet":
+        steps = getattr(args, "steps", None)
+        steps = DEFAULT_BULLET_STEPS if steps is None else int(steps)
+        if steps < 0:
+            raise UserError(f"--steps must be >= 0, got {steps}")
+        try:
+            from sim.bullet_source import BulletSource
+        except ImportError as exc:
+            raise UserError(f"bullet source not available: {exc}") from None
+        log.info("bullet source: %d gait steps with front/back sweeps in %s", steps, world.name)
+        return world, BulletSource(world, seed=int(args.seed)).run(steps)
+    from sim.synthetic import SyntheticSource
     return world, SyntheticSource(world, seed=int(args.seed)).run("explore")
 
 
 def node_entry(rec, sensed) -> dict:
+    if rec.truth_body_pose is None:
+        raise ValueError(f"node {rec.node}: no true body pose (this command places curves by the truth)")
     pose = np.asarray(rec.truth_body_pose, float)
     curves = [np.round(transform_points(pose, c.points), 4).tolist() for c in sensed.curves]
     feats = [{"kind": f.kind, "xy": np.round(transform_points(pose, f.xy[None])[0], 4).tolist(),
               "confidence": round(f.confidence, 3), "score": round(f.score, 3)} for f in sensed.features]
-    return {"node": int(rec.node), "sweep": rec.sweep, "leaves": int(sensed.n_leaves), "status": sensed.status,
-            "true_pose": np.round(pose, 5).tolist(), "curves": curves, "features": feats}
+    entry = {"node": int(rec.node), "sweep": rec.sweep, "leaves": int(sensed.n_leaves), "status": sensed.status,
+             "true_pose": np.round(pose, 5).tolist(), "curves": curves, "features": feats}
+    err = snapshot_pose_error(rec)
+    if err is not None:                     # Bullet records: brain's snapshot poses vs the truth
+        entry["snapshot_pose_error"] = {k: round(v, 4) for k, v in err.items()}
+    return entry
 
 
 def draw_node(path, world, rec, sensed) -> None:
@@ -97,6 +116,10 @@ def draw_node(path, world, rec, sensed) -> None:
     free = transform_points(pose, sensed.posture.free_points())
     b.plot(free[:, 0], free[:, 1], ",", color="0.5")
     b.plot(*pose[:2], "k+", ms=10)
+    if len(free):                       # zoom on this node's swept region (long pipes squash otherwise)
+        pad = max(0.5, 1.5 * float(getattr(world, "pipe_width", 0.4)))
+        b.set_xlim(free[:, 0].min() - pad, free[:, 0].max() + pad)
+        b.set_ylim(free[:, 1].min() - pad, free[:, 1].max() + pad)
     b.set_aspect("equal")
     b.set_title(f"{world.name}: curves placed by the true pose", fontsize=9)
     fig.tight_layout()
@@ -107,10 +130,19 @@ def draw_node(path, world, rec, sensed) -> None:
 def run(args) -> int:
     t0 = time.perf_counter()
     world, exp = _experience(args)
-    out = Path(args.out)
+    res = sense_experience(world, exp, args.out, pictures=not getattr(args, "no_pictures", False), t0=t0)
+    src = exp.meta.get("source", "synthetic")
+    print(f"{world.name} ({src}): {res['nodes']} nodes sensed ({res['branched']} branched) in "
+          f"{res['sensing_seconds']:.1f} s -> {res['path']}")
+    return 0
+
+
+def sense_experience(world, exp, out, pictures: bool = True, sensor: SpatialSensor | None = None, t0=None) -> dict:
+    """Sense every node of ``exp`` and write ``out``/curves.json, experience.npz and the pictures."""
+    t0 = time.perf_counter() if t0 is None else t0
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sensor = SpatialSensor()
-    pictures = not getattr(args, "no_pictures", False)
+    sensor = SpatialSensor() if sensor is None else sensor
     if pictures:
         (out / "pictures").mkdir(exist_ok=True)
     entries = []
@@ -124,7 +156,7 @@ def run(args) -> int:
             draw_node(out / "pictures" / f"node_{rec.node:04d}.png", world, rec, sensed)
     exp.save(out / "experience.npz")
     meta = dict(exp.meta, sensing_seconds=round(t_sense, 3), seconds=round(time.perf_counter() - t0, 3))
-    (out / "curves.json").write_text(json.dumps({"meta": meta, "nodes": entries}))
-    n_branch = sum(e["leaves"] > 2 for e in entries)
-    print(f"{world.name}: {len(entries)} nodes sensed ({n_branch} branched) in {t_sense:.1f} s -> {out / 'curves.json'}")
-    return 0
+    path = out / "curves.json"
+    path.write_text(json.dumps({"meta": meta, "nodes": entries}))
+    return {"path": path, "nodes": len(entries), "branched": sum(e["leaves"] > 2 for e in entries),
+            "sensing_seconds": t_sense, "entries": entries}

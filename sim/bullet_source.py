@@ -1,0 +1,139 @@
+"""Bullet experience source: K adaptive concertina steps with front and back sweeps in Bullet.
+
+The physics counterpart of :mod:`sim.synthetic` (issue 4): the robot of :mod:`sim.bullet_probe`
+is driven by the brain's control stack (:mod:`mhmap.control`: ``initial_anchor``,
+``concertina_step``, the PokeWalls/Curl sweep of section 5.13) and every sweep becomes one
+``NodeRecord`` (:func:`mhmap.motion.estimate.node_record`): joint-angle snapshots, the brain's
+snapshot poses (reference-pose body estimates, section 2.5.1, expressed in the node frame) and the
+GPAC motion estimate (section 4.4.3). The same flow as ``mhmap walk --sweep`` (whose loop is not
+importable as a function), written here against the control API only.
+
+Ground truth (harness only, for evaluation) is taken at the **rest posture at the start of each
+sweep** — the node frame — not after the sweep:
+
+* ``truth_body_pose`` / ``truth_gpac_pose``: true body-frame / GPAC-frame pose in the world;
+* ``extra["true_snapshot_poses"]``: the true body-frame pose at each snapshot in the true node
+  frame, so the brain's snapshot poses can be checked (``snapshot_pose_error``);
+* ``extra["true_snapshot_segments"]`` is not stored (too large); the true wall clipping is
+  visible through the posture image itself.
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from mhmap.config import MhmapConfig
+from mhmap.control.driver import Driver
+from mhmap.control.gait import Side
+from mhmap.control.params import GaitConfig
+from mhmap.control.step import concertina_step, initial_anchor
+from mhmap.control.sweep import PokeWalls
+from mhmap.geometry.gpac import gpac_frame
+from mhmap.geometry.poses import relative
+from mhmap.io.experience import Experience
+from mhmap.motion.estimate import MotionTracker, node_record
+
+log = logging.getLogger(__name__)
+
+
+class BulletSourceError(RuntimeError):
+    pass
+
+
+class BulletSource:
+    """``BulletSource(world, seed).run(steps)`` → Experience of 2·(steps + 1) sweep nodes.
+
+    ``plan`` may be given instead of ``steps``: a string of 'f'/'b' gait actions. The first pair
+    of sweeps is taken from the initial anchored rest posture (action '0')."""
+
+    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None):
+        self.world = world
+        self.seed = int(seed)
+        self.cfg = MhmapConfig() if cfg is None else cfg
+        self.gait = GaitConfig() if gait is None else gait
+
+    def run(self, steps: int = 3, plan: str | None = None, progress=None) -> Experience:
+        from sim.bullet_probe import BulletProbe
+
+        plan = "f" * int(steps) if plan is None else plan
+        if any(c not in "fb" for c in plan):
+            raise BulletSourceError(f"plan must be a string of 'f' and 'b', got {plan!r}")
+        cfg, gait = self.cfg, self.gait
+        t_start = time.time()
+        probe = BulletProbe(self.world, cfg.robot, cfg.pid, seed=self.seed)
+        nodes, step_log = [], []
+        try:
+            driver = Driver(probe, cfg.robot, gait, cfg.stability)
+            tracker = MotionTracker(cfg.robot, cfg.gpac, origin=self.world.start)
+            forward0 = plan[:1] != "b"
+            init = initial_anchor(driver, forward0, gait)
+            if init.status != "ok":
+                log.warning("initial anchor: %s", init.status)
+            motion = tracker.rest(driver.body_estimate(), driver.phi)
+            self._sweeps(driver, probe, nodes, "0", motion, forward0, init.status)
+            if progress:
+                progress(len(nodes), time.time() - t_start)
+            for i, action in enumerate(plan):
+                forward = action == "f"
+                t1 = time.time()
+                res = concertina_step(driver, forward, gait)
+                motion = tracker.rest(driver.body_estimate(), driver.phi)
+                step_log.append({"index": i, "action": action, "status": res.status, "ticks": res.ticks,
+                                 "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
+                log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)
+                self._sweeps(driver, probe, nodes, action, motion, forward, res.status)
+                if progress:
+                    progress(len(nodes), time.time() - t_start)
+        finally:
+            probe.close()
+        meta = {"world": self.world.name, "start": np.asarray(self.world.start).tolist(), "seed": self.seed,
+                "source": "bullet", "plan": plan, "initial_anchor": init.status, "steps": step_log,
+                "bullet_seconds": round(time.time() - t_start, 1)}
+        return Experience(nodes, meta=meta)
+
+    def _sweeps(self, driver, probe, nodes, action, motion, forward, step_status):
+        """Front then back sweep from the current rest posture; two NodeRecords."""
+        cfg, gait = self.cfg, self.gait
+        for name, half in (("front", forward), ("back", not forward)):
+            rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
+            true_rest = probe.true_body_pose()
+            true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
+            bodies, true_snaps = [], []
+
+            def on_snapshot(_s):
+                bodies.append(driver.body_estimate())
+                true_snaps.append(relative(true_rest, probe.true_body_pose()))
+
+            t0 = time.time()
+            pw = PokeWalls(driver, Side(driver.n, half), gait, on_snapshot=on_snapshot)
+            status = driver.run(pw, gait.step_max_ticks)
+            end_drift = relative(true_rest, probe.true_body_pose())
+            extra = {"sweep_status": status, "step_status": step_status,
+                     "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(time.time() - t0, 2),
+                     "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
+                     "true_end_drift": np.round(end_drift, 5).tolist()}
+            nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
+                                     pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
+                                     truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
+
+
+def true_snapshot_poses(rec) -> np.ndarray | None:
+    """The true snapshot poses of a Bullet record (node frame), or None if not recorded."""
+    v = rec.extra.get("true_snapshot_poses") if rec.extra else None
+    if v is None:
+        return None
+    return np.asarray(v, float).reshape(-1, 3)
+
+
+def snapshot_pose_error(rec) -> dict | None:
+    """Brain's snapshot poses against the true ones: max position [m] and heading [rad] error."""
+    tru = true_snapshot_poses(rec)
+    if tru is None or len(tru) != len(rec.snapshot_poses):
+        return None
+    est = np.asarray(rec.snapshot_poses, float)
+    dp = np.linalg.norm(est[:, :2] - tru[:, :2], axis=1)
+    dth = np.abs((est[:, 2] - tru[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+    return {"pos_max": float(dp.max()), "pos_mean": float(dp.mean()), "theta_max": float(dth.max()),
+            "true_motion_max": float(np.linalg.norm(tru[:, :2], axis=1).max())}
