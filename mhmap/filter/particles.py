@@ -11,11 +11,12 @@ Update (8.14.1):
    predicted pose; it is projected onto the particle's splice, displaced along it by
    N(0, σ_u) and its heading offset perturbed by N(0, σ_θ) — "displace by arc distance +
    random(), align angle only". Draws come from the filter's Generator in particle order.
-2. **ICP on all local splices** (:func:`icp_jobs`, :func:`fit_job`): every splice of the map
+2. **ICP on all local splices** (:func:`icp_jobs`, :func:`fit_job_pair`): every splice of the map
    hypothesis that passes within ``local_splice_dist`` of the moved pose is a candidate; ICP in
    the (u, θ) form (6.2.1) starts from the moved pose. Starts closer than the quanta
    (``icp_arc_quantum``, ``icp_theta_quantum``) on one splice run once, from the quantized
-   start, so the result does not depend on which particle asked first.
+   start, so the result does not depend on which particle asked first. The start itself,
+   unmoved, is evaluated beside the ICP result (ICP slides along straight pipes).
 3. **Evaluate** each fit (:func:`evaluate_fit`) with the metrics of 8.10.5: contiguity,
    angle difference, position displacement from the moved pose, extension/divergence; the
    8.10.5 rejections contigFrac ≤ 0.5, posDist ≥ 3.0 and angDiff > 0.7 apply. Extension and
@@ -250,6 +251,16 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     return evaluate_fit(ctx, job, pose, arc, dth)
 
 
+def fit_job_pair(ctx: FitContext, job: FitJob, rng=None) -> tuple[Fit, Fit]:
+    """The ICP fit of a start and the start itself evaluated unmoved. ICP on a straight pipe
+    is unconstrained along it and slides towards fewer matches; keeping the unmoved start as a
+    candidate lets the motion bias choose when the fits are equally good."""
+    sp = ctx.splices[job.hyp][job.splice]
+    start = np.asarray(job.start, float)
+    u, th = splice_utheta(sp, start)
+    return fit_job(ctx, job), evaluate_fit(ctx, job, start, u, th)
+
+
 def best_fits(fits: Sequence[Fit], per_particle, predicted=None, cfg: FilterConfig = FilterConfig()) -> list[Fit | None]:
     """Step 4: per particle, the accepted fit of highest likelihood — fit quality plus the
     motion bias against the particle's own predicted pose (8.6); 8.10.5 utility breaks ties.
@@ -363,9 +374,11 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     jobs, per = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     ctx = FitContext(pts, splices, cfg, icp, div, loc)
-    fits = evaluate(fit_job, ctx, jobs, entropy=entropy, node=node,
-                    n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
-                    backend=cfg.backend if backend is None else backend)
-    best = best_fits(fits, per, pred, cfg)
+    pairs = evaluate(fit_job_pair, ctx, jobs, entropy=entropy, node=node,
+                     n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
+                     backend=cfg.backend if backend is None else backend)
+    fits = [f for pr in pairs for f in pr]
+    per2 = [[2 * j + e for j in js for e in (0, 1)] for js in per]
+    best = best_fits(fits, per2, pred, cfg)
     placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
     return PoseUpdate(placed, ll, moved, pred, jobs, fits, best)

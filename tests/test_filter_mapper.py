@@ -1,0 +1,129 @@
+"""The particle-filter mapper on synthetic experiences (seeded).
+
+The sensed nodes here are a *test stand-in* for mhmap.sensing: the union of the swept body
+capsules (the region the posture image marks free) and the rest posture's GPAC as the spatial
+curve — so these tests exercise the filter, not the sensing pipeline."""
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString
+from shapely.ops import unary_union
+
+from mhmap.config import FilterConfig, MhmapConfig
+from mhmap.filter.mapper import Hypothesis, ParticleFilterMapper
+from mhmap.geometry.gpac import gpac
+from mhmap.geometry.kinematics import joint_points
+from mhmap.geometry.poses import compose
+from mhmap.io.run_dir import write_json
+from mhmap.mapping.factory import make_mapper
+
+sim = pytest.importorskip("sim.synthetic")
+
+
+def body_sensed(r, width=0.18):
+    polys = [LineString(joint_points(phi, 0.15, root=20, root_pose=pose)).buffer(width, quad_segs=4)
+             for phi, pose in zip(list(r.snapshots) + [r.rest_phi], list(r.snapshot_poses) + [np.zeros(3)])]
+    return SimpleNamespace(curves=[gpac(r.rest_phi).points], hull=unary_union(polys).buffer(0))
+
+
+_EXP = {}
+
+
+def experience(world, seed=0, n=None):
+    key = (world, seed, n)
+    if key not in _EXP:
+        src = sim.SyntheticSource(world, seed=seed, motion_noise=sim.DEFAULT_MOTION_NOISE)
+        _EXP[key] = src.run(max_nodes=n)
+    return _EXP[key]
+
+
+def run(exp, n_particles=10, n_jobs=1, seed=0, n=None, hook=None):
+    cfg = MhmapConfig(filter=FilterConfig(n_particles=n_particles, n_jobs=n_jobs))
+    m = ParticleFilterMapper(cfg, np.random.default_rng(seed))
+    m.set_origin(np.asarray(exp.meta["start"], float))
+    for i, r in enumerate(exp.nodes[:n]):
+        m.add_node(r, body_sensed(r))
+        if hook:
+            hook(m, i)
+    return m
+
+
+def test_factory_builds_pf():
+    m = make_mapper("pf", MhmapConfig(), np.random.default_rng(0))
+    assert isinstance(m, ParticleFilterMapper) and m.kind == "pf"
+
+
+def test_straight_follows_truth_and_records_population(tmp_path):
+    exp = experience("straight", 0, 16)
+    m = run(exp, n_particles=10)
+    truth = np.array([r.truth_gpac_pose for r in exp.nodes[:16]])
+    err = np.hypot(*(m.poses[:, :2] - truth[:, :2]).T)
+    assert err.max() < 0.5
+    d = m.to_map_dict()
+    assert d["frame"] == "world" and d["junctions"] == []
+    m.write_artifacts(tmp_path)
+    from mhmap.filter.population import load_population
+    recs = load_population(tmp_path)
+    assert len(recs) == 16 and all(len(r["particles"]) == 10 for r in recs)
+    assert all(abs(sum(p["weight"] for p in r["particles"]) - 1) < 1e-5 for r in recs)
+    assert all(1.0 <= r["ess"] <= 10.0 + 1e-6 for r in recs)
+
+
+def _map_bytes(m, path):
+    write_json(path, m.to_map_dict())
+    return path.read_bytes()
+
+
+def test_same_seed_byte_identical_and_n_jobs_agree(tmp_path):
+    exp = experience("straight", 1, 8)
+    a = _map_bytes(run(exp, 8, n_jobs=1), tmp_path / "a.json")
+    b = _map_bytes(run(exp, 8, n_jobs=1), tmp_path / "b.json")
+    c = _map_bytes(run(exp, 8, n_jobs=2), tmp_path / "c.json")
+    assert a == b == c
+    d = _map_bytes(run(exp, 8, n_jobs=1, seed=5), tmp_path / "d.json")
+    assert json.loads(d)["frame"] == "world"
+
+
+def test_wrong_initial_hypothesis_is_dropped():
+    """A hypothesis whose map is deliberately wrong (the map turned by 1 rad about the start)
+    holding half the particles, at their true-so-far poses: the new nodes do not fit it, its
+    weight share collapses and it is dropped; the right one survives."""
+    from dataclasses import replace
+    exp = experience("straight", 2, 14)
+    events = {}
+    a = 1.0
+
+    def hook(m, i):
+        if i == 3:
+            wrong = m.hyps[0].map.copy()
+            root = wrong.skeletons[0]
+            s = np.asarray(exp.meta["start"], float)
+            c, sn = np.cos(a), np.sin(a)
+            turn = np.array([s[0] - c * s[0] + sn * s[1], s[1] - sn * s[0] - c * s[1], a])   # rotation about the start
+            wrong.skeletons[0] = replace(root, frame=compose(turn, root.frame))
+            wrong._invalidate()
+            m.hyps[99] = Hypothesis(99, wrong, "injected-wrong", born=i)
+            for j in range(len(m.particles) // 2):
+                m.particles[j] = replace(m.particles[j], hyp=99)
+            events["injected"] = True
+
+    m = run(exp, n_particles=12, n=14, hook=hook)
+    assert events.get("injected")
+    assert 99 not in m.hyps, "the contradicted hypothesis survived"
+    assert 0 in m.hyps
+    dropped = [d for r in m.population.records for d in r["dropped"] if d["hyp"] == 99]
+    assert dropped and "kept" not in dropped[0]
+
+
+def test_t_junction_traversed_twice_has_one_junction_near_truth():
+    from sim.truth import truth_of
+    from sim.worlds import load_world
+    exp = experience("T_side_junction", 0)
+    m = run(exp, n_particles=10)
+    d = m.to_map_dict()
+    tj = truth_of(load_world("T_side_junction")).junctions
+    js = np.array([j["xy"] for j in d["junctions"]]).reshape(-1, 2)
+    assert len(js) == 1, f"map junctions {js.tolist()}"
+    assert np.min(np.hypot(*(js[0] - tj).T)) <= 0.4
