@@ -1,0 +1,89 @@
+"""``mhmap bench filter``: the particle-filter update per pose (section 8.14.1 steps 1–5) at
+10, 40 and 160 particles, 1 against 2 joblib workers, printed as ratios measured in one run,
+and a cProfile summary of where the time goes at 40 particles × 11 branch bins.
+
+The scene is fixed and needs no simulator: a T junction map (three splices through the junction,
+8.10.2) and a posture curve that lies across the junction, every particle starting from the
+same previous pose; each size is timed over a few repeated updates (median) with fresh seeds.
+Worker pools are started before timing (joblib reuses them), so start-up is not counted.
+"""
+from __future__ import annotations
+
+import cProfile
+import io
+import pstats
+import statistics
+import time
+
+import numpy as np
+
+from ..config import FilterConfig
+from ..filter.branches import make_grid
+from ..filter.particles import PoseParticle, pose_update, splice_utheta, to_curves
+
+
+def t_map():
+    """Splices of a T (stem along x, side arm up from (0, 0)), 5 cm spacing."""
+    def line(a, b):
+        n = int(round(np.hypot(*(np.subtract(b, a))) / 0.05)) + 1
+        return np.linspace(a, b, n)
+    left, right, arm = line([-3, 0], [0, 0]), line([0, 0], [3, 0]), line([0, 0], [0, 3])
+    sp = [np.vstack([left, right[1:]]), np.vstack([left, arm[1:]]), np.vstack([right[::-1], arm[1:]])]
+    return to_curves(sp)
+
+
+def curve_across(n=100):
+    """A 3 m posture curve in its own frame, bending by 30° (a body in the junction)."""
+    s = np.linspace(-1.5, 1.5, n)
+    return np.column_stack([s, 0.1 * np.tanh(2 * s) + 0.02 * np.sin(3 * s)])
+
+
+def one_update(n, splices, curve, n_jobs, seed, backend="loky"):
+    cfg = FilterConfig(n_particles=n, n_jobs=n_jobs, backend=backend)
+    prev = np.array([-0.4, 0.02, 0.03])
+    u, th = splice_utheta(splices[0], prev)
+    ps = [PoseParticle(0, 0, u, th, prev.copy(), i) for i in range(n)]
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    up = pose_update(ps, [0.3, 0.0, 0.0], curve, {0: splices}, rng, entropy=seed, node=1, cfg=cfg)
+    # the branch-location part of 8.15: grid of n_branch_bins around each particle's branch point
+    arcs = np.array([p.arc for p in up.particles])
+    g = make_grid(1, 0, arcs, splices[0].length, cfg.branch_bin_width, cfg.n_branch_bins)
+    g.evaluate(lambda a: float(np.exp(-0.5 * ((a - 3.0) / 0.3) ** 2)))
+    return time.perf_counter() - t0, len(up.jobs), len(g.unique), g.bins.size
+
+
+def main(args) -> int:
+    quick = bool(getattr(args, "quick", False))
+    reps = 1 if quick else 3
+    sizes = (10, 40) if quick else (10, 40, 160)
+    splices, curve = t_map(), curve_across()
+    one_update(4, splices, curve, 1, 0)                      # warm numba caches
+    one_update(4, splices, curve, 2, 0)                      # start the worker pool
+    print("filter update per pose (move + ICP on local splices + evaluation + weights + branch grid)")
+    print(f"{'particles':>9} {'jobs':>4} {'median s':>9} {'ICP starts':>10} {'grid bins':>15} {'s/particle':>10}")
+    times = {}
+    for n in sizes:
+        for nj in (1, 2):
+            ts, jobs, uniq, total = [], 0, 0, 0
+            for r in range(reps):
+                t, jobs, uniq, total = one_update(n, splices, curve, nj, 100 + r)
+                ts.append(t)
+            times[(n, nj)] = statistics.median(ts)
+            print(f"{n:>9} {nj:>4} {times[(n, nj)]:>9.3f} {jobs:>10} {f'{uniq} of {total}':>15} {times[(n, nj)] / n:>10.4f}")
+    base = times[(10, 1)]
+    print("scaling (1 worker, relative to 10 particles): " +
+          ", ".join(f"{n}: x{times[(n, 1)] / base:.2f}" for n in sizes))
+    print("2 workers vs 1 (speed-up): " + ", ".join(f"{n}: x{times[(n, 1)] / times[(n, 2)]:.2f}" for n in sizes))
+    t40 = times[(40, 1)]
+    print(f"40 x 11 update: {t40:.3f} s per pose with 1 worker, {times[(40, 2)]:.3f} s with 2 "
+          f"({'within' if min(t40, times[(40, 2)]) <= 2.0 else 'OVER'} the 2 s budget)")
+    pr = cProfile.Profile()
+    pr.enable()
+    one_update(40, splices, curve, 1, 7)
+    pr.disable()
+    s = io.StringIO()
+    pstats.Stats(pr, stream=s).sort_stats("tottime").print_stats(12)
+    print("profile of one 40 x 11 update (1 worker), by own time:")
+    print("\n".join(s.getvalue().splitlines()[:32]))
+    return 0
