@@ -48,7 +48,7 @@ class SkeletonMapParams:
     member_dist: float = 0.2          # a skeleton is overlapped if one of its points is this close to the curve
     terminal_contained: float = 0.3   # a terminal within this of another skeleton is not a global terminal
     terminal_merge: float = 0.4       # terminals closer than this are one terminal
-    min_diverge_len: float = 0.5      # the far (> DIV_DIST) run at a diverging tip must be this long [m]
+    min_diverge_len: float = 0.15     # the far (> DIV_DIST) run at a diverging tip must be this long [m]
     contained_frac: float = 0.9       # 8.12: a child with this fraction of its points near its parent merges
     sibling_frac: float = 0.6         # 8.12: siblings whose off-parent parts overlap this much merge
     junction_cluster: float = 0.4     # branch points closer than this are reported as one junction
