@@ -6,6 +6,8 @@ The driver keeps the last command so a NULL output persists with the previous va
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..config import RobotConfig, StabilityConfig
@@ -30,6 +32,9 @@ class Driver:
         self.bits = np.zeros(self.n, bool)
         self.stab = StabilityMonitor(self.n, stability, robot.tick)
         self.stab.prime(self.phi)
+        # stricter window for reference creation/deactivation (GaitConfig.ref_var_threshold)
+        self.ref_stab = StabilityMonitor(self.n, replace(stability, var_threshold=gait.ref_var_threshold), robot.tick)
+        self.ref_stab.prime(self.phi)
         self.refs = ReferencePoses(robot.n_segments, robot.seg_length, robot.body_index)
         self.refs.initialize(self.phi)
         self.ticks = 0
@@ -39,11 +44,12 @@ class Driver:
         phi = np.asarray(self.probe.read_angles(), float)
         self.phi = phi
         self.stab.update(phi)
+        self.ref_stab.update(phi)
         out = behaviour.step(phi)
         self.alpha = np.where(np.isnan(out.alpha), self.alpha, out.alpha)
         self.torque = np.where(np.isnan(out.torque), self.torque, out.torque)
         self.bits = out.bits.copy()
-        self.refs.update(phi, segment_prescriptive_stable(out.bits), self.stab.segment_local_stable())
+        self.refs.update(phi, segment_prescriptive_stable(out.bits), self.ref_stab.segment_local_stable())
         self.probe.set_targets(self.alpha, self.torque)
         self.probe.step(1)
         self.ticks += 1

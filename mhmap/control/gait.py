@@ -184,42 +184,52 @@ class Rest(Stage):
 
 class FrontExtend(Stage):
     """Front-Extend (5.11.1): HoldSlideTransition from the anchored posture to a straight front,
-    c from 8 to 20 (joints counted from the tip), compliant; aborts on a tip obstruction."""
+    c from 8 to 20 (joints counted from the tip), at the moderate ``torque_extend``; detects a tip
+    obstruction by comparing the achieved extension of the tip (its distance from the rear
+    segment, kinematics only) with the commanded one."""
     name = "front_extend"
+
+    def extension(self, phi) -> float:
+        return float(np.linalg.norm(self.tip_from_rear(phi)))
 
     def run(self):
         cfg, side = self.cfg, self.side
         ifr = side.index_from_front
         straight = np.zeros(side.n)
         ext = convergence_weights(ifr, cfg.slide_c_to) > 0.5
-        torque = np.where(ext, cfg.torque_compliant, cfg.torque_high)
+        torque = np.where(ext, cfg.torque_extend, cfg.torque_high)
         self.trq = torque
         self.owned = ext.copy()
         hst = HoldSlideTransition(self.cmd, straight, ifr, cfg.slide_c_from, cfg.slide_c_to, cfg.slide_steps)
-        l = self.d.robot.seg_length
         hist = []
         limit = int((cfg.slide_c_to - cfg.slide_c_from + 2) * (cfg.slide_steps + 2) * 4)
+        obstructed = False
+        e0 = self.extension(self.phi)
         for _ in range(limit):
             o = hst.step()
-            tip = self.tip_from_rear(self.phi)
-            cmd_tip = self.tip_from_rear(o.alpha)
-            hist.append(tip)
+            e, e_cmd = self.extension(self.phi), self.extension(o.alpha)
+            hist.append(e)
             if len(hist) > cfg.obst_window:
-                moved = float(np.linalg.norm(hist[-1] - hist[-1 - cfg.obst_window]))
-                gap = float(np.linalg.norm(cmd_tip - tip))
-                if moved < cfg.obst_eps and gap > cfg.obst_gap:
-                    self.flags["obstructed"] = True
-                    # abort at the current posture (5.11.1)
-                    hold = self.cmd.copy()
-                    hold[ext] = self.phi[ext]
-                    yield self.out(hold)
+                gained = hist[-1] - hist[-1 - cfg.obst_window]
+                if gained < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
+                    obstructed = True
                     break
             yield self.out(o.alpha)
             if hst.done:
                 break
-        self.flags.setdefault("obstructed", False)
+        if not obstructed:
+            yield from self.settle(side.joints(0, side.n - 1), cfg.settle_max)
+            e, e_cmd = self.extension(self.phi), self.extension(self.cmd)
+            obstructed = e_cmd - e > cfg.obst_gap
+        if obstructed:
+            # abort at the current posture (5.11.1)
+            hold = self.cmd.copy()
+            hold[ext] = self.phi[ext]
+            yield self.out(hold)
+        self.flags["obstructed"] = bool(obstructed)
+        self.flags["extension"] = [round(e0, 3), round(e, 3), round(e_cmd, 3)]
         yield from self.settle(side.joints(int(cfg.slide_c_to) + 2, side.n - 1))
-        return "stalled" if self.flags["obstructed"] else "ok"
+        return "stalled" if obstructed else "ok"
 
 
 class FrontAnchor(Stage):
@@ -266,6 +276,9 @@ class FrontAnchor(Stage):
             yield from self.move(start, torque=torque, settle_joints=anchor)
             result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor)
             self.flags["attempts"] = attempt + 1
+            if result == "ok" and cfg.anchor_amp_scale != 1.0:
+                amp *= cfg.anchor_amp_scale
+                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
             if result != "ok":
                 self.flags["last_failure"] = result
                 continue

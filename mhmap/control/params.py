@@ -11,6 +11,10 @@ class GaitConfig:
     # torques (section 5.9): high for active motion, low for compliant motion
     torque_high: float = 75.0
     torque_compliant: float = 3.0
+    # Front-Extend straightens the front against wall friction: 3 N·m left the tip lagging
+    # (a false obstruction in a straight pipe); still far below torque_high so the tip yields
+    # to an obstacle instead of shoving the back anchor.
+    torque_extend: float = 12.0
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
@@ -34,10 +38,19 @@ class GaitConfig:
     slide_c_from: float = 8.0
     slide_c_to: float = 20.0
     slide_steps: int = 40
-    # obstruction at the tip (section 5.11.1)
+    # obstruction at the tip (section 5.11.1): extension = distance of the tip from the rear
+    # segment (kinematics). Obstructed when the achieved extension gained less than obst_eps
+    # over obst_window ticks while lagging the commanded extension by more than obst_gap, or
+    # when it still lags by obst_gap once the slide has finished and settled.
     obst_window: int = 100               # ticks
-    obst_eps: float = 0.01               # m: tip moved less than this over the window ...
-    obst_gap: float = 0.10               # m: ... while the commanded tip is this far ahead
+    obst_eps: float = 0.01               # m
+    obst_gap: float = 0.10               # m
+    # deliberately weaken anchors (1 = as found by Algorithm 5); only for slip experiments
+    anchor_amp_scale: float = 1.0
+    # reference poses (Algorithm 3) need a stricter local stability than the behaviours' settling:
+    # with S_v = 0.001 rad² over 20 ticks a joint still turning at 0.5 rad/s passes as stable, and
+    # references created on such segments carry their motion into the estimate
+    ref_var_threshold: float = 1e-4      # rad²
     # slip flag: spread of the body-frame estimates of the active references [m]
     slip_spread: float = 0.75             # uncalibrated: 0.05 flagged every good Bullet step
     # sweeps (section 5.13)

@@ -59,6 +59,7 @@ class ReferencePoses:
         self.age = np.zeros(n_segments, int)            # ticks contiguously active
         self.last_pose = np.full((n_segments, 3), np.nan)
         self.last_age = np.zeros(n_segments, int)       # duration of the last active period
+        self.last_phi = [None] * n_segments              # joint angles when it was deactivated
         self.recoveries = 0
         self._last_phi = None
 
@@ -75,17 +76,23 @@ class ReferencePoses:
         self.age[:] = 0
         self._last_phi = phi.copy()
 
-    def _parent(self, i: int):
+    def _parent(self, i: int, phi=None):
+        """(j, pose_j, phi_j): the nearest active reference with the current angles, or, with none
+        active, the last best reference (longest last active period) with the angles of the tick
+        it was deactivated on: the new reference is then placed assuming it has not moved since
+        (true of a segment that has just been found anchored), not assuming that the old one,
+        which was deactivated because it started to move, is still where it was."""
         act = np.nonzero(self.active)[0]
         if act.size:
             j = int(act[np.argmin(np.abs(act - i))])
-            return j, self.poses[j]
+            return j, self.poses[j], phi
         known = np.nonzero(np.isfinite(self.last_pose[:, 0]))[0]
         if known.size == 0:
             return None
         j = int(known[np.argmax(self.last_age[known])])
         self.recoveries += 1
-        return j, self.last_pose[j]
+        lp = self.last_phi[j]
+        return j, self.last_pose[j], (phi if lp is None else lp)
 
     def update(self, phi, prescriptive, local) -> None:
         """One tick of Algorithm 3. ``prescriptive`` and ``local`` are per-segment boolean masks.
@@ -99,11 +106,11 @@ class ReferencePoses:
             parent = None
             created = {}
             for i in new:
-                p = self._parent(int(i)) if parent is None or self.active.any() else parent
+                p = self._parent(int(i), phi) if parent is None or self.active.any() else parent
                 if p is None:
                     break
                 parent = p
-                created[int(i)] = pose_from(phi, p[0], p[1], int(i), self.l)
+                created[int(i)] = pose_from(p[2], p[0], p[1], int(i), self.l)
             for i, pose in created.items():
                 self.poses[i] = pose
                 self.active[i] = True
@@ -112,6 +119,7 @@ class ReferencePoses:
         for i in drop:
             self.last_pose[i] = self.poses[i]
             self.last_age[i] = self.age[i]
+            self.last_phi[i] = self._last_phi if self._last_phi is not None else phi.copy()
             self.active[i] = False
             self.poses[i] = np.nan
             self.age[i] = 0
@@ -125,9 +133,10 @@ class ReferencePoses:
         target = self.body if target is None else target
         run = largest_contiguous_run(self.active)
         if run.size == 0:
-            p = self._parent(target)
+            p = self._parent(target, phi)
             if p is None:
                 return None
+            self.recoveries -= 1            # an estimate is not a recovery of a reference
             return pose_from(phi, p[0], p[1], target, self.l)
         ests = [pose_from(phi, int(k), self.poses[k], target, self.l) for k in run]
         return circular_mean_pose(ests)

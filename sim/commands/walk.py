@@ -37,7 +37,6 @@ def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
 
 
 def run(args) -> int:
-    from sim.bullet_probe import BulletProbe
     from sim.worlds import load_world
 
     world = load_world(args.world)
@@ -45,18 +44,50 @@ def run(args) -> int:
     if steps < 0:
         from mhmap.cli import UserError
         raise UserError(f"--steps must be >= 0, got {steps}")
+    first = "b" if args.backward else "f"
+    plan = first * steps
+    if getattr(args, "return_trip", False):      # `--return`: the same number of steps back
+        plan += ("f" if args.backward else "b") * steps
+    summary = walk(world, plan, seed=args.seed, out=args.out, sweep=bool(args.sweep))
+    print(f"walk: {len(plan)} steps, true travel {summary['travel_true']:.3f} m, estimated {summary['travel_est']:.3f} m, "
+          f"statuses {summary['statuses']}")
+    return 0
+
+
+def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: GaitConfig | None = None,
+         progress=None, stop_on_stall: bool = False) -> dict:
+    """Run the gait steps of ``plan`` (a string of 'f'/'b', one letter per step) in ``world``;
+    writes the run directory ``out`` and returns the summary (also in run.json). With
+    ``stop_on_stall`` the plan ends at the first "stalled" step (a dead end ahead)."""
+    from sim.bullet_probe import BulletProbe
+
+    if any(c not in "fb" for c in plan):
+        raise ValueError(f"walk plan must be a string of 'f' and 'b', got {plan!r}")
     cfg = MhmapConfig()
-    gait = GaitConfig()
-    rd = RunDir(args.out, "walk", world.name, args.seed, {"mhmap": to_dict(cfg), "gait": to_dict(gait)})
-    forward = not args.backward
-    action = "f" if forward else "b"
-    probe = BulletProbe(world, cfg.robot, cfg.pid, seed=args.seed)
+    gait = GaitConfig() if gait is None else gait
+    rd = RunDir(out, "walk", world.name, seed, {"mhmap": to_dict(cfg), "gait": to_dict(gait), "plan": plan})
+    probe = BulletProbe(world, cfg.robot, cfg.pid, seed=seed)
     rows, step_log, nodes = [], [], []
+    l = cfg.robot.seg_length
+
+    def true_tips():
+        segs = probe.true_segment_poses()
+        head = segs[-1, :2] + l * np.array([np.cos(segs[-1, 2]), np.sin(segs[-1, 2])])
+        return head, segs[0, :2]
+
     try:
         driver = Driver(probe, cfg.robot, gait, cfg.stability)
+        tip_range = [np.inf, -np.inf]
+
+        def watch_tip(drv, phi, out_):      # harness only: the true head tip's x range in a step
+            if drv.ticks % 10 == 0:
+                x = true_tips()[0][0]
+                tip_range[0], tip_range[1] = min(tip_range[0], x), max(tip_range[1], x)
+
+        driver.listeners.append(watch_tip)
         tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
         t0 = time.time()
-        init = initial_anchor(driver, forward, gait)
+        init = initial_anchor(driver, plan[:1] != "b", gait)
         rd.timing("initial_anchor", time.time() - t0)
         node = 0
 
@@ -72,7 +103,7 @@ def run(args) -> int:
         true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
         step_times, sweep_times = [], []
 
-        def do_sweeps(act, motion):
+        def do_sweeps(act, motion, forward):
             nonlocal node
             rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
             for name, half in (("front", forward), ("back", not forward)):
@@ -86,12 +117,14 @@ def run(args) -> int:
                 record(act if name == "front" else "0", name)
                 node += 1
 
-        if args.sweep:
-            do_sweeps("0", motion)
+        if sweep:
+            do_sweeps("0", motion, plan[:1] != "b")
         else:
             record("0")
-        for i in range(steps):
+        for i, action in enumerate(plan):
+            forward = action == "f"
             t1 = time.time()
+            tip_range[:] = [np.inf, -np.inf]
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
             step_times.append(dt)
@@ -99,19 +132,26 @@ def run(args) -> int:
             true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
             true_motion = relative(true_prev, true_now)
             true_prev = true_now
-            step_log.append({"index": i, "status": res.status, "travel_est": float(motion[0]),
+            head, tail = true_tips()
+            step_log.append({"index": i, "action": action, "status": res.status, "travel_est": float(motion[0]),
                              "travel_true": float(true_motion[0]), "motion_est": motion.tolist(),
                              "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
-                             "stages": res.stages})
-            log.info("step %d %s est %.3f true %.3f (%.1fs)", i, res.status, motion[0], true_motion[0], dt)
-            if args.sweep:
-                do_sweeps(action, motion)
+                             "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
+                             "true_tail_tip": tail.round(4).tolist(),
+                             "reference_spread": res.stages.get("reference_spread"), "stages": res.stages})
+            log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
+            if progress:
+                progress(step_log[-1])
+            if sweep:
+                do_sweeps(action, motion, forward)
             else:
                 record(action)
             rd.update(steps=step_log)
+            if stop_on_stall and res.status == "stalled":
+                break
         rd.write_trajectory(rows)
-        if args.sweep:
-            Experience(nodes, meta={"world": world.name, "start": np.asarray(world.start).tolist(), "seed": args.seed,
+        if sweep:
+            Experience(nodes, meta={"world": world.name, "start": np.asarray(world.start).tolist(), "seed": seed,
                                     "source": "bullet"}).save(rd.file("experience.npz"))
         if step_times:
             rd.timing("per_step_mean", float(np.mean(step_times)))
@@ -124,13 +164,18 @@ def run(args) -> int:
         summary = {"initial_anchor": init.status,
                    "travel_true": float(np.linalg.norm(last - first)),
                    "travel_est": float(np.linalg.norm(est_last - est_first)),
+                   "final_true_gpac": [rows[-1]["true_x"], rows[-1]["true_y"], rows[-1]["true_theta"]],
+                   "final_est_gpac": [rows[-1]["est_x"], rows[-1]["est_y"], rows[-1]["est_theta"]],
+                   "start_true_gpac": [rows[0]["true_x"], rows[0]["true_y"], rows[0]["true_theta"]],
+                   "per_step_s": float(np.mean(step_times)) if step_times else None,
+                   "per_sweep_s": float(np.mean(sweep_times)) if sweep_times else None,
                    "statuses": {s: sum(1 for r in step_log if r["status"] == s) for s in ("ok", "stalled", "anchor_failed", "slipped")}}
         rd.finish("done", "completed", steps=step_log, summary=summary)
-        print(f"walk: {steps} steps, true travel {summary['travel_true']:.3f} m, estimated {summary['travel_est']:.3f} m, "
-              f"statuses {summary['statuses']}")
+        summary["steps"] = step_log
+        summary["rows"] = rows
+        return summary
     except BaseException as exc:
         rd.finish("failed", f"{type(exc).__name__}: {exc}", steps=step_log)
         raise
     finally:
         probe.close()
-    return 0
