@@ -1,0 +1,43 @@
+"""Localization on splices (8.10): neighbourhood rule, ICP from spaced initial poses, filter."""
+import numpy as np
+
+from mhmap.geometry.poses import compose, inverse, transform_points
+from mhmap.mapping.localize import Candidate, LocalizeParams, best, choose_splices, localize, utility
+
+
+def L_splice():
+    a = np.column_stack([np.linspace(-4, 0, 81), np.zeros(81)])
+    t = np.linspace(0, np.pi / 2, 30)[1:]
+    arc = np.column_stack([0.8 * np.sin(t), 0.8 - 0.8 * np.cos(t)])
+    b = np.column_stack([np.full(60, 0.8), np.linspace(0.85, 3.8, 60)])
+    return np.vstack([a, arc, b])
+
+
+def test_localize_recovers_a_pose_on_a_bend():
+    host = L_splice()
+    true = np.array([-0.6, 0.0, 0.0])
+    curve = transform_points(inverse(true), host[50:110])        # a piece round the bend, own frame
+    guess = compose(true, [0.2, 0.05, 0.05])
+    cands = localize(curve, guess, [host], params=LocalizeParams(), spaced=True, allow_extension=False)
+    b = best(cands)
+    assert b is not None and b.rejected is None
+    assert np.hypot(*(b.pose[:2] - true[:2])) < 0.05
+
+
+def test_neighbourhood_rule_collapses_splices_that_differ_far_away():
+    host = L_splice()
+    other = np.vstack([host[:100], host[99:100] + np.column_stack([np.linspace(0, 3, 40), np.zeros(40)])])
+    # near the far end of the first leg the two splices are identical: one crop
+    assert len(choose_splices([host, other], [-3.5, 0.0, 0.0], LocalizeParams(crop_radius=1.5))) == 1
+    # at the bend they differ: both kept
+    assert len(choose_splices([host, other], [0.6, 0.3, 0.0], LocalizeParams(crop_radius=1.5))) == 2
+
+
+def test_filter_and_motion_gate():
+    mk = lambda pos, ang, rej=None: Candidate(np.zeros(3), 0, 0.0, 0.0, 10, 0.9, 0.1, 0.1, pos, ang, "contained",
+                                              utility(0.1, 0.9, pos, False), rej)
+    near, far, bad = mk(0.05, 0.01), mk(0.5, 0.0), mk(0.0, 0.0, "extension")
+    assert best([far, bad]) is far
+    assert best([near, far], motion=True) is near
+    assert best([far], motion=True) is None
+    assert best([bad]) is None
