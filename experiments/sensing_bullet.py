@@ -158,13 +158,18 @@ def print_rows(name, rows) -> None:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="straight")
+    ap.add_argument("--curved", type=int, help="use sim.worlds.builder.curved_pipe(seed=CURVED) instead of --world")
     ap.add_argument("--steps", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--experience", help="a recorded experience.npz instead of a new Bullet run")
     ap.add_argument("--save", help="save the Bullet experience here (.npz)")
     ap.add_argument("--out", help="also write curves.json + pictures (as mhmap sense) here")
     a = ap.parse_args(argv)
-    world = load_world(a.world)
+    if a.curved is not None:
+        from sim.worlds.builder import curved_pipe
+        world = curved_pipe(seed=a.curved)
+    else:
+        world = load_world(a.world)
     t0 = time.perf_counter()
     if a.experience:
         exp = Experience.load(a.experience)
