@@ -120,6 +120,7 @@ class FilterConfig:
     motion_sigma_pos: float = 0.15          # Gaussian bias on the motion estimate (8.6) [m]
     motion_sigma_ang: float = 0.15          # ... and on heading [rad]
     fit_sigma: float = 0.05                 # overlap mean distance scale of the fit likelihood [m]
+    fit_sigma_ang: float = 0.05             # angDiff scale of the fit likelihood [rad]
     icp_arc_quantum: float = 0.02           # ICP starts closer than this (and icp_theta_quantum) run once
     icp_theta_quantum: float = 0.02
     icp_max_iter: int = 10                  # ICP iterations per particle fit (a local refinement)

@@ -16,14 +16,15 @@ Update (8.14.1):
    the (u, θ) form (6.2.1) starts from the moved pose. Starts closer than the quanta
    (``icp_arc_quantum``, ``icp_theta_quantum``) on one splice run once, from the quantized
    start, so the result does not depend on which particle asked first. The start itself,
-   unmoved, is evaluated beside the ICP result (ICP slides along straight pipes).
+   unmoved, and the start with the ICP fit's heading ("align angle only") are evaluated beside
+   the ICP result (ICP slides along straight pipes).
 3. **Evaluate** each fit (:func:`evaluate_fit`) with the metrics of 8.10.5: contiguity,
    angle difference, position displacement from the moved pose, extension/divergence; the
    8.10.5 rejections contigFrac ≤ 0.5, posDist ≥ 3.0 and angDiff > 0.7 apply. Extension and
    divergence are *not* rejections here (the filter runs before the node is added, so a node
    entering unexplored pipe must extend); they cost 0.5 of utility as in 8.10.5.
 4. **Best fit per particle**: the accepted fit of highest likelihood (step 5), utility breaking ties.
-5. **Likelihood**: log L = −½(overlap_mean/σ_fit)² + log contigFrac − ½(posDist/σ_p)²
+5. **Likelihood**: log L = −½(overlap_mean/σ_fit)² − ½(angDiff/σ_fa)² + log contigFrac − ½(posDist/σ_p)²
    − ½(Δθ/σ_a)² — the fit quality times the Gaussian bias towards the motion estimate of 8.6.
    A particle with no accepted fit gets log L = ``REJECTED_LOGL`` (very unlikely, never
    impossible, so the filter can always keep its last hypothesis).
@@ -231,7 +232,8 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
     if reason:
         ll = REJECTED_LOGL
     else:   # fit quality; the motion bias is added per particle in apply_fits
-        ll = -0.5 * (ov.overlap_mean / f.fit_sigma) ** 2 + math.log(max(ov.contig_frac, 1e-9))
+        ll = (-0.5 * (ov.overlap_mean / f.fit_sigma) ** 2 - 0.5 * (ang / f.fit_sigma_ang) ** 2
+              + math.log(max(ov.contig_frac, 1e-9)))
     return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(ov.n_matches),
                float(ov.overlap_mean), float(ov.contig_frac), float(ang), pos_dist, hd, dv.kind,
                not reason, reason, float(util), float(ll))
@@ -251,14 +253,27 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     return evaluate_fit(ctx, job, pose, arc, dth)
 
 
-def fit_job_pair(ctx: FitContext, job: FitJob, rng=None) -> tuple[Fit, Fit]:
-    """The ICP fit of a start and the start itself evaluated unmoved. ICP on a straight pipe
-    is unconstrained along it and slides towards fewer matches; keeping the unmoved start as a
-    candidate lets the motion bias choose when the fits are equally good."""
+def fit_job_pair(ctx: FitContext, job: FitJob, rng=None) -> tuple[Fit, ...]:
+    """Candidates of one start: the ICP fit; the start itself, unmoved; and the start at its own
+    arc with the heading (and lateral offset) of the ICP fit — "align angle only" (8.14.1).
+    ICP on a straight pipe is unconstrained along it and slides towards fewer matches; the
+    other two let the arc displacement come from the motion estimate and the particles' spread
+    while the fit still aligns the angle. The motion bias chooses among them."""
     sp = ctx.splices[job.hyp][job.splice]
     start = np.asarray(job.start, float)
-    u, th = splice_utheta(sp, start)
-    return fit_job(ctx, job), evaluate_fit(ctx, job, start, u, th)
+    u0, th0 = splice_utheta(sp, start)
+    f_icp = fit_job(ctx, job)
+    out = [f_icp, evaluate_fit(ctx, job, start, u0, th0)]
+    if f_icp.n_matches > 0:
+        u1, th1 = splice_utheta(sp, f_icp.pose)
+        lat = _lateral(sp, f_icp.pose, u1)
+        h = host_frame(sp, u0)
+        c, sn = math.cos(h[2]), math.sin(h[2])
+        aligned = np.array([h[0] - sn * lat, h[1] + c * lat, float(wrap_angle(h[2] + th1))])
+        out.append(evaluate_fit(ctx, job, aligned, u0, th1))
+    else:
+        out.append(out[1])
+    return tuple(out)
 
 
 def best_fits(fits: Sequence[Fit], per_particle, predicted=None, cfg: FilterConfig = FilterConfig()) -> list[Fit | None]:
@@ -378,7 +393,7 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
                      n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
                      backend=cfg.backend if backend is None else backend)
     fits = [f for pr in pairs for f in pr]
-    per2 = [[2 * j + e for j in js for e in (0, 1)] for js in per]
+    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
     best = best_fits(fits, per2, pred, cfg)
     placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
     return PoseUpdate(placed, ll, moved, pred, jobs, fits, best)
