@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
     p.add_argument("--source", choices=["synthetic", "bullet"], default="synthetic")
+    p.add_argument("--steps", type=int, default=3, help="gait steps with sweeps (bullet source)")
     p.add_argument("--no-pictures", action="store_true")
 
     mappers = ["pf", "junction", "axis", "naive"]
