@@ -61,6 +61,8 @@ def case_straight(out, n):
             "est_err_pct": 100 * abs(est_f - true_f) / max(true_f, 1e-9), "return_dist_m": ret,
             "est_return_dist_m": est_ret, "statuses_f": _statuses(s["steps"][:n]), "statuses_b": _statuses(s["steps"][n:]),
             "heading_err_max": _heading_err(rows), "per_step_s": s["per_step_s"],
+            "spread": [x["reference_spread"] for x in s["steps"]],
+            "est_minus_true": [round(x["travel_est"] - x["travel_true"], 3) for x in s["steps"]],
             "pass": bool(true_f >= 2.5 and abs(est_f - true_f) <= 0.15 * true_f and ret <= 0.5)}
 
 
@@ -143,6 +145,18 @@ def case_dead_end(out, n, ahead=1.2):
             "pass": bool(stall is not None and reach is not None and stall <= reach + 1)}
 
 
+def case_slip(out, n, scale=0.4):
+    """Provoked slip: every front anchor at ``scale`` × the amplitude Algorithm 5 found."""
+    from mhmap.control.params import GaitConfig
+    s = walk(load_world("straight"), "f" * n, seed=0, out=out / "slip", gait=GaitConfig(anchor_amp_scale=scale),
+             progress=_progress)
+    st = s["steps"]
+    return {"case": "slip_weak_anchor", "steps": f"{n}f", "amp_scale": scale,
+            "spread": [x["reference_spread"] for x in st],
+            "est_minus_true": [round(x["travel_est"] - x["travel_true"], 3) for x in st],
+            "statuses": _statuses(st), "pass": bool(any(x["status"] == "slipped" for x in st))}
+
+
 def table(results):
     print()
     print(f"{'case':18s} {'steps':8s} {'pass':5s} figures")
@@ -175,6 +189,8 @@ def main(argv=None):
                 rs = [case_junction(out, f"{case}_junction", a.steps)]
             elif case == "widths":
                 rs = [case_width(out, w, a.width_steps) for w in (0.3, 0.4, 0.6)]
+            elif case == "slip":
+                rs = [case_slip(out, a.width_steps)]
             elif case == "dead_end":
                 rs = [case_dead_end(out, a.dead_end_steps)]
             else:

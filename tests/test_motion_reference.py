@@ -83,3 +83,22 @@ def test_motion_tracker_accumulates_and_node_record():
     assert tr.world_pose()[0] == pytest.approx(1.0 + 0.3 + gpac_frame(phi)[0], abs=1e-6)
     rec = node_record(0, "front", "f", phi, (0.3, 0, 0), [phi, phi], [(0.3, 0, 0), (0.3, 0.1, 0)], m)
     assert rec.snapshot_poses[1] == pytest.approx([0.0, 0.1, 0.0])
+
+
+def test_recovery_places_an_anchored_segment_with_the_angles_of_the_drop():
+    """Front anchored, back references dropped, then the back moves with no reference active:
+    the front segment activated afterwards is placed from the last best reference with the
+    angles of the tick it dropped (it has not moved since), not the current ones."""
+    rng = np.random.default_rng(3)
+    phi = _posture(rng) * 0.5
+    refs = ReferencePoses()
+    refs.initialize(phi)
+    world = segment_poses(phi, 0.15, root=20, root_pose=(0, 0, 0))
+    none = np.zeros(40, bool)
+    refs.update(phi, none, none)                    # all drop on this tick (angles = phi)
+    moved = phi.copy()
+    moved[:10] += 0.2                               # the back (tail side) moves, front stays put
+    front = np.zeros(40, bool); front[35] = True
+    refs.update(moved, front, front)
+    assert refs.active[35] and refs.recoveries >= 1
+    assert refs.poses[35] == pytest.approx(world[35], abs=1e-9)

@@ -24,7 +24,10 @@ class GaitConfig:
     # front anchor (section 5.11.2): 3-point anchor, 1.25 periods, merge joint 7 from the tip
     front_period: float = 0.7
     front_periods: float = 1.25
-    front_merge: int = 7
+    front_merge: int = 9                 # dissertation: 7. In Bullet (straight, 10 f + 10 b) the
+    # 8-segment anchor either did not fit ("short", retried at 9) or fitted and slipped: both
+    # steps that anchored at 7 moved ~0 m while the estimate said +0.44/+0.56 m; every anchor
+    # at 9 held. So the first attempt starts at 9 (10 segments).
     front_retries: int = 3               # each retry moves the merge joint inwards by 2
     jerk_test: bool = False              # implemented; off by default: in Bullet it disturbed good anchors
     jerk_angle: float = math.radians(30.0)
@@ -52,7 +55,10 @@ class GaitConfig:
     # references created on such segments carry their motion into the estimate
     ref_var_threshold: float = 1e-4      # rad²
     # slip flag: spread of the body-frame estimates of the active references [m]
-    slip_spread: float = 0.75             # uncalibrated: 0.05 flagged every good Bullet step
+    # Measured (straight, after the reference fixes): good steps 0.02–0.40 m, the two real slips
+    # 0.02 and 0.06 m, so the spread does NOT discriminate slip; the threshold sits above every
+    # good step seen so it only flags gross reference disagreement (see the issue-3 report).
+    slip_spread: float = 0.5
     # sweeps (section 5.13)
     curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
     curl_top_from: int = 6
