@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_world(p)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--backward", action="store_true")
+    p.add_argument("--return", dest="return_trip", action="store_true",
+                   help="after the K steps, K steps the other way (back towards the start)")
     p.add_argument("--sweep", action="store_true", help="front and back sweep after each step")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
