@@ -127,6 +127,8 @@ class FilterConfig:
     branch_bin_width: float = 0.1           # branch-location bin along the parent [m] (8.15)
     improbable_weight: float = 1e-3         # a map hypothesis below this share for improbable_nodes ...
     improbable_nodes: int = 3               # ... consecutive nodes is dropped (8.16)
+    no_branch_hypotheses: bool = True       # 8.16: also keep the no-branch alternative of a divergence
+    node_pose: str = "mean"                  # pose a hypothesis adds the node at: 'best' particle or weighted 'mean'
 
 
 @dataclass(frozen=True)

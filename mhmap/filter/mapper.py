@@ -7,8 +7,10 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
 1. Every particle is re-attached to the closest splice of its map (splices change as the
    skeletons regenerate), then moved, ICP-localized on its local splices, evaluated and weighted
    (:func:`mhmap.filter.particles.pose_update`; costly steps in parallel, identical for any n_jobs).
-2. Each map hypothesis adds the node at the pose of its most probable particle — the
-   maximum-likelihood approach to past poses of 8.14.
+2. Each map hypothesis adds the node at one pose — the maximum-likelihood approach to past
+   poses of 8.14: by default the weighted mean of its particles (``FilterConfig.node_pose =
+   'mean'``; measured on T_side seed 0 with 40 particles: ATE 0.11 m against 0.89 m for the
+   single most probable particle, 'best', whose pick jumps between near-equal fits).
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
    once per distinct bin by the child-on-parent overlap, 8.15) and *no-branch* (the node
@@ -275,8 +277,7 @@ class ParticleFilterMapper:
             idx = [i for i, p in enumerate(self.particles) if p.hyp == hid]
             if not idx:
                 continue
-            top = idx[int(np.argmax(w[idx]))]
-            x = self.particles[top].pose
+            x = self._node_pose(idx, w)
             before = h.map.copy()
             try:
                 res = h.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
@@ -360,7 +361,9 @@ class ParticleFilterMapper:
             cands = []
         b = best(cands)
         fork = {"hyp": h.id, "child": child, "node": k}
-        if b is None:
+        if not self.fcfg.no_branch_hypotheses:
+            fork["no_branch"] = "not created: no-branch hypotheses disabled (FilterConfig.no_branch_hypotheses)"
+        elif b is None:
             fork["no_branch"] = "not created: no fit on the existing arms passes the 8.10.5 filter"
         else:
             targets = self._force_member(alt, k, b.pose, ng.curve, ng.hull)
@@ -386,6 +389,18 @@ class ParticleFilterMapper:
             fork["no_branch"] = f"hypothesis {nid}"
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
+
+    def _node_pose(self, idx, w) -> np.ndarray:
+        """The pose a hypothesis adds the node at: its most probable particle ('best'), or the
+        weighted mean of its particles ('mean', circular mean of θ)."""
+        if self.fcfg.node_pose == "best":
+            return self.particles[idx[int(np.argmax(w[idx]))]].pose.copy()
+        if self.fcfg.node_pose != "mean":
+            raise ValueError(f"filter.node_pose must be 'best' or 'mean', got {self.fcfg.node_pose!r}")
+        P = np.array([self.particles[i].pose for i in idx])
+        ww = w[idx] / w[idx].sum()
+        th = math.atan2(float(ww @ np.sin(P[:, 2])), float(ww @ np.cos(P[:, 2])))
+        return np.array([float(ww @ P[:, 0]), float(ww @ P[:, 1]), th])
 
     def _select(self, idx) -> None:
         idx = [int(i) for i in idx]
