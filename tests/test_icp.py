@@ -233,3 +233,33 @@ def test_gn_stops_on_a_match_cycle_where_nm_runs_to_max_iter():
     ref = icp_utheta(host, src, guess, method="gn_ref")
     assert ref.iterations == gn.iterations
     np.testing.assert_allclose(ref.pose, gn.pose, atol=1e-9)
+
+
+def test_motion_prior_holds_arc_in_featureless_pipe_and_keeps_heading():
+    """8.6 motion prior: on a straight featureless host the (u, θ) fit is free along the pipe;
+    with the prior it stays near the predicted arc, while the heading is still set by the data.
+    Without prior_sigma the result is the plain fit (default off)."""
+    rng = np.random.default_rng(11)
+    xs = np.linspace(0.0, 6.0, 121)
+    host = Curve(np.column_stack([xs, 0.003 * rng.standard_normal(len(xs))]), spline=False, samples=121)
+    src = np.column_stack([np.linspace(-2.0, 2.0, 81), np.zeros(81)])      # frame origin = its middle
+    true_heading = 0.02
+    start = (3.5, true_heading + 0.03)         # prediction: 0.5 m off along, heading off by 0.03
+    plain = icp_utheta(host, src, arc0=start[0], dtheta0=start[1])
+    assert plain.dtheta == pytest.approx(icp_utheta(host, src, arc0=start[0], dtheta0=start[1],
+                                                    prior_sigma=None).dtheta, abs=0)
+    with_prior = icp_utheta(host, src, arc0=start[0], dtheta0=start[1], prior=(3.0, start[1]),
+                            prior_sigma=(0.05, 0.04))
+    # pulled to the prior's arc (the fixed-match along-pipe term of each iteration slows it)
+    assert abs(with_prior.arc - 3.0) < 0.06 < abs(plain.arc - 3.0)
+    # heading: the host is straight (heading ≈ 0), so the data pull dtheta to ≈ 0, not the prior's 0.05
+    assert abs(with_prior.dtheta) < 0.01
+    gn = icp_utheta(host, src, arc0=start[0], dtheta0=start[1], prior=(3.0, start[1]), prior_sigma=(0.05, 0.04),
+                    method="gn_ref")
+    np.testing.assert_allclose(gn.pose, with_prior.pose, atol=1e-9)
+    full = icp_full(host, src, (3.4, 0.05, 0.04), prior=(3.0, 0.0, 0.04), prior_sigma=(0.05, 0.05, 0.04))
+    assert abs(full.pose[0] - 3.0) < 0.06 and abs(full.pose[1]) < 0.01 and abs(full.pose[2]) < 0.01
+    with pytest.raises(ICPError, match="prior_sigma"):
+        icp_utheta(host, src, arc0=3.0, prior_sigma=(0.05,))
+    with pytest.raises(ICPError, match="prior_sigma"):
+        icp_utheta(host, src, arc0=3.0, prior_sigma=(0.05, 0.04), method="nm")

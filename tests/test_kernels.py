@@ -226,3 +226,43 @@ def test_gn_minimize_step_equals_reference(seed, mode):
     # and the batched entry equals single calls
     many = K.icp_gn_many(a, aa, b, ab, np.stack([p0, p0 * 1.01]), *args)
     np.testing.assert_allclose(many[0][0], kl[0], atol=0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("mode", [0, 1])
+def test_prior_kernels_equal_reference_and_zero_prior_is_plain(seed, mode):
+    """The MAP motion prior (8.6) in the LM/ICP kernels: kernel == numpy twin with a prior, the
+    prior's normal-equation terms match finite differences, and zero weights give the plain loop."""
+    rng = np.random.default_rng(700 + seed)
+    host = _host(rng, 150)
+    a, aa = host.points, host.angles
+    unwrapped = np.unwrap(aa)
+    b = resample_polyline(a[30:110], 60) - a[70]
+    ab = tangent_angles(b)
+    inv_ref = np.zeros(3)
+    if mode == 0:
+        p0 = np.array([a[70, 0], a[70, 1], 0.0]) + rng.normal(0.0, [0.05, 0.05, 0.05])
+        pw = np.array([1 / 0.05 ** 2, 1 / 0.05 ** 2, 1 / 0.03 ** 2])
+    else:
+        p0 = np.array([host.dist[70] + rng.normal(0.0, 0.1), rng.normal(0.0, 0.05)])
+        pw = np.array([1 / 0.05 ** 2, 1 / 0.03 ** 2])
+    centre = p0 + rng.normal(0.0, 0.02, p0.shape)
+    # prior terms: cost, gradient (g is half the gradient) and Hessian diagonal
+    H, g = np.zeros((len(p0), len(p0))), np.zeros(len(p0))
+    c = K.add_prior(p0, centre, pw, H, g)
+    Hr, gr = np.zeros_like(H), np.zeros_like(g)
+    assert R.add_prior(p0, centre, pw, Hr, gr) == pytest.approx(c, rel=1e-12)
+    np.testing.assert_allclose(g, gr, rtol=1e-12)
+    np.testing.assert_allclose(H, np.diag(pw))
+    fd = _fd_jac(lambda p: np.array(K.prior_cost(p, centre, pw)), p0)
+    np.testing.assert_allclose(0.5 * fd.reshape(-1), g, rtol=1e-5, atol=1e-6)
+    args = (mode, host.dist, unwrapped, inv_ref, 0.2, math.pi / 4, math.pi, 0.05, 0.001, 50, 1e-4)
+    kl = K.icp_gn_prior(a, aa, b, ab, p0, *args, centre, pw)
+    rl = R.icp_gn_prior(a, aa, b, ab, p0, *args, centre, pw)
+    np.testing.assert_allclose(kl[0], rl[0], atol=1e-9)
+    assert kl[1:] == rl[1:]
+    many = K.icp_gn_many_prior(a, aa, b, ab, np.stack([p0, p0 * 1.01]), *args, centre, pw)
+    np.testing.assert_allclose(many[0][0], kl[0], atol=0)
+    z = np.zeros_like(pw)
+    np.testing.assert_allclose(K.icp_gn_prior(a, aa, b, ab, p0, *args, centre, z)[0], K.icp_gn(a, aa, b, ab, p0, *args)[0],
+                               atol=0)

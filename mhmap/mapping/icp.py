@@ -169,20 +169,44 @@ def _check_method(method: str) -> None:
 _EMPTY = np.zeros(0, np.float64)
 
 
-def _gn(method, a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, cfg: ICPConfig):
-    """GN/LM ICP loop from each row of ``starts`` via the numba kernel or its numpy twin."""
+def _gn(method, a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, cfg: ICPConfig,
+        prior0=None, prior_w=None):
+    """GN/LM ICP loop from each row of ``starts`` via the numba kernel or its numpy twin, with
+    the MAP motion prior ``prior_w`` = 1/σ² about ``prior0`` when given."""
     mod = K if method == "gn" else KR
-    return mod.icp_gn_many(a, ang_a, b, ang_b, np.ascontiguousarray(starts, np.float64), mode, host_dist,
-                           host_ang, np.ascontiguousarray(inv_ref, np.float64), float(cfg.match_dist),
-                           float(cfg.angle_gate), float(tangent_period(cfg)), float(cfg.cov_along),
-                           float(cfg.cov_across), int(cfg.max_iter), float(cfg.cost_tol))
+    starts = np.ascontiguousarray(starts, np.float64)
+    k = starts.shape[1]
+    p0 = np.zeros(k) if prior0 is None else np.ascontiguousarray(prior0, np.float64).reshape(k)
+    pw = np.zeros(k) if prior_w is None else np.ascontiguousarray(prior_w, np.float64).reshape(k)
+    return mod.icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist,
+                                 host_ang, np.ascontiguousarray(inv_ref, np.float64), float(cfg.match_dist),
+                                 float(cfg.angle_gate), float(tangent_period(cfg)), float(cfg.cov_along),
+                                 float(cfg.cov_across), int(cfg.max_iter), float(cfg.cost_tol), p0, pw)
+
+
+def prior_weights(prior_sigma, k: int, method: str) -> np.ndarray | None:
+    """1/σ² per parameter from ``prior_sigma`` (k values; None = no prior; an entry of 0 or inf
+    = no prior on that parameter). The prior needs a GN method."""
+    if prior_sigma is None:
+        return None
+    sig = np.asarray(prior_sigma, np.float64).reshape(-1)
+    if sig.shape != (k,) or np.any(np.isnan(sig)) or np.any(sig < 0):
+        raise ICPError(f"prior_sigma: expected {k} non-negative σ values, got {prior_sigma!r}")
+    if method == "nm":
+        raise ICPError("prior_sigma: the motion prior is implemented for method 'gn'/'gn_ref' only")
+    ok = (sig > 0) & np.isfinite(sig)
+    return np.where(ok, 1.0 / np.where(ok, sig, 1.0) ** 2, 0.0)
 
 
 def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig(), *,
-             method: str = "gn") -> ICPResult:
+             method: str = "gn", prior=None, prior_sigma=None) -> ICPResult:
     """ICP over the full pose (x, y, θ) of ``source`` (given in its own frame) on ``target``.
     ``method``: ``"gn"`` (numba Gauss-Newton/LM), ``"gn_ref"`` (its numpy twin) or ``"nm"``
-    (Nelder-Mead), see the module docstring."""
+    (Nelder-Mead), see the module docstring.
+
+    ``prior_sigma`` = (σx, σy, σθ) adds the Gaussian motion prior of section 8.6 as a MAP term
+    Σ ((p − p0)/σ)² to the cost, about ``prior`` (x, y, θ; default ``init_pose``). Off (None) by
+    default."""
     _check_method(method)
     a, ang_a = curve_arrays(target, "target")
     b, ang_b = curve_arrays(source, "source")
@@ -193,10 +217,12 @@ def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConf
     def to_pose(p):
         return p
 
+    pw = prior_weights(prior_sigma, 3, method)
+    p0 = init if prior is None else np.asarray(prior, np.float64).reshape(3)
     if method == "nm":
         params, it, conv = _run(a, ang_a, b, ang_b, to_pose, init, _NM_STEP, cfg)
     else:
-        ps, its, convs = _gn(method, a, ang_a, b, ang_b, init[None, :], 0, _EMPTY, _EMPTY, np.zeros(3), cfg)
+        ps, its, convs = _gn(method, a, ang_a, b, ang_b, init[None, :], 0, _EMPTY, _EMPTY, np.zeros(3), cfg, p0, pw)
         params, it, conv = ps[0], int(its[0]), bool(convs[0])
     pose = np.array([params[0], params[1], float(wrap_angle(params[2]))])
     cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
@@ -251,14 +277,34 @@ def utheta_from_pose(host: Curve, pose, ref: np.ndarray) -> tuple[float, float]:
     return float(arc), float(wrap_angle(p[2] - host_frame(host, arc)[2]))
 
 
+def _utheta_prior(hc: Curve, ref, prior, default) -> np.ndarray:
+    """(u0, θ0) of a prior given as (u, θ), as a source-frame pose (x, y, θ), or None (default)."""
+    if prior is None:
+        return np.asarray(default, np.float64)
+    pr = np.asarray(prior, np.float64).reshape(-1)
+    if pr.shape == (3,):
+        return np.array(utheta_from_pose(hc, pr, ref))
+    if pr.shape != (2,) or not np.all(np.isfinite(pr)):
+        raise ICPError(f"prior: expected (u, θ) or a pose (x, y, θ), got {prior!r}")
+    return pr
+
+
 def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dtheta0: float = 0.0,
-               ref_index: int | None = None, cfg: ICPConfig = ICPConfig(), method: str = "gn") -> ICPResult:
+               ref_index: int | None = None, cfg: ICPConfig = ICPConfig(), method: str = "gn",
+               prior=None, prior_sigma=None) -> ICPResult:
     """ICP in the 2-parameter (u, θ) form along ``host`` (section 6.2.1).
 
     Give either ``init_pose`` (the source frame's pose guess in the host frame; converted to
     (u, θ) through the host point closest to the placed reference point) or ``arc0`` (metres)
     with ``dtheta0``. ``method`` as in :func:`icp_full`; the GN forms get ∂pose/∂(u, θ) by the
-    chain rule through the host frame at arc u (:func:`mhmap.mapping.kernels.host_pose_jac`)."""
+    chain rule through the host frame at arc u (:func:`mhmap.mapping.kernels.host_pose_jac`).
+
+    ``prior_sigma`` = (σ_u, σ_θ) adds the Gaussian motion prior of section 8.6 ("bias likelihood
+    with Gaussian curve representing motion estimated from last best pose") as the MAP term
+    (u − u0)²/σ_u² + (θ − θ0)²/σ_θ², about ``prior`` ((u0, θ0), or a source-frame pose
+    converted like ``init_pose``; default the start). Off (None) by default. In a featureless
+    pipe u is otherwise free (the fit slides along the host); the prior holds it near the
+    motion estimate while the overlap still sets θ."""
     _check_method(method)
     hc = as_curve(host, "host")
     a, ang_a = hc.points, hc.angles
@@ -279,11 +325,13 @@ def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dthet
         h[2] += p[1]
         return compose(h, inv_ref)
 
+    pw = prior_weights(prior_sigma, 2, method)
+    p0 = _utheta_prior(hc, ref, prior, (arc0, dtheta0))
     if method == "nm":
         params, it, conv = _run(a, ang_a, b, ang_b, to_pose, [arc0, dtheta0], _NM_STEP[:2], cfg)
     else:
         ps, its, convs = _gn(method, a, ang_a, b, ang_b, np.array([[arc0, dtheta0]]), 1, hc.dist, unwrapped,
-                             inv_ref, cfg)
+                             inv_ref, cfg, p0, pw)
         params, it, conv = ps[0], int(its[0]), bool(convs[0])
     return _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg)
 
@@ -296,11 +344,12 @@ def _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg) -> ICPRes
 
 
 def icp_utheta_many(host, source, inits, *, ref_index: int | None = None, cfg: ICPConfig = ICPConfig(),
-                    method: str = "gn") -> list[ICPResult]:
+                    method: str = "gn", prior=None, prior_sigma=None) -> list[ICPResult]:
     """:func:`icp_utheta` of one source on one host from several starts. ``inits`` = (k, 2)
     rows (arc0 [m], dtheta0) — or (k, 3) rows of source-frame pose guesses, converted as in
     :func:`icp_utheta`. With ``method="gn"`` all starts run in one numba call; the results
-    equal k separate :func:`icp_utheta` calls."""
+    equal k separate :func:`icp_utheta` calls. ``prior``/``prior_sigma`` as in
+    :func:`icp_utheta`, one prior for all starts (default centre: the first start)."""
     _check_method(method)
     hc = as_curve(host, "host")
     a, ang_a = hc.points, hc.angles
@@ -320,9 +369,11 @@ def icp_utheta_many(host, source, inits, *, ref_index: int | None = None, cfg: I
         h[2] += p[1]
         return compose(h, inv_ref)
 
+    pw = prior_weights(prior_sigma, 2, method)
+    p0 = _utheta_prior(hc, ref, prior, starts[0]) if len(starts) else None
     if method == "nm":
         rows = [_run(a, ang_a, b, ang_b, to_pose, s, _NM_STEP[:2], cfg) for s in starts]
     else:
-        ps, its, convs = _gn(method, a, ang_a, b, ang_b, starts, 1, hc.dist, unwrapped, inv_ref, cfg)
+        ps, its, convs = _gn(method, a, ang_a, b, ang_b, starts, 1, hc.dist, unwrapped, inv_ref, cfg, p0, pw)
         rows = [(ps[k], int(its[k]), bool(convs[k])) for k in range(len(starts))]
     return [_utheta_result(a, ang_a, b, ang_b, to_pose, p, it, conv, cfg) for p, it, conv in rows]

@@ -35,6 +35,30 @@ class JunctionParams:
     localize: LocalizeParams = field(default_factory=LocalizeParams)
     relocalize: bool = True         # step 4 (8.10) for contained nodes
     merge: bool = True              # step 5 (8.12)
+    motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4
+    align_start: bool = True        # first node's heading from its sensed curve's axis (start_heading_offset)
+
+
+def start_heading_offset(curve: np.ndarray, lo: float = 0.25, hi: float = 0.75) -> float:
+    """Heading of the pipe axis in the first node's GPAC frame: the principal direction of the
+    middle stretch (arc fractions ``lo``..``hi``) of its sensed curve, sign along +x.
+
+    Decision (the known start, DESIGN.md, is the pose of the body lying straight along the pipe,
+    head towards θ): the first rest posture's GPAC frame is not that straight body's frame — a
+    concertina wave tilts it by a few hundredths of a radian, which over a 10 m map is 0.2 m of
+    lateral drift. The sensed curve is the medial axis of the swept pipe, so its middle stretch
+    gives the pipe axis in the GPAC frame; the first node is placed so that this axis points
+    along θ. The swept ends are left out (sweeping bends them)."""
+    c = np.asarray(curve, float)
+    L = np.r_[0.0, np.cumsum(np.hypot(*np.diff(c, axis=0).T))]
+    m = (L >= lo * L[-1]) & (L <= hi * L[-1])
+    if m.sum() < 3:
+        return 0.0
+    q = c[m] - c[m].mean(0)
+    d = np.linalg.svd(q, full_matrices=False)[2][0]
+    if d[0] < 0:
+        d = -d
+    return float(np.arctan2(d[1], d[0]))
 
 
 class JunctionMapper:
@@ -64,6 +88,9 @@ class JunctionMapper:
         info: dict = {"node": k}
         if self.last is None:
             x = self.origin.copy()
+            if self.params.align_start:
+                x[2] = x[2] - start_heading_offset(ng.curve)
+                info["start_offset"] = round(float(self.origin[2] - x[2]), 4)
         else:
             pred = compose(self.last, record.motion)
             x = pred
@@ -72,7 +99,8 @@ class JunctionMapper:
             # pose: the in-place constraint of 6.2.3 with the GPAC frame unchanged
             if splices and record.action != "0":
                 cands = localize(ng.curve, pred, splices, icp=c.icp, div=c.divergence, loc=c.localization,
-                                 params=self.params.localize, spaced=False, neighbourhood=True, allow_extension=True)
+                                 params=self.params.localize, spaced=False, neighbourhood=True, allow_extension=True,
+                                 motion_prior=self.params.motion_prior)
                 b = best(cands, self.params.localize, motion=True)
                 if b is not None:
                     x = b.pose
@@ -82,7 +110,8 @@ class JunctionMapper:
         if self.params.relocalize and res["kind"] == "contained" and self.last is not None:
             splices = self.map.global_splices()
             cands = localize(ng.curve, x, splices, icp=c.icp, div=c.divergence, loc=c.localization,
-                             params=self.params.localize, spaced=True, neighbourhood=True, allow_extension=False)
+                             params=self.params.localize, spaced=True, neighbourhood=True, allow_extension=False,
+                             motion_prior=self.params.motion_prior)
             b = best(cands, self.params.localize, motion=True)
             if b is not None:
                 self.map.set_node_pose(k, b.pose)

@@ -286,6 +286,39 @@ def gn_normal(a, b, pose, dpose, pairs, w):
 
 
 @njit(cache=True)
+def prior_cost(p, prior0, prior_w):
+    """Gaussian motion prior of section 8.6 as a MAP term: Σ_q w_q (p_q − p0_q)², w_q = 1/σ_q²
+    (0 = no prior on that parameter); the last parameter is the heading, its difference wrapped
+    to [−π, π)."""
+    kdim = p.shape[0]
+    cost = 0.0
+    for q in range(kdim):
+        if prior_w[q] > 0.0:
+            d = p[q] - prior0[q]
+            if q == kdim - 1:
+                d = wrap_period(d, 2.0 * math.pi)
+            cost += prior_w[q] * d * d
+    return cost
+
+
+@njit(cache=True)
+def add_prior(p, prior0, prior_w, H, g):
+    """Adds the prior of :func:`prior_cost` to normal equations in place (H += diag w,
+    g += w (p − p0), the same half-gradient convention as :func:`gn_normal`) and returns its cost."""
+    kdim = p.shape[0]
+    cost = 0.0
+    for q in range(kdim):
+        if prior_w[q] > 0.0:
+            d = p[q] - prior0[q]
+            if q == kdim - 1:
+                d = wrap_period(d, 2.0 * math.pi)
+            cost += prior_w[q] * d * d
+            g[q] += prior_w[q] * d
+            H[q, q] += prior_w[q]
+    return cost
+
+
+@njit(cache=True)
 def solve_small(A, rhs):
     """x with A x = rhs for a small dense system (Gaussian elimination, partial pivoting);
     NaNs when A is singular."""
@@ -328,14 +361,17 @@ LM_STEP_TOL = 1e-9        # parameter step below which the inner loop stops
 
 
 @njit(cache=True)
-def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol):
+def gn_minimize_prior(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol, prior0,
+                      prior_w):
     """Levenberg–Marquardt on the fixed-weight eq. 6.5 cost over ``params`` (matches ``pairs``
     and weights ``w`` held fixed): solve (H + λ diag H) δ = −g, accept δ when the cost drops
     (λ ÷ 10) else λ × 10; stop on a cost drop below ``0.1·cost_tol``, a tiny step, or
-    ``LM_MAX_INNER`` steps. Returns (params, fixed-weight cost)."""
+    ``LM_MAX_INNER`` steps. With ``prior_w`` > 0 the cost includes the Gaussian prior of
+    :func:`prior_cost` about ``prior0`` (MAP). Returns (params, fixed-weight cost incl. prior)."""
     p = params.copy()
     pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
     H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+    cost += add_prior(p, prior0, prior_w, H, g)
     lam = LM_LAMBDA0
     kdim = p.shape[0]
     for _ in range(LM_MAX_INNER):
@@ -352,7 +388,7 @@ def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pair
                 continue
             trial = p + delta
             tpose, tdp = params_pose_jac(mode, trial, host_pts, host_dist, host_ang, inv_ref)
-            tc = weighted_cost(a, b, tpose, pairs, w)
+            tc = weighted_cost(a, b, tpose, pairs, w) + prior_cost(trial, prior0, prior_w)
             if tc <= cost:
                 step_norm = 0.0
                 for q in range(kdim):
@@ -369,9 +405,17 @@ def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pair
         drop = cost - new_cost
         pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
         H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+        cost += add_prior(p, prior0, prior_w, H, g)
         if drop < 0.1 * cost_tol or step_norm < LM_STEP_TOL:
             break
     return p, cost
+
+
+@njit(cache=True)
+def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol):
+    """:func:`gn_minimize_prior` without a prior (the plain eq. 6.5 cost)."""
+    z = np.zeros(params.shape[0], np.float64)
+    return gn_minimize_prior(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol, z, z)
 
 
 @njit(cache=True)
@@ -411,8 +455,8 @@ CYCLE_TOL = 1e-10         # parameters this close to those of two iterations bef
 
 
 @njit(cache=True)
-def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
-           cov_along, cov_across, max_iter, cost_tol):
+def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                 cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
     """The ICP loop of section 6.2.2 with :func:`gn_minimize` as the inner minimization: per
     iteration re-match (gated, both ways, end-point pairs dropped), weights at the current
     pose, LM with both fixed, then the eq. 6.5 cost of those pairs at the new pose; stop when it
@@ -439,9 +483,9 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
         if pairs.shape[0] == 0:
             break
         w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)
-        p, _ = gn_minimize(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol)
+        p, _ = gn_minimize_prior(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol, prior0, prior_w)
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
-        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
+        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across) + prior_cost(p, prior0, prior_w)
         if it > 1 and abs(prev - cost) < cost_tol:
             converged = True
             break
@@ -456,18 +500,36 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
 
 
 @njit(cache=True)
-def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
-                cov_along, cov_across, max_iter, cost_tol):
-    """:func:`icp_gn` from each row of ``starts`` (k, n_params) in one call: (params (k, n_params),
-    iterations (k,), converged (k,))."""
+def icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                      cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
+    """:func:`icp_gn_prior` from each row of ``starts`` (k, n_params) in one call, all with the
+    same prior: (params (k, n_params), iterations (k,), converged (k,))."""
     k = starts.shape[0]
     out = np.empty_like(starts)
     its = np.empty(k, np.int64)
     conv = np.empty(k, np.bool_)
     for r in range(k):
-        p, i, c = icp_gn(a, ang_a, b, ang_b, starts[r].copy(), mode, host_dist, host_ang, inv_ref, max_dist, angle_gate,
-                         period, cov_along, cov_across, max_iter, cost_tol)
+        p, i, c = icp_gn_prior(a, ang_a, b, ang_b, starts[r].copy(), mode, host_dist, host_ang, inv_ref, max_dist,
+                               angle_gate, period, cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
         out[r] = p
         its[r] = i
         conv[r] = c
     return out, its, conv
+
+
+@njit(cache=True)
+def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+           cov_along, cov_across, max_iter, cost_tol):
+    """:func:`icp_gn_prior` without a prior."""
+    z = np.zeros(params0.shape[0], np.float64)
+    return icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                        cov_along, cov_across, max_iter, cost_tol, z, z)
+
+
+@njit(cache=True)
+def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                cov_along, cov_across, max_iter, cost_tol):
+    """:func:`icp_gn_many_prior` without a prior."""
+    z = np.zeros(starts.shape[1], np.float64)
+    return icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate,
+                             period, cov_along, cov_across, max_iter, cost_tol, z, z)

@@ -171,11 +171,40 @@ def gn_normal(a, b, pose, dpose, pairs, w):
     return H, g, float(np.einsum("ki,kij,kj->", d, W, d))
 
 
+def _prior_diff(p, prior0):
+    d = np.asarray(p, np.float64) - np.asarray(prior0, np.float64)
+    d[-1] = wrap_period(d[-1], 2.0 * np.pi)
+    return d
+
+
+def prior_cost(p, prior0, prior_w):
+    """Σ w_q (p_q − p0_q)² (heading = last parameter, wrapped); the 8.6 motion prior."""
+    w = np.asarray(prior_w, np.float64)
+    d = np.where(w > 0, _prior_diff(p, prior0), 0.0)
+    return float(np.sum(w * d * d))
+
+
+def add_prior(p, prior0, prior_w, H, g):
+    """H += diag w, g += w (p − p0) in place; returns the prior cost."""
+    w = np.asarray(prior_w, np.float64)
+    d = np.where(w > 0, _prior_diff(p, prior0), 0.0)
+    H[np.diag_indices(len(w))] += w
+    g += w * d
+    return float(np.sum(w * d * d))
+
+
 def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol):
     """Levenberg–Marquardt on the fixed-weight cost (same schedule as the kernel)."""
+    z = np.zeros(len(params))
+    return gn_minimize_prior(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol, z, z)
+
+
+def gn_minimize_prior(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pairs, w, cost_tol, prior0, prior_w):
+    """Levenberg–Marquardt on the fixed-weight cost plus the motion prior (as the kernel)."""
     p = np.array(params, np.float64)
     pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
     H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+    cost += add_prior(p, prior0, prior_w, H, g)
     lam = LM_LAMBDA0
     for _ in range(LM_MAX_INNER):
         accepted, step_norm, new_cost = False, 0.0, cost
@@ -190,7 +219,7 @@ def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pair
                 continue
             trial = p + delta
             tpose, _ = params_pose_jac(mode, trial, host_pts, host_dist, host_ang, inv_ref)
-            tc = weighted_cost(a, b, tpose, pairs, w)
+            tc = weighted_cost(a, b, tpose, pairs, w) + prior_cost(trial, prior0, prior_w)
             if tc <= cost:
                 step_norm = float(np.linalg.norm(delta))
                 p, new_cost, accepted = trial, tc, True
@@ -202,6 +231,7 @@ def gn_minimize(a, b, params, mode, host_pts, host_dist, host_ang, inv_ref, pair
         drop = cost - new_cost
         pose, dp = params_pose_jac(mode, p, host_pts, host_dist, host_ang, inv_ref)
         H, g, cost = gn_normal(a, b, pose, dp, pairs, w)
+        cost += add_prior(p, prior0, prior_w, H, g)
         if drop < 0.1 * cost_tol or step_norm < LM_STEP_TOL:
             break
     return p, cost
@@ -215,8 +245,17 @@ def interior_pairs(pairs, na, nb):
 
 def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
            cov_along, cov_across, max_iter, cost_tol):
-    """The ICP loop of section 6.2.2 with :func:`gn_minimize` inside, stopping on cost change,
-    ``max_iter`` or a 2-cycle (as the kernel); returns (params, iterations, converged)."""
+    """:func:`icp_gn_prior` without a prior."""
+    z = np.zeros(len(params0))
+    return icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                        cov_along, cov_across, max_iter, cost_tol, z, z)
+
+
+def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                 cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
+    """The ICP loop of section 6.2.2 with :func:`gn_minimize_prior` inside, stopping on the
+    change of the MAP cost, ``max_iter`` or a 2-cycle (as the kernel); returns (params,
+    iterations, converged)."""
     p = np.array(params0, np.float64)
     prev, converged, it = np.inf, False, 0
     p_prev = p_prev2 = p.copy()
@@ -229,9 +268,9 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
         if len(pairs) == 0:
             break
         w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)
-        p, _ = gn_minimize(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol)
+        p, _ = gn_minimize_prior(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol, prior0, prior_w)
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
-        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
+        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across) + prior_cost(p, prior0, prior_w)
         if it > 1 and abs(prev - cost) < cost_tol:
             converged = True
             break
@@ -245,7 +284,15 @@ def icp_gn(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_
 
 def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
                 cov_along, cov_across, max_iter, cost_tol):
-    rows = [icp_gn(a, ang_a, b, ang_b, s, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
-                   cov_along, cov_across, max_iter, cost_tol) for s in np.asarray(starts, np.float64)]
+    z = np.zeros(np.asarray(starts).shape[1])
+    return icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate,
+                             period, cov_along, cov_across, max_iter, cost_tol, z, z)
+
+
+def icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                      cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
+    rows = [icp_gn_prior(a, ang_a, b, ang_b, s, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                         cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
+            for s in np.asarray(starts, np.float64)]
     return (np.array([r[0] for r in rows]).reshape(len(rows), -1), np.array([r[1] for r in rows], np.int64),
             np.array([r[2] for r in rows], bool))

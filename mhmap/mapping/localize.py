@@ -45,6 +45,12 @@ class LocalizeParams:
     motion_gate: float = 0.12         # motion fits farther than this from the prediction are refused [m]
     motion_sigma_theta: float = 0.03  # σ of the heading bias [rad]
     motion_gate_theta: float = 0.06   # heading changes beyond this are refused [rad]
+    # MAP motion prior inside ICP (8.6; see icp_utheta): σ of the arc and heading offset about
+    # the prediction. The synthetic odometry has σ (0.03, 0.01, 0.02) per gait step; the arc σ
+    # covers the along-pipe error plus the host's arc-length distortion, the heading σ the
+    # heading error plus host-tangent noise. Used only when localize(..., motion_prior=True).
+    prior_sigma_arc: float = 0.05     # [m]
+    prior_sigma_theta: float = 0.04   # [rad]
 
 
 @dataclass(frozen=True)
@@ -143,9 +149,13 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
 def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
              div: DivergenceConfig = DivergenceConfig(), loc: LocalizationConfig = LocalizationConfig(),
              params: LocalizeParams = LocalizeParams(), spaced: bool = True, neighbourhood: bool = True,
-             allow_extension: bool = False) -> list[Candidate]:
+             allow_extension: bool = False, motion_prior: bool = False) -> list[Candidate]:
     """ICP of ``curve`` (points in its own frame, the node's GPAC frame) on each splice (world)
-    from initial poses near ``pred_pose`` (world); every result evaluated (8.10.5)."""
+    from initial poses near ``pred_pose`` (world); every result evaluated (8.10.5).
+
+    ``motion_prior``: every ICP carries the Gaussian motion prior of 8.6 about ``pred_pose``
+    (σ = ``params.prior_sigma_arc`` / ``prior_sigma_theta``) as a MAP term, so in a featureless
+    pipe the fit stays near the prediction along the pipe and the overlap sets the heading."""
     pred_pose = np.asarray(pred_pose, float)
     curve = np.asarray(curve, float)
     hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
@@ -154,8 +164,11 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     for si, h in enumerate(hosts):
         host = Curve(h, spline=False, samples=len(h))
         arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
+        kw = {}
+        if motion_prior:
+            kw = dict(prior=(arcs[0], dth0), prior_sigma=(params.prior_sigma_arc, params.prior_sigma_theta))
         for a0 in arcs:
-            r: ICPResult = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp)
+            r: ICPResult = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp, **kw)
             if r.n_matches == 0:
                 continue
             out.append(evaluate(h, curve, r.pose, pred_pose, si, r.arc, r.cost, icp, div, loc, allow_extension))

@@ -52,7 +52,7 @@ class SkeletonParams:
     closing: float = 0.1          # alpha-shape closing radius [m]
     min_branch: float = 0.6       # leaf spurs shorter than this are pruned [m]
     spacing: float = 0.05         # polyline resampling step [m]
-    smooth: float = 1.5           # Gaussian smoothing of polylines [samples]
+    smooth: float = 4.0           # Gaussian smoothing of polylines [samples] (1.5 left 5 cm raster steps that ICP locks onto)
     max_extrapolation: float = 0.6  # cap on tip extrapolation to the boundary [m]
     tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
     tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
