@@ -102,3 +102,23 @@ def test_recovery_places_an_anchored_segment_with_the_angles_of_the_drop():
     refs.update(moved, front, front)
     assert refs.active[35] and refs.recoveries >= 1
     assert refs.poses[35] == pytest.approx(world[35], abs=1e-9)
+
+
+def test_estimate_drops_a_stale_reference():
+    """A reference whose pose is off by 12 cm (a stale head reference) is left out of the
+    average instead of pulling the body estimate by 12/40 of its error."""
+    import numpy as np
+    from mhmap.motion.reference import ReferencePoses, reject_outliers
+
+    phi = np.zeros(39)
+    refs = ReferencePoses()
+    refs.initialize(phi)
+    refs.poses[39, :2] += (0.12, 0.0)
+    est = refs.estimate(phi)
+    assert np.allclose(est, [0.0, 0.0, 0.0], atol=1e-9)
+    keep_all = ReferencePoses(outlier_tol=None)
+    keep_all.initialize(phi)
+    keep_all.poses[39, :2] += (0.12, 0.0)
+    assert abs(keep_all.estimate(phi)[0] - 0.12 / 40) < 1e-9
+    # the estimate nearest the median always survives
+    assert len(reject_outliers(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0.0]]), 0.01)) == 1

@@ -184,50 +184,78 @@ class Rest(Stage):
 
 class FrontExtend(Stage):
     """Front-Extend (5.11.1): HoldSlideTransition from the anchored posture to a straight front,
-    c from 8 to 20 (joints counted from the tip), at the moderate ``torque_extend``; detects a tip
-    obstruction by comparing the achieved extension of the tip (its distance from the rear
-    segment, kinematics only) with the commanded one."""
+    c from 8 to 20 (joints counted from the tip).
+
+    Compliance (5.9): the ``extend_lead`` joints nearest the tip run at the low
+    ``torque_extend_lead`` so that a lateral impact bends the head along the wall ("the walls
+    will guide the movement of the snake but not otherwise hinder the behavior"); the rest of the
+    extending joints run at the moderate ``torque_extend``.
+
+    Obstruction (5.11.1: "the tip's movement will stop"): the tip position in the frame of the
+    rear segment (kinematics only, the rear being anchored) is tracked; an obstruction is
+    declared when, while the slide is still commanding more extension, the tip has moved less
+    than ``obst_eps`` in any direction over ``obst_window`` ticks and lags the commanded
+    extension by more than ``obst_gap``. A tip that is turned aside by a bend keeps moving and is
+    not an obstruction; lagging the straight command at the end of the slide is not one either."""
     name = "front_extend"
+
+    def __init__(self, driver, side, cfg, bias: float = 0.0):
+        super().__init__(driver, side, cfg)
+        self.bias = float(bias)
 
     def extension(self, phi) -> float:
         return float(np.linalg.norm(self.tip_from_rear(phi)))
 
+    def target(self) -> np.ndarray:
+        """The extended posture: straight, or with the ``extend_lead`` joints nearest the tip
+        curled by ``bias`` rad each (a recovery retry that steers the head towards one wall)."""
+        t = np.zeros(self.side.n)
+        if self.bias:
+            t[self.side.index_from_front < self.cfg.extend_lead] = self.bias
+        return t
+
     def run(self):
         cfg, side = self.cfg, self.side
         ifr = side.index_from_front
-        straight = np.zeros(side.n)
+        straight = self.target()
         ext = convergence_weights(ifr, cfg.slide_c_to) > 0.5
         torque = np.where(ext, cfg.torque_extend, cfg.torque_high)
+        torque[ifr < cfg.extend_lead] = cfg.torque_extend_lead
         self.trq = torque
         self.owned = ext.copy()
         hst = HoldSlideTransition(self.cmd, straight, ifr, cfg.slide_c_from, cfg.slide_c_to, cfg.slide_steps)
-        hist = []
+        tips = []
         limit = int((cfg.slide_c_to - cfg.slide_c_from + 2) * (cfg.slide_steps + 2) * 4)
         obstructed = False
+        tip0 = self.tip_from_rear(self.phi)
         e0 = self.extension(self.phi)
+        e = e_cmd = e0
         for _ in range(limit):
             o = hst.step()
-            e, e_cmd = self.extension(self.phi), self.extension(o.alpha)
-            hist.append(e)
-            if len(hist) > cfg.obst_window:
-                gained = hist[-1] - hist[-1 - cfg.obst_window]
-                if gained < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
+            tip = self.tip_from_rear(self.phi)
+            e, e_cmd = float(np.linalg.norm(tip)), self.extension(o.alpha)
+            tips.append(tip)
+            if len(tips) > cfg.obst_window:
+                moved = float(np.linalg.norm(tips[-1] - tips[-1 - cfg.obst_window]))
+                if moved < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
                     obstructed = True
                     break
             yield self.out(o.alpha)
             if hst.done:
                 break
-        if not obstructed:
-            yield from self.settle(side.joints(0, side.n - 1), cfg.settle_max)
-            e, e_cmd = self.extension(self.phi), self.extension(self.cmd)
-            obstructed = e_cmd - e > cfg.obst_gap
         if obstructed:
             # abort at the current posture (5.11.1)
             hold = self.cmd.copy()
             hold[ext] = self.phi[ext]
             yield self.out(hold)
+        else:
+            yield from self.settle(side.joints(0, side.n - 1), cfg.settle_max)
+            e, e_cmd = self.extension(self.phi), self.extension(self.cmd)
+        tip = self.tip_from_rear(self.phi)
         self.flags["obstructed"] = bool(obstructed)
+        self.flags["bias"] = self.bias
         self.flags["extension"] = [round(e0, 3), round(e, 3), round(e_cmd, 3)]
+        self.flags["tip_moved"] = round(float(np.linalg.norm(tip - tip0)), 3)
         yield from self.settle(side.joints(int(cfg.slide_c_to) + 2, side.n - 1))
         return "stalled" if obstructed else "ok"
 

@@ -15,6 +15,12 @@ class GaitConfig:
     # (a false obstruction in a straight pipe); still far below torque_high so the tip yields
     # to an obstacle instead of shoving the back anchor.
     torque_extend: float = 12.0
+    # ... but the joints nearest the tip are compliant during Front-Extend (5.9, 5.11.1) so that
+    # the outer wall of a bend or the far wall of a junction turns the head instead of stopping it
+    extend_lead: int = 8                 # joints from the tip
+    torque_extend_lead: float = 3.0
+    # recovery of an obstructed Front-Extend: retry with the lead joints curled by ±bias rad
+    extend_retry_bias: float = 0.2
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
@@ -41,10 +47,10 @@ class GaitConfig:
     slide_c_from: float = 8.0
     slide_c_to: float = 20.0
     slide_steps: int = 40
-    # obstruction at the tip (section 5.11.1): extension = distance of the tip from the rear
-    # segment (kinematics). Obstructed when the achieved extension gained less than obst_eps
-    # over obst_window ticks while lagging the commanded extension by more than obst_gap, or
-    # when it still lags by obst_gap once the slide has finished and settled.
+    # obstruction at the tip (section 5.11.1): the tip position relative to the rear segment
+    # (kinematics). Obstructed when the tip moved less than obst_eps (any direction) over
+    # obst_window ticks while the slide still runs and the achieved extension lags the commanded
+    # one by more than obst_gap.
     obst_window: int = 100               # ticks
     obst_eps: float = 0.01               # m
     obst_gap: float = 0.10               # m

@@ -70,6 +70,14 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
 
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), log)
+    # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
+    # wall rather than a dead end; retry the extension with the head curled towards one wall and
+    # then the other. Only when every attempt is obstructed is the step a stall.
+    for k, b in enumerate((cfg.extend_retry_bias, -cfg.extend_retry_bias)):
+        if st != "stalled" or not cfg.extend_retry_bias:
+            break
+        st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), log.setdefault("front_extend_retries", {}))
+        log["front_extend_retries"][f"bias_{b:+.2f}"] = log["front_extend_retries"].pop("front_extend")
     if st == "stalled":
         status = "stalled"
     fa = FrontAnchor(driver, side, cfg)

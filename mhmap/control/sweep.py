@@ -38,6 +38,10 @@ class PokeWalls(Stage):
 
     def run(self):
         side, cfg = self.side, self.cfg
+        # the whole swept half keeps its control bits set for the whole sweep, so none of its
+        # references re-activate between curls with poses taken while it moved compliantly; the
+        # still half carries the reference poses (5.13, 4.3.2)
+        self.owned[side.joints(0, side.n // 2)] = True
         for top in self.tops():
             js = side.joints(0, top)
             self.owned[js] = True

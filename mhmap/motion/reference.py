@@ -47,11 +47,27 @@ def largest_contiguous_run(mask) -> np.ndarray:
     return np.arange(best[0], best[1])
 
 
+def reject_outliers(ests, tol: float | None) -> np.ndarray:
+    """Keep the estimates whose position lies within ``tol`` m of the component-wise median of
+    all of them (a stale reference, e.g. a head segment whose pose was derived while it still
+    moved, otherwise drags the average of section 2.5.1); the one nearest the median is always
+    kept. ``tol`` None keeps everything."""
+    ests = np.asarray(ests, float).reshape(-1, 3)
+    if tol is None or len(ests) < 3:
+        return ests
+    d = np.linalg.norm(ests[:, :2] - np.median(ests[:, :2], axis=0), axis=1)
+    keep = d <= tol
+    keep[np.argmin(d)] = True
+    return ests[keep]
+
+
 class ReferencePoses:
     """Algorithm 3 state: active mask and reference poses of the N segments."""
 
-    def __init__(self, n_segments: int = 40, seg_length: float = 0.15, body_index: int | None = None):
+    def __init__(self, n_segments: int = 40, seg_length: float = 0.15, body_index: int | None = None,
+                 outlier_tol: float | None = 0.02):
         self.n = n_segments
+        self.outlier_tol = outlier_tol
         self.l = seg_length
         self.body = n_segments // 2 if body_index is None else body_index
         self.active = np.zeros(n_segments, bool)
@@ -138,5 +154,5 @@ class ReferencePoses:
                 return None
             self.recoveries -= 1            # an estimate is not a recovery of a reference
             return pose_from(phi, p[0], p[1], target, self.l)
-        ests = [pose_from(phi, int(k), self.poses[k], target, self.l) for k in run]
-        return circular_mean_pose(ests)
+        ests = np.array([pose_from(phi, int(k), self.poses[k], target, self.l) for k in run])
+        return circular_mean_pose(reject_outliers(ests, self.outlier_tol))
