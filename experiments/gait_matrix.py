@@ -165,6 +165,16 @@ def table(results):
         print(f"{r['case']:18s} {r['steps']:8s} {str(r['pass']):5s} {json.dumps(fig)}")
 
 
+def markdown(results, title="Gait matrix (issue 3), Bullet") -> str:
+    """The table as markdown (one row per case, its figures as compact JSON)."""
+    lines = [f"# {title}", "", "Produced by `python experiments/gait_matrix.py --out DIR --md experiments/results/gait_matrix.md`.",
+             "", "| case | steps | pass | figures |", "|---|---|---|---|"]
+    for r in results:
+        fig = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in r.items() if k not in ("case", "steps", "pass")}
+        lines.append(f"| {r['case']} | {r['steps']} | {r['pass']} | `{json.dumps(fig)}` |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="/tmp/gait_matrix")
@@ -174,6 +184,7 @@ def main(argv=None):
     ap.add_argument("--width-steps", type=int, default=5)
     ap.add_argument("--dead-end-steps", type=int, default=5)
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--md", default=None, help="also write the table as markdown to this file")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -200,6 +211,9 @@ def main(argv=None):
                 results[r["case"]] = r
             store.write_text(json.dumps(results, indent=1, default=float))
     table(list(results.values()))
+    if a.md:
+        Path(a.md).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.md).write_text(markdown(list(results.values())))
     return 0
 
 

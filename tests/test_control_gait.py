@@ -76,3 +76,50 @@ def test_front_extend_straightens_front_half():
     assert fe.done
     assert np.max(np.abs(probe.phi[38 - 15:])) < 0.01        # front straight
     assert np.allclose(probe.phi[:10], 0.3 * np.sin(np.arange(10)), atol=1e-3)   # back still anchored
+
+
+class StuckFrontProbe(FakeProbe):
+    """Joints from ``stuck_from`` up to the head cannot move: a tip held by an obstacle."""
+
+    def __init__(self, stuck_from=30, **kw):
+        super().__init__(**kw)
+        self.stuck_from = stuck_from
+
+    def step(self, n=1):
+        frozen = self.phi[self.stuck_from:].copy()
+        super().step(n)
+        self.phi[self.stuck_from:] = frozen
+
+
+def test_front_extend_declares_obstruction_when_the_tip_stops():
+    probe = StuckFrontProbe(stuck_from=17, wall=1.0)
+    probe.phi[17:] = probe.alpha[17:] = 0.3          # a curled front that cannot straighten
+    d = Driver(probe)
+    fe = FrontExtend(d, Side(39, True), GaitConfig())
+    assert d.run(fe, 5000) == "stalled"
+    assert fe.flags["obstructed"]
+
+
+def test_front_extend_turned_aside_is_not_an_obstruction():
+    """A tip that keeps moving (here: the head ends curled, as when a bend turns it) is not an
+    obstruction even though it falls well short of the commanded straight extension."""
+    probe = FakeProbe(wall=0.25)     # no joint can straighten past ±0.25 rad... but all keep moving
+    probe.phi[:] = probe.alpha[:] = 0.0
+    probe.phi[30:] = probe.alpha[30:] = 0.8
+    probe.wall = 1.0
+    d = Driver(probe)
+    fe = FrontExtend(d, Side(39, True), GaitConfig(), bias=0.2)
+    assert d.run(fe, 5000) == "ok"
+    assert not fe.flags["obstructed"] and fe.flags["bias"] == 0.2
+    assert np.allclose(probe.phi[31:], 0.2, atol=0.01)          # lead joints curled by the bias
+
+
+def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
+    probe = StuckFrontProbe(stuck_from=17, wall=0.5)
+    probe.phi[17:] = probe.alpha[17:] = 0.3          # a curled front held by an obstacle
+    d = Driver(probe)
+    cfg = GaitConfig()
+    res = concertina_step(d, True, cfg)
+    retries = res.stages.get("front_extend_retries", {})
+    assert set(retries) == {"bias_+0.20", "bias_-0.20"}
+    assert res.status in ("stalled", "anchor_failed")

@@ -65,6 +65,9 @@ class GaitConfig:
     # 0.02 and 0.06 m, so the spread does NOT discriminate slip; the threshold sits above every
     # good step seen so it only flags gross reference disagreement (see the issue-3 report).
     slip_spread: float = 0.5
+    # slip flag from buckling of the front anchor: max change [rad] of its joint angles between
+    # its placement and the Rest-State; None = logged only (step log "front_anchor_deform")
+    slip_deform: float | None = None
     # sweeps (section 5.13)
     curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
     curl_top_from: int = 6

@@ -85,11 +85,18 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
+    anchor_j = side.joints(0, fa.merge)
+    anchor_phi = driver.phi[anchor_j].copy()
     _run_stage(driver, BackExtend(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
     st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
     if st not in ("ok",) and status == "ok":
         status = "stalled" if st == "stalled" else status
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    # buckling of the front anchor (section 4.3 failure modes): its joint angles at Rest against
+    # those when it was placed; a rigid slide of an undeformed anchor is not observable
+    log["front_anchor_deform"] = round(float(np.max(np.abs(driver.phi[anchor_j] - anchor_phi))), 4)
+    if status == "ok" and cfg.slip_deform is not None and log["front_anchor_deform"] > cfg.slip_deform:
+        status = "slipped"
     spread = reference_spread(driver)
     log["reference_spread"] = round(spread, 4)
     if status == "ok" and spread > cfg.slip_spread:
