@@ -10,6 +10,7 @@ import numpy as np
 from ..config import GPACConfig, RobotConfig
 from ..geometry.gpac import gpac_frame, step_transform
 from ..geometry.poses import compose, relative
+from ..geometry.kinematics import segment_poses
 from ..io.experience import NodeRecord
 
 
@@ -51,3 +52,24 @@ def node_record(node: int, sweep: str, action: str, rest_phi, rest_body, snapsho
                       truth_body_pose=None if truth_body is None else np.asarray(truth_body, float),
                       truth_gpac_pose=None if truth_gpac is None else np.asarray(truth_gpac, float),
                       extra=dict(extra or {}))
+
+
+def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = RobotConfig()) -> np.ndarray:
+    """Body-frame pose during a sweep from the joint angles alone: the segments of the still
+    (anchored) half, placed kinematically from the body frame, are aligned rigidly (2-D least
+    squares, Kabsch) with the same segments in the rest posture placed at ``rest_body``. The
+    still half is immobile by assumption (section 5.13, PokeWalls holds it), so the alignment
+    gives the body pose without the stale or re-activated references of the swept half
+    (section 2.5.1 concerns)."""
+    seg = np.asarray(segments, int)
+    if seg.size < 2:
+        raise ValueError(f"still_half_pose needs at least 2 still segments, got {seg.size}")
+    l, b = robot.seg_length, robot.body_index
+    a = segment_poses(np.asarray(rest_phi, float), l, root=b, root_pose=np.asarray(rest_body, float))[seg, :2]
+    q = segment_poses(np.asarray(phi, float), l, root=b, root_pose=(0.0, 0.0, 0.0))[seg, :2]
+    ca, cq = a.mean(axis=0), q.mean(axis=0)
+    h = (q - cq).T @ (a - ca)
+    th = float(np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1]))
+    c, s_ = np.cos(th), np.sin(th)
+    t = ca - np.array([[c, -s_], [s_, c]]) @ cq
+    return np.array([t[0], t[1], th])

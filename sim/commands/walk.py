@@ -22,15 +22,23 @@ from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import compose, relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
-from mhmap.motion.estimate import MotionTracker, node_record
+from mhmap.control.stability import segment_prescriptive_stable
+from mhmap.motion.estimate import MotionTracker, node_record, still_half_pose
 
 log = logging.getLogger(__name__)
 
 
 def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
+    """One PokeWalls sweep; snapshot body poses by aligning the still half with its rest shape
+    (``still_half_pose``: joint angles only)."""
     side = Side(driver.n, forward_half)
     bodies = []
-    pw = PokeWalls(driver, side, cfg, on_snapshot=lambda s: bodies.append(driver.body_estimate()))
+    rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
+    swept = np.zeros(driver.n, bool)
+    swept[side.joints(0, side.n // 2)] = True
+    still = np.nonzero(segment_prescriptive_stable(swept))[0]
+    pw = PokeWalls(driver, side, cfg,
+                   on_snapshot=lambda s: bodies.append(still_half_pose(rest_phi, rest_body, s, still, driver.robot)))
     t0 = time.time()
     status = driver.run(pw, cfg.step_max_ticks)
     return pw, bodies, status, time.time() - t0
