@@ -236,8 +236,10 @@ class FrontExtend(Stage):
             e, e_cmd = float(np.linalg.norm(tip)), self.extension(o.alpha)
             tips.append(tip)
             if len(tips) > cfg.obst_window:
-                moved = float(np.linalg.norm(tips[-1] - tips[-1 - cfg.obst_window]))
-                if moved < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
+                # progress = gain in the tip's distance from the rear: a head turned by a bend
+                # still gains it, a head buckling against an end wall does not
+                gained = e - float(np.linalg.norm(tips[-1 - cfg.obst_window]))
+                if gained < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
                     obstructed = True
                     break
             yield self.out(o.alpha)
@@ -258,6 +260,23 @@ class FrontExtend(Stage):
         self.flags["tip_moved"] = round(float(np.linalg.norm(tip - tip0)), 3)
         yield from self.settle(side.joints(int(cfg.slide_c_to) + 2, side.n - 1))
         return "stalled" if obstructed else "ok"
+
+
+class Retract(Stage):
+    """Back to a given posture (the anchored posture the step started from) by a smooth move at
+    high torque: after a stalled Front-Extend the front re-forms its previous anchor instead of
+    anchoring against the obstacle (straightening against an end wall shoved the whole body back
+    by 0.6-1.3 m in Bullet)."""
+    name = "retract"
+
+    def __init__(self, driver, side, cfg, posture):
+        super().__init__(driver, side, cfg)
+        self.posture = np.asarray(posture, float).copy()
+
+    def run(self):
+        self.owned[:] = np.abs(self.posture - self.cmd) > 1e-3
+        yield from self.move(self.posture, torque=np.full(self.side.n, self.cfg.torque_high))
+        return "ok"
 
 
 class FrontAnchor(Stage):

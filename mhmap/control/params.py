@@ -21,6 +21,7 @@ class GaitConfig:
     torque_extend_lead: float = 3.0
     # recovery of an obstructed Front-Extend: retry with the lead joints curled by ±bias rad
     extend_retry_bias: float = 0.2
+    extend_retry_gain: float = 0.15      # m of extra tip extension for a retry to count
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

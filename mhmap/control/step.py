@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..motion.reference import largest_contiguous_run, pose_from
-from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Side
+from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side
 from .params import GaitConfig
 
 
@@ -69,17 +69,27 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         return max(1, budget - (driver.ticks - t0))
 
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    rest_cmd = driver.alpha.copy()
     st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), log)
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
     # wall rather than a dead end; retry the extension with the head curled towards one wall and
     # then the other. Only when every attempt is obstructed is the step a stall.
+    # A retry only counts when the tip ends further from the rear than where it was stopped by
+    # ``extend_retry_gain`` (a curled head against a dead end can settle without gaining any).
+    e_stop = log["front_extend"]["extension"][1]
     for k, b in enumerate((cfg.extend_retry_bias, -cfg.extend_retry_bias)):
         if st != "stalled" or not cfg.extend_retry_bias:
             break
-        st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), log.setdefault("front_extend_retries", {}))
-        log["front_extend_retries"][f"bias_{b:+.2f}"] = log["front_extend_retries"].pop("front_extend")
+        retries = log.setdefault("front_extend_retries", {})
+        st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), retries)
+        r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
+        if st == "ok" and r["extension"][1] < e_stop + cfg.extend_retry_gain:
+            st = r["status"] = "stalled"
     if st == "stalled":
-        status = "stalled"
+        # a stall ends the step (5.11.1): back to the anchored posture the step started from
+        _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
+        _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+        return StepResult("stalled", forward, driver.ticks - t0, log)
     fa = FrontAnchor(driver, side, cfg)
     st = _run_stage(driver, fa, left(), log)
     if st != "ok":
