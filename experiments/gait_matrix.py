@@ -118,7 +118,7 @@ def case_width(out, width, n):
     path = out / f"straight_w{width:g}.json"
     w.save(path)
     s = walk(load_world(str(path)), "f" * n, seed=0, out=out / f"width_{width:g}", progress=_progress)
-    amps = [st["stages"]["front_anchor"].get("amplitude") for st in s["steps"]]
+    amps = [st["stages"].get("front_anchor", {}).get("amplitude") for st in s["steps"]]
     rows = s["rows"]
     true_t, est_t = s["travel_true"], s["travel_est"]
     return {"case": f"width_{width:g}", "steps": f"{n}f", "statuses": _statuses(s["steps"]), "initial": s["initial_anchor"],
