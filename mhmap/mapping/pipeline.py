@@ -163,6 +163,8 @@ class MappingPipeline:
                          "true_x": None if t is None else t[0], "true_y": None if t is None else t[1],
                          "true_theta": None if t is None else t[2]})
         rd.write_trajectory(rows)
+        if hasattr(mapper, "write_artifacts"):      # e.g. the particle filter's population.jsonl
+            mapper.write_artifacts(rd.path)
         try:
             from ..viz.map_plot import save_map_png
             save_map_png(rd.file("map.png"), map_dict, poses=poses,
