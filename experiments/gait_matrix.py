@@ -11,7 +11,9 @@ can be re-printed from the saved results with ``--table-only``). Figures:
   steps (true GPAC back within 0.5 m of its start).
 * T_side / L_left / 60_left: 20 forward steps; "passed" = the true GPAC frame's arc-length
   position along the centreline is beyond the junction or bend vertex (+ half the pipe width);
-  "unrecovered" = the run ends in a non-ok step or the last 3 steps made < 0.1 m of true progress.
+  "unrecovered" = the run ends in a non-ok step or the last 3 steps made < 0.1 m of true progress,
+  unless the last step is a stall with the true head tip at a dead end of the truth graph (the
+  correct outcome; ``dead_end_stall``).
 * widths 0.3/0.4/0.6 m (builder.straight_pipe): a few forward steps with the default GaitConfig.
 * dead_end: a pipe ending 1.2 m ahead of the head; first step whose true head tip is within
   5 cm of the end wall vs the first step reported "stalled".
@@ -83,6 +85,16 @@ def _corner_s(line: LineString):
     return s_best
 
 
+def dead_end_stall(step, dead_ends, width, margin=0.1) -> bool:
+    """A "stalled" step whose true head tip came within width/2 + ``margin`` of a dead end of
+    the truth graph (a centreline end, width/2 before the end wall) during the step."""
+    if step["status"] != "stalled" or len(dead_ends) == 0:
+        return False
+    pts = np.asarray(step.get("true_head_tip_path") or [step["true_head_tip"]], float).reshape(-1, 2)
+    d = np.linalg.norm(pts[:, None, :] - np.asarray(dead_ends, float)[None, :, :], axis=2)
+    return bool(d.min() <= width / 2 + margin)
+
+
 def case_junction(out, name, n):
     w = load_world(name)
     t = truth_of(w)
@@ -105,9 +117,12 @@ def case_junction(out, name, n):
         where = f"max true GPAC arc {max(prog) - sc:+.2f} m past the bend vertex"
     steps = s["steps"]
     last3 = sum(st["travel_true"] for st in steps[-3:])
-    unrec = steps[-1]["status"] != "ok" or last3 < 0.1
+    at_end = [dead_end_stall(st, t.dead_ends, w.pipe_width) for st in steps]
+    # a stall with the true head tip at a dead end is the correct outcome, not a failure
+    unrec = not at_end[-1] and (steps[-1]["status"] != "ok" or last3 < 0.1)
     return {"case": name, "steps": f"{n}f", "passed": bool(passed), "where": where,
             "statuses": _statuses(steps), "last3_true_m": float(last3), "unrecovered": bool(unrec),
+            "dead_end_stalls": [i for i, a in enumerate(at_end) if a],
             "travel_true_m": s["travel_true"], "travel_est_m": s["travel_est"],
             "heading_err_max": _heading_err(s["rows"]), "per_step_s": s["per_step_s"],
             "pass": bool(passed and not unrec)}

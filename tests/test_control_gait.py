@@ -121,5 +121,53 @@ def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
     cfg = GaitConfig()
     res = concertina_step(d, True, cfg)
     retries = res.stages.get("front_extend_retries", {})
-    assert set(retries) == {"bias_+0.20", "bias_-0.20"}
+    # progressively larger curls on one side, then on the other (all fail against the obstacle)
+    assert set(retries) == {f"bias_{s * b:+.2f}" for s in (1, -1) for b in cfg.extend_retry_biases}
     assert res.status in ("stalled", "anchor_failed")
+
+
+def test_retry_biases_start_on_the_side_the_walls_deflected():
+    from mhmap.control.step import retry_biases
+    cfg = GaitConfig(extend_retry_biases=(0.2, 0.4, 0.8))
+    assert retry_biases(cfg, -0.3) == [-0.2, -0.4, -0.8, 0.2, 0.4, 0.8]
+    assert retry_biases(cfg, +0.1) == [0.2, 0.4, 0.8, -0.2, -0.4, -0.8]
+    assert retry_biases(cfg, 0.0)[0] > 0
+
+
+def test_retry_accepted_rules():
+    from mhmap.control.step import retry_accepted
+    cfg = GaitConfig()
+    e_stop = 5.0
+    base = {"status": "ok", "obstructed": False, "extension": [5.0, 4.8, 4.8], "tip_moved": 0.5, "lead_err_max": 0.03}
+    assert retry_accepted(base, e_stop, cfg)                                   # head turned into free space
+    assert not retry_accepted({**base, "tip_moved": 0.3}, e_stop, cfg)        # swung at an end wall
+    assert not retry_accepted({**base, "lead_err_max": 1.0}, e_stop, cfg)     # curl squashed by a wall
+    assert not retry_accepted({**base, "obstructed": True}, e_stop, cfg)
+    assert retry_accepted({**base, "tip_moved": 0.0, "extension": [5.0, 5.2, 5.2]}, e_stop, cfg)  # gained distance
+
+
+def test_curl_joints_cap_the_total_turn():
+    d = Driver(FakeProbe())
+    cfg = GaitConfig(extend_lead=8, extend_retry_turn=1.6)
+    side = Side(39, True)
+    assert FrontExtend(d, side, cfg, bias=0.2).curl_joints() == 8
+    assert FrontExtend(d, side, cfg, bias=-0.4).curl_joints() == 4
+    t = FrontExtend(d, side, cfg, bias=0.8).target()
+    assert np.allclose(t[37:], 0.8) and np.allclose(t[:37], 0.0)
+    assert FrontExtend(d, side, GaitConfig(), bias=0.8).curl_joints() == 8   # default: whole lead
+
+
+def test_front_anchor_keep_shape_adds_the_anchor_to_the_measured_front():
+    probe = FakeProbe(wall=0.5)
+    probe.phi[33:] = probe.alpha[33:] = 0.1          # a front bent by the walls
+    d = Driver(probe)
+    cfg = GaitConfig()
+    fa = FrontAnchor(d, Side(39, True), cfg, jerk=False, keep_shape=True)
+    assert d.run(fa, 20000) == "ok"
+    k = fa.merge
+    amp = fa.flags["amplitude"]
+    plain = FrontAnchor(Driver(FakeProbe()), Side(39, True), cfg)._make(k)(amp)[0]
+    js = Side(39, True).joints(0, k)
+    base = np.zeros(39)
+    base[33:] = 0.1
+    assert np.allclose(fa.cmd[js], plain[js] + base[js], atol=1e-9)

@@ -211,8 +211,18 @@ class FrontExtend(Stage):
         curled by ``bias`` rad each (a recovery retry that steers the head towards one wall)."""
         t = np.zeros(self.side.n)
         if self.bias:
-            t[self.side.index_from_front < self.cfg.extend_lead] = self.bias
+            t[self.side.index_from_front < self.curl_joints()] = self.bias
         return t
+
+    def curl_joints(self) -> int:
+        """Lead joints curled by the bias: at most ``extend_retry_turn`` rad of total turn, so
+        larger curls bend fewer joints nearer the tip (0.2 → 8, 0.4 → 4, 0.8 → 2 joints with the
+        defaults); a sharper curl on the whole lead hooked the head back against the inner wall
+        of the branch in Bullet (L_left)."""
+        if not self.bias:
+            return 0
+        n = int(math.floor(self.cfg.extend_retry_turn / abs(self.bias) + 1e-9))
+        return max(1, min(self.cfg.extend_lead, n))
 
     def run(self):
         cfg, side = self.cfg, self.side
@@ -238,7 +248,14 @@ class FrontExtend(Stage):
             if len(tips) > cfg.obst_window:
                 # progress = gain in the tip's distance from the rear: a head turned by a bend
                 # still gains it, a head buckling against an end wall does not
-                gained = e - float(np.linalg.norm(tips[-1 - cfg.obst_window]))
+                past = tips[-1 - cfg.obst_window]
+                if self.bias and cfg.retry_motion_progress:
+                    # a curled retry is meant to move the tip sideways (into a bend or an
+                    # opening): only a tip that stops moving altogether is obstructed there;
+                    # whether the retry got anywhere is judged afterwards (step.retry_accepted)
+                    gained = float(np.linalg.norm(tip - past))
+                else:
+                    gained = e - float(np.linalg.norm(past))
                 if gained < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
                     obstructed = True
                     break
@@ -254,8 +271,13 @@ class FrontExtend(Stage):
             yield from self.settle(side.joints(0, side.n - 1), cfg.settle_max)
             e, e_cmd = self.extension(self.phi), self.extension(self.cmd)
         tip = self.tip_from_rear(self.phi)
+        lead = ifr < cfg.extend_lead
+        err = self.phi[lead] - self.cmd[lead]
         self.flags["obstructed"] = bool(obstructed)
         self.flags["bias"] = self.bias
+        # how the walls deflected the compliant lead joints (5.9): signed sum and worst error
+        self.flags["lead_err_sum"] = round(float(np.sum(err)), 4)
+        self.flags["lead_err_max"] = round(float(np.max(np.abs(err))), 4) if err.size else 0.0
         self.flags["extension"] = [round(e0, 3), round(e, 3), round(e_cmd, 3)]
         self.flags["tip_moved"] = round(float(np.linalg.norm(tip - tip0)), 3)
         yield from self.settle(side.joints(int(cfg.slide_c_to) + 2, side.n - 1))
@@ -285,12 +307,20 @@ class FrontAnchor(Stage):
     segments or an insecure anchor, retry with the merge joint 2 joints further in."""
     name = "front_anchor"
 
-    def __init__(self, driver, side, cfg, merge: int | None = None, jerk: bool = True):
+    def __init__(self, driver, side, cfg, merge: int | None = None, jerk: bool = True, keep_shape: bool = False):
         super().__init__(driver, side, cfg)
         self.jerk = jerk
         self.merge0 = cfg.front_merge if merge is None else merge
         self.merge = self.merge0
         self.front_angle = 0.0
+        # keep_shape: the anchor curve is added on top of the measured front angles (the shape
+        # the walls gave a head turned into a bend) instead of a straightened front
+        self.keep_shape = bool(keep_shape)
+        self.base = np.zeros(side.n)
+
+    def base_for(self, k) -> np.ndarray:
+        """Per joint 0..k from the front: the angles the anchor curve is added to."""
+        return self.base[self.side.joints(0, k)]
 
     def _make(self, k):
         cfg, side, l = self.cfg, self.side, self.d.robot.seg_length
@@ -299,14 +329,19 @@ class FrontAnchor(Stage):
             curve = AnchorCurve((amp, amp), cfg.front_period, extent=cfg.front_periods * cfg.front_period)
             ang, m, complete = side.chain(curve, k, True, l)
             p = self.cmd.copy()
-            p[side.joints(0, k)] = 0.0
+            js = side.joints(0, k)
+            p[js] = 0.0
             side.apply_chain(p, k, ang, True)
+            p[js] += self.base_for(k)
             return p, complete
         return make
 
     def run(self):
         cfg, side = self.cfg, self.side
         self.owned[side.joints(0, int(cfg.slide_c_to) + 1)] = True
+        if self.keep_shape:
+            self.base = np.asarray(self.phi, float).copy()
+        self.flags["keep_shape"] = self.keep_shape
         for attempt in range(cfg.front_retries + 1):
             k = self.merge0 + 2 * attempt
             if k + 5 >= side.n:
@@ -319,7 +354,7 @@ class FrontAnchor(Stage):
             torque[anchor] = cfg.torque_high
             # restart from a straight front
             start = self.cmd.copy()
-            start[anchor] = 0.0
+            start[anchor] = self.base_for(k)
             yield from self.move(start, torque=torque, settle_joints=anchor)
             result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor)
             self.flags["attempts"] = attempt + 1

@@ -20,8 +20,31 @@ class GaitConfig:
     extend_lead: int = 8                 # joints from the tip
     torque_extend_lead: float = 3.0
     # recovery of an obstructed Front-Extend: retry with the lead joints curled by ±bias rad
-    extend_retry_bias: float = 0.2
+    extend_retry_bias: float = 0.2       # 0 disables the retries
     extend_retry_gain: float = 0.15      # m of extra tip extension for a retry to count
+    # progressively larger curls (rad per lead joint) tried first on the side the walls already
+    # deflected the compliant lead joints to (their joint error φ − α), then on the other side
+    extend_retry_biases: tuple = (0.2, 0.4, 0.8)
+    # rad: total curl of a retry (fewer lead joints for a larger bias). Bullet, L_left: 1.6
+    # (0.4 → 4 joints, 0.8 → 2) left the head at the end wall in steps 3-7 (all retries moved the
+    # tip < 0.03 m); the whole lead (6.4) got the head 0.8 m into the branch by step 4 but then
+    # hooked it against the branch's inner wall. Default: the whole lead.
+    extend_retry_turn: float = 6.4
+    # obstruction of a curled retry: False = the same distance-from-rear gain as the straight
+    # extension; True = only a tip that stops moving in any direction (tried in Bullet, L_left:
+    # no better, see experiments/results/gait_matrix.md)
+    retry_motion_progress: bool = False
+    # a curled retry that the walls let reach its curled shape and that moved the tip this far
+    # (rear frame) turned the head into a bend or side opening (Bullet, L_left: the +0.2 rad
+    # curl put the head 0.3 m into the branch while losing 0.2 m of distance from the rear)
+    # dead_end in Bullet: curled retries against the end wall moved the tip 0.29-0.33 m with the
+    # head fitting its curl (lead error 0.04 rad); the accepted L turns moved it 0.49-0.51 m
+    extend_retry_move: float = 0.42      # m
+    extend_retry_shape_err: float = 0.3  # rad: max lead joint error of a curled head that fits
+    # lead joints at the front anchor: None = straighten them first (5.11.2); otherwise, after a
+    # curled retry was accepted, the anchor keeps the wall-given shape of the front (measured
+    # angles) and adds the anchor curve on top, so it does not lever the head out of the bend
+    anchor_keep_bent_front: bool = True
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

@@ -43,6 +43,28 @@ def reference_spread(driver) -> float:
     return float(np.max(np.linalg.norm(est - est.mean(axis=0), axis=1)))
 
 
+def retry_biases(cfg: GaitConfig, lead_err_sum: float) -> list:
+    """Curl angles of the Front-Extend retries (rad per lead joint), in order: the sizes of
+    ``cfg.extend_retry_biases`` on the side the walls deflected the compliant lead joints to
+    (sign of Σ(φ − α) over them at the stall; positive when 0), then on the other side."""
+    s = -1.0 if lead_err_sum < 0 else 1.0
+    sizes = [abs(float(b)) for b in cfg.extend_retry_biases if b]
+    return [s * b for b in sizes] + [-s * b for b in sizes]
+
+
+def retry_accepted(r: dict, e_stop: float, cfg: GaitConfig) -> bool:
+    """Whether a curled Front-Extend retry (its stage log ``r``) got past the obstruction: not
+    obstructed itself, and either it gained ``extend_retry_gain`` of distance from the rear over
+    the stop, or its head took the curled shape (lead joint errors ≤ ``extend_retry_shape_err``:
+    free space on that side) while the tip moved ``extend_retry_move`` (a turn into a bend or a
+    side opening). A curled head pressed against an end wall fails both."""
+    if r.get("status") != "ok" or r.get("obstructed"):
+        return False
+    if r["extension"][1] >= e_stop + cfg.extend_retry_gain:
+        return True
+    return r.get("tip_moved", 0.0) >= cfg.extend_retry_move and r.get("lead_err_max", 1e9) <= cfg.extend_retry_shape_err
+
+
 def initial_anchor(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()) -> StepResult:
     """From the straight start posture: Front-Anchor, Back-Anchor, Rest."""
     side = Side(driver.n, forward)
@@ -72,25 +94,31 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     rest_cmd = driver.alpha.copy()
     st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), log)
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
-    # wall rather than a dead end; retry the extension with the head curled towards one wall and
-    # then the other. Only when every attempt is obstructed is the step a stall.
-    # A retry only counts when the tip ends further from the rear than where it was stopped by
-    # ``extend_retry_gain`` (a curled head against a dead end can settle without gaining any).
-    e_stop = log["front_extend"]["extension"][1]
-    for k, b in enumerate((cfg.extend_retry_bias, -cfg.extend_retry_bias)):
-        if st != "stalled" or not cfg.extend_retry_bias:
-            break
+    # wall rather than a dead end; retry the extension with the head curled by progressively
+    # larger angles, first towards the side the walls already deflected the compliant lead
+    # joints to, then towards the other. Only when every attempt fails is the step a stall.
+    fe = log["front_extend"]
+    e_stop = fe["extension"][1]
+    accepted_bias = 0.0
+    if st == "stalled" and cfg.extend_retry_bias:
         retries = log.setdefault("front_extend_retries", {})
-        st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), retries)
-        r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
-        if st == "ok" and r["extension"][1] < e_stop + cfg.extend_retry_gain:
-            st = r["status"] = "stalled"
+        for b in retry_biases(cfg, fe.get("lead_err_sum", 0.0)):
+            st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), retries)
+            r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
+            if st == "ok" and not retry_accepted(r, e_stop, cfg):
+                st = r["status"] = "stalled"
+            if st == "ok":
+                accepted_bias = b
+                break
+            if driver.ticks - t0 >= budget:
+                break
     if st == "stalled":
         # a stall ends the step (5.11.1): back to the anchored posture the step started from
         _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("stalled", forward, driver.ticks - t0, log)
-    fa = FrontAnchor(driver, side, cfg)
+    log["turn_bias"] = accepted_bias
+    fa = FrontAnchor(driver, side, cfg, keep_shape=bool(accepted_bias) and cfg.anchor_keep_bent_front)
     st = _run_stage(driver, fa, left(), log)
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)

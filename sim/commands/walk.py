@@ -86,11 +86,15 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
     try:
         driver = Driver(probe, cfg.robot, gait, cfg.stability)
         tip_range = [np.inf, -np.inf]
+        tip_path = []
 
         def watch_tip(drv, phi, out_):      # harness only: the true head tip's x range in a step
             if drv.ticks % 10 == 0:
-                x = true_tips()[0][0]
+                h = true_tips()[0]
+                x = h[0]
                 tip_range[0], tip_range[1] = min(tip_range[0], x), max(tip_range[1], x)
+                if drv.ticks % 50 == 0:
+                    tip_path.append([round(float(h[0]), 3), round(float(h[1]), 3)])
 
         driver.listeners.append(watch_tip)
         tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
@@ -133,6 +137,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             forward = action == "f"
             t1 = time.time()
             tip_range[:] = [np.inf, -np.inf]
+            tip_path.clear()
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
             step_times.append(dt)
@@ -145,7 +150,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                              "travel_true": float(true_motion[0]), "motion_est": motion.tolist(),
                              "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
                              "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
-                             "true_tail_tip": tail.round(4).tolist(),
+                             "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(tip_path),
                              "reference_spread": res.stages.get("reference_spread"), "stages": res.stages})
             log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
             if progress:
