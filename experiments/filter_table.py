@@ -82,6 +82,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/filter_table")
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--seed-list", default=None, help="comma-separated seeds (overrides --seeds)")
     ap.add_argument("--worlds", default=",".join(WORLDS))
     ap.add_argument("--mappers", default=",".join(MAPPERS))
     ap.add_argument("--conditions", default="nominal,noisy")
@@ -98,7 +99,7 @@ def main(argv=None) -> int:
     results = []
     with open(out / "results.jsonl", "a") as fh:
         for c in conds:
-            for seed in range(a.seeds):
+            for seed in (range(a.seeds) if not a.seed_list else [int(v) for v in a.seed_list.split(",")]):
                 for w in worlds:
                     exp = experience(w, seed, c, out)
                     for m in mappers:

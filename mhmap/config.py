@@ -129,6 +129,10 @@ class FilterConfig:
     improbable_nodes: int = 3               # ... consecutive nodes is dropped (8.16)
     no_branch_hypotheses: bool = True       # 8.16: also keep the no-branch alternative of a divergence
     node_pose: str = "mean"                  # pose a hypothesis adds the node at: 'best' particle or weighted 'mean'
+    icp_prior_sigma_arc: float = 0.05       # MAP motion prior (8.6) inside each particle's ICP: σ_u [m] (0 = off)
+    icp_prior_sigma_theta: float = 0.04     # ... and σ_θ [rad]
+    relocalize: bool = True                 # 8.10 relocalization (spaced starts) of a contained node per hypothesis
+    align_start: bool = True                # first node's heading from its sensed curve's axis (junction.start_heading_offset)
 
 
 RASTERIZERS = ("numba", "numpy", "opencv")

@@ -117,8 +117,6 @@ def test_wrong_initial_hypothesis_is_dropped():
     assert dropped and "kept" not in dropped[0]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6 open: on T_side seed 0 the filter's ML map still has 4 branch points "
-                   "(duplicate junctions from re-entering the junction); see the closing report")
 def test_t_junction_traversed_twice_has_one_junction_near_truth():
     from sim.truth import truth_of
     from sim.worlds import load_world

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..config import MhmapConfig
-from ..geometry.poses import compose, relative, transform_points
+from ..geometry.poses import compose, inverse, relative, transform_points
 from ..mapping.divergence import DIVERGING
 from ..mapping.localize import LocalizeParams, best, localize
 from ..mapping.overlap import compare
@@ -42,7 +42,7 @@ from ..mapping.skeleton import SkeletonError, polyline_length
 from ..mapping.skeleton_map import NodeData, SkeletonMap, SkeletonMapParams, node_geometry
 from . import decisions
 from .branches import branch_score, make_grid_from_bins, window
-from .particles import PoseParticle, pose_update, splice_distance, splice_utheta, to_curves
+from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta, to_curves
 from .population import PopulationLog
 from .resampling import effective_sample_size, normalize_log_weights, systematic_resample
 
@@ -219,21 +219,6 @@ class ParticleFilterMapper:
             record.setdefault("branch_grids", []).append(rec)
         return None
 
-    def _force_member(self, m: SkeletonMap, k: int, pose, curve, hull) -> list:
-        """Add node k to the existing skeletons it overlaps (no new branch: 8.16 no-branch)."""
-        from ..mapping.skeleton import as_polygon
-        m.nodes[k] = NodeData(k, np.asarray(curve, float), as_polygon(hull))
-        cw = transform_points(pose, curve)
-        over = m.overlapped_skeletons(cw) or [max(m.skeletons)]
-        targets = m.most_junior(over)
-        for sid in targets:
-            s = m.skeletons[sid]
-            m.skeletons[sid] = replace(s, members=tuple(sorted(set(s.members) | {k})))
-        own = targets[-1]
-        m.owner[k] = (own, relative(m.world_frame(own), np.asarray(pose, float)))
-        m._invalidate()
-        return targets
-
     # ------------------------------------------------------------------ the update
     def add_node(self, record, sensed) -> np.ndarray:
         import time
@@ -243,6 +228,11 @@ class ParticleFilterMapper:
         k = ng.node
         rec: dict = {"node": k, "action": record.action, "sweep": record.sweep}
         if not self.hyps:
+            if f.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
+                from ..mapping.junction import start_heading_offset
+                off = start_heading_offset(ng.curve)
+                self.origin = self.origin - np.array([0.0, 0.0, off])
+                rec["start_offset"] = round(float(off), 4)
             m = SkeletonMap(self.cfg.divergence, self.cfg.icp, self.map_params)
             m.add_pose(k, self.origin, ng.curve, ng.hull)
             self.hyps[0] = Hypothesis(0, m, "root")
@@ -259,15 +249,21 @@ class ParticleFilterMapper:
             self._splices(h)
         self.particles = [self._reattach(p) for p in self.particles]
         t1 = time.perf_counter()
-        up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
-                         self.rng, entropy=self.entropy, node=k, cfg=f, icp=self.cfg.icp, div=self.cfg.divergence,
-                         loc=self.cfg.localization)
+        if record.action == "0":
+            # in place (the other sweep of the same rest posture): the GPAC frame did not move
+            # (the in-place constraint of 6.2.3); the particles keep their poses
+            rec["n_icp"] = 0
+            rec["in_place"] = True
+        else:
+            up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
+                             self.rng, entropy=self.entropy, node=k, cfg=f, icp=self.cfg.icp, div=self.cfg.divergence,
+                             loc=self.cfg.localization)
+            self.particles = up.particles
+            self.log_w = self.log_w + up.log_lik
+            self.log_w -= self.log_w.max()
+            rec["n_icp"] = len(up.jobs)
+            rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
         t2 = time.perf_counter()
-        self.particles = up.particles
-        self.log_w = self.log_w + up.log_lik
-        self.log_w -= self.log_w.max()
-        rec["n_icp"] = len(up.jobs)
-        rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
 
         # 2–3: add the node to every hypothesis at its most probable particle's pose; fork on divergence
         w = normalize_log_weights(self.log_w)
@@ -284,6 +280,8 @@ class ParticleFilterMapper:
                 if res["kind"] == DIVERGING and res["new"] is not None:
                     self._fork(h, before, res, k, x, ng, idx, rec, degenerate)
                 else:
+                    if f.relocalize and res["kind"] == "contained":
+                        self._relocalize(h, k, x, ng, idx, rec)
                     h.map.regenerate(res["skeletons"])
                     h.map.merge_skeletons()
                     for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
@@ -366,7 +364,7 @@ class ParticleFilterMapper:
         elif b is None:
             fork["no_branch"] = "not created: no fit on the existing arms passes the 8.10.5 filter"
         else:
-            targets = self._force_member(alt, k, b.pose, ng.curve, ng.hull)
+            targets = alt.add_pose(k, b.pose, ng.curve, ng.hull, regenerate=False, force_member=True)["skeletons"]
             try:
                 alt.regenerate(targets)
             except SkeletonError as exc:
@@ -379,16 +377,43 @@ class ParticleFilterMapper:
                                         bin_scores={c: {} for c in h.bin_scores if c != child},
                                         members_seen={c: v for c, v in h.members_seen.items() if c != child})
             shift = relative(x, b.pose)
+            # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
+            # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)
+            jump = motion_log_lik(b.pose, x, self.fcfg)
+            fork["no_branch_jump_loglik"] = round(float(jump), 3)
             for i in idx:   # duplicate this hypothesis' particles into the alternative, weights halved
                 p = self.particles[i]
                 self.particles.append(replace(p, hyp=nid, pose=compose(p.pose, shift)))
                 self.windows.append({c: v for c, v in self.windows[i].items() if c != child})
                 self.branch_factor.append({c: v for c, v in self.branch_factor[i].items() if c != child})
-                self.log_w = np.append(self.log_w, self.log_w[i] - math.log(2.0))
+                self.log_w = np.append(self.log_w, self.log_w[i] - math.log(2.0) + jump)
                 self.log_w[i] -= math.log(2.0)
             fork["no_branch"] = f"hypothesis {nid}"
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
+
+    def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
+        """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
+        spaced initial poses on the neighbourhood's splices with the 8.6 motion prior about the
+        node pose ``x``; the best accepted fit becomes the node pose and the hypothesis'
+        particles move rigidly with it (their spread is kept). Along a straight pipe the pose
+        particles and the motion estimate drift together; the spaced starts find the fit the
+        local ICP cannot reach."""
+        try:
+            cands = localize(ng.curve, x, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
+                             loc=self.cfg.localization, params=self.loc_params, spaced=True, neighbourhood=True,
+                             allow_extension=False, motion_prior=True)
+        except SkeletonError:
+            return
+        b = best(cands, self.loc_params, motion=True)
+        if b is None:
+            return
+        h.map.set_node_pose(k, b.pose)
+        shift = compose(b.pose, inverse(x))   # world-frame rigid correction x -> b.pose
+        for i in idx:
+            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+        rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
+                                                  "dtheta": round(float(b.pose[2] - x[2]), 4)})
 
     def _node_pose(self, idx, w) -> np.ndarray:
         """The pose a hypothesis adds the node at: its most probable particle ('best'), or the

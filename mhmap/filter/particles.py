@@ -244,7 +244,11 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
     sp = ctx.splices[job.hyp][job.splice]
     try:
-        r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp)
+        f = ctx.filter
+        kw = {}
+        if f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0:   # 8.6 prior about the start
+            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta))
+        r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
         pose, arc, dth = r.pose, r.arc, r.dtheta
     except ICPError:
         pose, arc, dth = np.asarray(job.start), math.nan, math.nan

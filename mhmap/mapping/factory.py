@@ -67,7 +67,8 @@ class _BaselineMapper:
         raise NotImplementedError
 
     def add_node(self, record, sensed) -> np.ndarray:
-        ng = node_geometry(record, sensed, self.cfg.robot, self.cfg.gpac)
+        # the baselines keep the whole sensed curve (their table was measured so; skeleton_map.swept_part)
+        ng = node_geometry(record, sensed, self.cfg.robot, self.cfg.gpac, swept_only=False)
         self.geoms.append(ng)
         self.nodes.append(NodeCurve(ng.action, ng.sweep, ng.curve))
         k = len(self.nodes) - 1

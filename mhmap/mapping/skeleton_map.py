@@ -327,16 +327,25 @@ class SkeletonMap:
             n += 1
         return n * spacing
 
-    def add_pose(self, k: int, world_pose, curve: np.ndarray, hull, *, regenerate: bool = True) -> dict:
+    def add_pose(self, k: int, world_pose, curve: np.ndarray, hull, *, regenerate: bool = True,
+                 force_member: bool = False) -> dict:
         """Add node ``k`` at ``world_pose`` (its GPAC frame in the world) with its spatial curve
         and hull in its GPAC frame. Returns {'kind', 'skeletons', 'new'}.
 
         First pose: the root skeleton. Otherwise the point-soup divergence test (7.2.3): a
         diverging curve starts a new child skeleton whose branch point is on the skeleton the
-        curve leaves; else the pose joins the most junior overlapped skeletons."""
+        curve leaves; else the pose joins the most junior overlapped skeletons.
+        ``force_member``: skip the divergence test and make the pose a member of the most junior
+        overlapped skeletons (the no-branch alternative of 8.16); 'kind' is then 'forced'."""
         curve = np.asarray(curve, float)
         self.nodes[k] = NodeData(k, curve, as_polygon(hull))
         world_pose = np.asarray(world_pose, float)
+        if force_member and self.skeletons:
+            cw = transform_points(world_pose, curve)
+            targets = self._join(k, world_pose, self.overlapped_skeletons(cw))
+            if regenerate:
+                self.regenerate(targets)
+            return {"kind": "forced", "skeletons": targets, "new": None}
         if not self.skeletons:
             sid = self._new_skeleton(None, np.zeros(3), (k,))
             self.owner[k] = (sid, world_pose.copy())
@@ -362,7 +371,14 @@ class SkeletonMap:
                 log.debug("node %d diverges from skeleton %d: new skeleton %d at %s", k, parent, sid, np.round(frame_w, 2))
                 return {"kind": DIVERGING, "skeletons": [sid], "new": sid}
             kind = EXTENDING if div.extending_tips else CONTAINED
-        over = self.overlapped_skeletons(cw)
+        targets = self._join(k, world_pose, self.overlapped_skeletons(cw))
+        if regenerate:
+            self.regenerate(targets)
+        return {"kind": kind, "skeletons": targets, "new": None}
+
+    def _join(self, k: int, world_pose, over) -> list:
+        """Membership rule (7.2.3): node k joins the most junior of the overlapped skeletons
+        ``over`` (the newest skeleton if none) and is owned by the last of them."""
         if not over:
             over = [max(self.skeletons)]
         targets = self.most_junior(over)
@@ -370,11 +386,9 @@ class SkeletonMap:
             s = self.skeletons[sid]
             self.skeletons[sid] = replace(s, members=tuple(sorted(set(s.members) | {k})))
         own = targets[-1]
-        self.owner[k] = (own, relative(self.world_frame(own), world_pose))
+        self.owner[k] = (own, relative(self.world_frame(own), np.asarray(world_pose, float)))
         self._invalidate()
-        if regenerate:
-            self.regenerate(targets)
-        return {"kind": kind, "skeletons": targets, "new": None}
+        return targets
 
     def _leaves_at_angle(self, cw: np.ndarray, dp, sids) -> bool:
         """The diverging part leaves the skeleton at more than DIV_ANG (7.1): a curve running
@@ -560,8 +574,62 @@ def choose_curve(curves, body_curve: np.ndarray) -> np.ndarray:
     return best
 
 
-def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig()) -> NodeGeometry:
-    """Curve and hull of one sensed node in its GPAC frame."""
+SWEPT_OPEN_RADIUS = 0.06     # [m] opening radius that removes the bare (unswept) body from a hull
+SWEPT_TOL = 0.05             # [m] curve points this close to the swept region still count as swept
+SWEPT_MIN_LEN = 1.0          # [m] below this swept length the whole curve and hull are kept
+
+
+def swept_part(curve: np.ndarray, hull, open_radius: float = SWEPT_OPEN_RADIUS, tol: float = SWEPT_TOL,
+               min_len: float = SWEPT_MIN_LEN):
+    """The swept region of a node's hull and the stretch of its spatial curve inside it.
+
+    Decision (2.5, 4.4: a sweep moves only the free half; the anchored half lies still in its
+    concertina wave): the alpha hull of the anchored half is the bare body (0.05 m wide, in
+    fragments), and the spatial curve there is a spline through the wave, which says little
+    about where the pipe axis is — measured on synthetic straight pipes, the curve of a back
+    sweep, placed at the true pose, hooks 0.08 m off the axis over its anchored metre, the same at
+    every node, and mapping it bent every map tip and drifted the heading by ~0.05 rad per 10 m.
+    A morphological opening of radius ``open_radius`` (> the body's half width) keeps only the
+    swept region; the curve is cut to its longest contiguous run within ``tol`` of it. When the
+    swept part is shorter than ``min_len`` (a sweep that met walls at once) both are kept whole.
+    Returns (curve, opened hull). :func:`node_geometry` uses only the cut curve: mapping the
+    opened hulls too was measured worse (junction mapper, straight seeds 0/3: coverage
+    0.73/0.61 against 0.97/0.87 with the whole hulls — the bare-body fragments join the swept
+    regions of successive nodes into one skeleton)."""
+    c = np.asarray(curve, float)
+    if hull is None or hull.is_empty:
+        return c, hull
+    opened = hull.buffer(-open_radius).buffer(open_radius)
+    if opened.is_empty:
+        return c, hull
+    if opened.geom_type == "MultiPolygon":        # keep the swept pieces, drop slivers
+        parts = [g for g in opened.geoms if g.area > 4 * open_radius ** 2]
+        if not parts:
+            return c, hull
+        from shapely.ops import unary_union
+        opened = unary_union(parts)
+    from shapely import prepared
+    from shapely.geometry import Point
+    zone = prepared.prep(opened.buffer(tol))
+    inside = np.array([zone.contains(Point(float(x), float(y))) for x, y in c])
+    best_run, run_start = (0, 0), None
+    for i, v in enumerate(np.r_[inside, False]):
+        if v and run_start is None:
+            run_start = i
+        elif not v and run_start is not None:
+            if i - run_start > best_run[1] - best_run[0]:
+                best_run = (run_start, i)
+            run_start = None
+    a, b = best_run
+    if b - a < 3 or polyline_length(c[a:b]) < min_len:
+        return c, hull
+    return c[a:b], opened
+
+
+def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),
+                  swept_only: bool = True) -> NodeGeometry:
+    """Curve and hull of one sensed node in its GPAC frame; with ``swept_only`` (default) the
+    curve is cut to its swept stretch (:func:`swept_part`)."""
     body = gpac(record.rest_phi, robot, gcfg)
     gib = body.frame_at_half()
     curves = list(getattr(sensed, "curves", None) or [])
@@ -572,5 +640,8 @@ def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPAC
     if hull is None or getattr(hull, "is_empty", False):
         raise NodeInputError(f"node {record.node}: the sensed node has no hull")
     inv = inverse(gib)
-    return NodeGeometry(int(record.node), record.action, record.sweep, gib, transform_points(inv, curve),
-                        transform_polygon(inv, as_polygon(hull)))
+    curve = transform_points(inv, _curve_points(curve))
+    hull = transform_polygon(inv, as_polygon(hull))
+    if swept_only:   # the curve's swept stretch; the hull stays whole (an opened hull made worse skeletons)
+        curve, _ = swept_part(curve, hull)
+    return NodeGeometry(int(record.node), record.action, record.sweep, gib, curve, hull)
