@@ -33,7 +33,8 @@ from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
-from mhmap.motion.estimate import MotionTracker, node_record
+from mhmap.control.stability import segment_prescriptive_stable
+from mhmap.motion.estimate import MotionTracker, node_record, still_half_pose
 
 log = logging.getLogger(__name__)
 
@@ -101,13 +102,18 @@ class BulletSource:
             true_rest = probe.true_body_pose()
             true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
             bodies, true_snaps = [], []
+            side = Side(driver.n, half)
+            swept = np.zeros(driver.n, bool)
+            swept[side.joints(0, side.n // 2)] = True
+            still = np.nonzero(segment_prescriptive_stable(swept))[0]
 
-            def on_snapshot(_s):
-                bodies.append(driver.body_estimate())
+            def on_snapshot(s):
+                # the brain's snapshot pose: the still half aligned with its rest shape (joint angles only)
+                bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot))
                 true_snaps.append(relative(true_rest, probe.true_body_pose()))
 
             t0 = time.time()
-            pw = PokeWalls(driver, Side(driver.n, half), gait, on_snapshot=on_snapshot)
+            pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
             status = driver.run(pw, gait.step_max_ticks)
             end_drift = relative(true_rest, probe.true_body_pose())
             extra = {"sweep_status": status, "step_status": step_status,
