@@ -50,9 +50,12 @@ def _progress(step):
           f"true {step['travel_true']:+.3f}  spread {step['reference_spread']}  ({step['wall_s']} s)", flush=True)
 
 
+GAIT = None       # GaitConfig overrides from --gait (None = the defaults)
+
+
 def case_straight(out, n):
     w = load_world("straight")
-    s = walk(w, "f" * n + "b" * n, seed=0, out=out / "straight", progress=_progress)
+    s = walk(w, "f" * n + "b" * n, seed=0, out=out / "straight", progress=_progress, gait=GAIT)
     rows = s["rows"]
     p0, pf, pb = (np.array([rows[i]["true_x"], rows[i]["true_y"]]) for i in (0, n, 2 * n))
     e0, ef = (np.array([rows[i]["est_x"], rows[i]["est_y"]]) for i in (0, n))
@@ -102,7 +105,7 @@ def case_junction(out, name, n):
     if len(t.junctions):
         jx = t.junctions[0]
         # T junction: the GPAC frame beyond the junction along the straight-on pipe (+x)
-        s = walk(w, "f" * n, seed=0, out=out / name, progress=_progress)
+        s = walk(w, "f" * n, seed=0, out=out / name, progress=_progress, gait=GAIT)
         xs = [r["true_x"] for r in s["rows"]]
         passed = max(xs) > jx[0] + w.pipe_width / 2
         where = f"max true GPAC x {max(xs):.2f} (junction x {jx[0]:.2f})"
@@ -111,7 +114,7 @@ def case_junction(out, name, n):
         if line.project(start) > line.length / 2:          # orient the line from the start
             line = LineString(np.asarray(line.coords)[::-1])
         sc = _corner_s(line)
-        s = walk(w, "f" * n, seed=0, out=out / name, progress=_progress)
+        s = walk(w, "f" * n, seed=0, out=out / name, progress=_progress, gait=GAIT)
         prog = [line.project(Point(r["true_x"], r["true_y"])) for r in s["rows"]]
         passed = max(prog) > sc + w.pipe_width / 2
         where = f"max true GPAC arc {max(prog) - sc:+.2f} m past the bend vertex"
@@ -132,7 +135,7 @@ def case_width(out, width, n):
     w = builder.straight_pipe(width=width)
     path = out / f"straight_w{width:g}.json"
     w.save(path)
-    s = walk(load_world(str(path)), "f" * n, seed=0, out=out / f"width_{width:g}", progress=_progress)
+    s = walk(load_world(str(path)), "f" * n, seed=0, out=out / f"width_{width:g}", progress=_progress, gait=GAIT)
     amps = [st["stages"].get("front_anchor", {}).get("amplitude") for st in s["steps"]]
     rows = s["rows"]
     true_t, est_t = s["travel_true"], s["travel_est"]
@@ -150,7 +153,7 @@ def case_dead_end(out, n, ahead=1.2):
     path = out / "dead_end.json"
     w.save(path)
     end_x = head0 + ahead
-    s = walk(load_world(str(path)), "f" * n, seed=0, out=out / "dead_end", progress=_progress, stop_on_stall=True)
+    s = walk(load_world(str(path)), "f" * n, seed=0, out=out / "dead_end", progress=_progress, stop_on_stall=True, gait=GAIT)
     tips = [st["true_head_tip_x_range"][1] for st in s["steps"]]
     reach = next((i for i, x in enumerate(tips) if x > end_x - 0.05), None)
     stall = next((i for i, st in enumerate(s["steps"]) if st["status"] == "stalled"), None)
@@ -200,7 +203,15 @@ def main(argv=None):
     ap.add_argument("--dead-end-steps", type=int, default=5)
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--md", default=None, help="also write the table as markdown to this file")
+    ap.add_argument("--gait", default=None,
+                    help='GaitConfig overrides as JSON, e.g. \'{"extend_retry_biases": [0.2], "extend_retry_move": Infinity}\'')
+    ap.add_argument("--label", default="", help="suffix of the case names in the table (e.g. the variant)")
     a = ap.parse_args(argv)
+    global GAIT
+    if a.gait:
+        from mhmap.control.params import GaitConfig
+        over = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(a.gait).items()}
+        GAIT = GaitConfig(**over)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / "matrix.json"
@@ -222,6 +233,10 @@ def main(argv=None):
             else:
                 raise SystemExit(f"unknown case {case!r}")
             for r in rs:
+                if a.label:
+                    r["case"] = f"{r['case']} [{a.label}]"
+                if a.gait:
+                    r["gait"] = json.loads(a.gait)
                 r["wall_s"] = round(time.time() - t0, 1)
                 results[r["case"]] = r
             store.write_text(json.dumps(results, indent=1, default=float))

@@ -171,3 +171,29 @@ def test_front_anchor_keep_shape_adds_the_anchor_to_the_measured_front():
     base = np.zeros(39)
     base[33:] = 0.1
     assert np.allclose(fa.cmd[js], plain[js] + base[js], atol=1e-9)
+
+
+def test_follow_target_moves_the_wall_given_bend_towards_the_rear():
+    from mhmap.control.gait import follow_target
+    for forward in (True, False):
+        side = Side(39, forward)
+        shape = np.zeros(39)
+        shape[side.joints(3, 5)] = [0.3, 0.5, 0.3]       # a bend 3..5 joints from the tip
+        shape[side.joints(25, 25)] = 0.7                 # beyond `upto`: ignored
+        t = follow_target(shape, side, shift=2, upto=20)
+        assert np.allclose(t[side.joints(5, 7)], [0.3, 0.5, 0.3])
+        assert np.allclose(t[side.joints(0, 4)], 0.0)     # the head extends straight on
+        assert np.allclose(np.delete(t, side.joints(5, 7)), 0.0)
+
+
+def test_shape_following_extension_goes_to_the_followed_shape():
+    probe = FakeProbe(wall=0.6)
+    d = Driver(probe)
+    side = Side(39, True)
+    cfg = GaitConfig(extend_follow=True, extend_follow_shift=1)
+    shape = np.zeros(39)
+    shape[side.joints(4, 6)] = 0.2
+    fe = FrontExtend(d, side, cfg, follow=shape)
+    assert d.run(fe, 20000) == "ok"
+    assert np.allclose(probe.phi[side.joints(5, 7)], 0.2, atol=0.02)
+    assert np.allclose(probe.phi[side.joints(0, 3)], 0.0, atol=0.02)

@@ -39,6 +39,10 @@ class Driver:
         self.refs.initialize(self.phi)
         self.ticks = 0
         self.listeners = []
+        # (forward, joint angles): the wall-given front shape a shape-following Front-Extend uses
+        self.front_shape = None
+        # callables (stage_name, status) run after each gait stage (control.step._run_stage)
+        self.stage_listeners = []
 
     def tick(self, behaviour: Behaviour):
         phi = np.asarray(self.probe.read_angles(), float)

@@ -69,6 +69,24 @@ class Side:
         return chain_angles(heads, toward_head), len(heads), complete
 
 
+def follow_target(shape, side: Side, shift: int, upto: int) -> np.ndarray:
+    """Shape-following Front-Extend target (5.9: the walls guide the body): the bend the walls
+    gave the front (``shape``, absolute joint indices) moved ``shift`` joints towards the rear,
+    because the extension carries the body that far along a bend that stays put in the world;
+    the ``shift`` joints nearest the tip extend straight (on into the new pipe) and joints
+    more than ``upto`` from the tip are not used."""
+    shape = np.asarray(shape, float)
+    ifr = side.index_from_front
+    by_t = np.zeros(side.n)
+    by_t[ifr] = shape
+    out_t = np.zeros(side.n)
+    hi = min(side.n, int(upto) + 1)
+    src = np.arange(hi) - int(shift)
+    ok = src >= 0
+    out_t[:hi][ok] = by_t[src[ok]]
+    return out_t[ifr]
+
+
 class Stage(GenBehaviour):
     """Common machinery of the gait stages: commands, bits, smooth moves and settling."""
     name = "stage"
@@ -199,9 +217,12 @@ class FrontExtend(Stage):
     not an obstruction; lagging the straight command at the end of the slide is not one either."""
     name = "front_extend"
 
-    def __init__(self, driver, side, cfg, bias: float = 0.0):
+    def __init__(self, driver, side, cfg, bias: float = 0.0, follow=None):
         super().__init__(driver, side, cfg)
         self.bias = float(bias)
+        # shape-following extension (5.9, 5.11.1): per joint (absolute index) the wall-given
+        # shape the front had when it was last anchored in a bend; None = extend straight
+        self.follow = None if follow is None else np.asarray(follow, float).copy()
 
     def extension(self, phi) -> float:
         return float(np.linalg.norm(self.tip_from_rear(phi)))
@@ -210,6 +231,8 @@ class FrontExtend(Stage):
         """The extended posture: straight, or with the ``extend_lead`` joints nearest the tip
         curled by ``bias`` rad each (a recovery retry that steers the head towards one wall)."""
         t = np.zeros(self.side.n)
+        if self.follow is not None:
+            t = follow_target(self.follow, self.side, self.cfg.extend_follow_shift, self.cfg.extend_follow_upto)
         if self.bias:
             t[self.side.index_from_front < self.curl_joints()] = self.bias
         return t

@@ -45,6 +45,15 @@ class GaitConfig:
     # curled retry was accepted, the anchor keeps the wall-given shape of the front (measured
     # angles) and adds the anchor curve on top, so it does not lever the head out of the bend
     anchor_keep_bent_front: bool = True
+    # shape-following extension: after a step whose front was anchored with a wall-given bent
+    # shape, the next Front-Extend goes to that shape moved ``extend_follow_shift`` joints
+    # towards the rear (the bend stays put in the world while the body advances) instead of
+    # straightening the front against the walls; joints up to ``extend_follow_upto`` from the tip
+    extend_follow: bool = False
+    extend_follow_shift: int = 2
+    extend_follow_upto: int = 20
+    # the followed shape is dropped when no joint of it bends more than this [rad]
+    extend_follow_min: float = 0.05
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

@@ -29,6 +29,8 @@ def _run_stage(driver, stage, budget: int, log: dict):
     t0 = driver.ticks
     status = driver.run(stage, budget)
     log[stage.name] = {"status": status, "ticks": driver.ticks - t0, **stage.flags}
+    for cb in getattr(driver, "stage_listeners", ()):     # e.g. a harness reading ground truth
+        cb(stage.name, status)
     return status
 
 
@@ -41,6 +43,23 @@ def reference_spread(driver) -> float:
     l = driver.robot.seg_length
     est = np.array([pose_from(driver.phi, int(k), driver.refs.poses[k], driver.refs.body, l)[:2] for k in run])
     return float(np.max(np.linalg.norm(est - est.mean(axis=0), axis=1)))
+
+
+def followed_shape(driver, forward: bool, cfg: GaitConfig):
+    """The front shape a shape-following Front-Extend goes to (``GaitConfig.extend_follow``):
+    the one the last front anchor kept from the walls, when it was in the same direction and
+    still bends; otherwise None (extend straight)."""
+    if not cfg.extend_follow:
+        return None
+    fs = getattr(driver, "front_shape", None)
+    if fs is None or fs[0] != forward:
+        return None
+    side = Side(driver.n, forward)
+    shape = np.asarray(fs[1], float)
+    near = side.index_from_front <= cfg.extend_follow_upto
+    if not np.any(np.abs(shape[near]) > cfg.extend_follow_min):
+        return None
+    return shape
 
 
 def retry_biases(cfg: GaitConfig, lead_err_sum: float) -> list:
@@ -92,7 +111,9 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
 
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     rest_cmd = driver.alpha.copy()
-    st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), log)
+    follow = followed_shape(driver, forward, cfg)
+    st = _run_stage(driver, FrontExtend(driver, side, cfg, follow=follow), left(), log)
+    log["front_extend"]["follow"] = follow is not None
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
     # wall rather than a dead end; retry the extension with the head curled by progressively
     # larger angles, first towards the side the walls already deflected the compliant lead
@@ -118,12 +139,16 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("stalled", forward, driver.ticks - t0, log)
     log["turn_bias"] = accepted_bias
-    fa = FrontAnchor(driver, side, cfg, keep_shape=bool(accepted_bias) and cfg.anchor_keep_bent_front)
+    bent = (bool(accepted_bias) or (follow is not None and "front_extend_retries" not in log)) and cfg.anchor_keep_bent_front
+    fa = FrontAnchor(driver, side, cfg, keep_shape=bent)
     st = _run_stage(driver, fa, left(), log)
+    # the wall-given front shape the next extension follows (GaitConfig.extend_follow)
+    driver.front_shape = (forward, fa.base.copy()) if bent else None
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
-    anchor_j = side.joints(0, fa.merge)
+    # the anchor's own joints: the merge joint itself is re-commanded by the back stages (splice)
+    anchor_j = side.joints(0, max(0, fa.merge - 1))
     anchor_phi = driver.phi[anchor_j].copy()
     _run_stage(driver, BackExtend(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
     st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
@@ -132,7 +157,9 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     # buckling of the front anchor (section 4.3 failure modes): its joint angles at Rest against
     # those when it was placed; a rigid slide of an undeformed anchor is not observable
-    log["front_anchor_deform"] = round(float(np.max(np.abs(driver.phi[anchor_j] - anchor_phi))), 4)
+    change = driver.phi[anchor_j] - anchor_phi
+    log["front_anchor_deform"] = round(float(np.max(np.abs(change))), 4)
+    log["front_anchor_deform_joints"] = [round(float(c), 3) for c in change]     # from the tip
     if status == "ok" and cfg.slip_deform is not None and log["front_anchor_deform"] > cfg.slip_deform:
         status = "slipped"
     spread = reference_spread(driver)

@@ -44,6 +44,34 @@ def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
     return pw, bodies, status, time.time() - t0
 
 
+def anchor_slide(stage_truth, stages, forward: bool, n_joints: int, gait: GaitConfig):
+    """Ground-truth diagnosis of a slip (harness only): how far the anchored segments moved
+    while they were meant to hold. ``rear``: the back-anchored segments (joints ≥ slide_c_to+2
+    from the front) from the step's first Rest to the end of Front-Anchor; ``front``: the front
+    anchor segments (joints 0..merge from the front) from the end of Front-Anchor to the final
+    Rest. Max and mean displacement [m], mean displacement vector [dx, dy]."""
+    names = [nm for nm, _ in stage_truth]
+    if "front_anchor" not in names or "merge" not in stages.get("front_anchor", {}):
+        return None
+    p0 = stage_truth[0][1]
+    pfa = stage_truth[names.index("front_anchor")][1]
+    pend = stage_truth[-1][1]
+    side = Side(n_joints, forward)
+    k = int(stages["front_anchor"]["merge"])
+    # joint j joins segments j and j+1: the segments strictly in front of joint t=k+1 / behind t=c+2
+    jf = side.joints(0, k)
+    front = np.unique(jf + 1) if forward else np.unique(jf)
+    jr = side.joints(int(gait.slide_c_to) + 2, n_joints - 1)
+    rear = np.unique(jr) if forward else np.unique(jr + 1)
+
+    def stat(a, b, segs):
+        d = b[segs] - a[segs]
+        nrm = np.linalg.norm(d, axis=1)
+        return {"max": round(float(nrm.max()), 4), "mean": round(float(nrm.mean()), 4),
+                "vec": [round(float(v), 4) for v in d.mean(axis=0)]}
+    return {"rear": stat(p0, pfa, rear), "front": stat(pfa, pend, front)}
+
+
 def run(args) -> int:
     from sim.worlds import load_world
 
@@ -97,6 +125,12 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                     tip_path.append([round(float(h[0]), 3), round(float(h[1]), 3)])
 
         driver.listeners.append(watch_tip)
+        stage_truth = []
+
+        def watch_stage(name, status):      # harness only: true segment poses after each stage
+            stage_truth.append((name, probe.true_segment_poses()[:, :2].copy()))
+
+        driver.stage_listeners.append(watch_stage)
         tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
         t0 = time.time()
         init = initial_anchor(driver, plan[:1] != "b", gait)
@@ -138,6 +172,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             t1 = time.time()
             tip_range[:] = [np.inf, -np.inf]
             tip_path.clear()
+            stage_truth.clear()
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
             step_times.append(dt)
@@ -151,7 +186,9 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                              "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
                              "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
                              "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(tip_path),
-                             "reference_spread": res.stages.get("reference_spread"), "stages": res.stages})
+                             "reference_spread": res.stages.get("reference_spread"),
+                             "true_anchor_slide": anchor_slide(stage_truth, res.stages, forward, driver.n, gait),
+                             "stages": res.stages})
             log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
             if progress:
                 progress(step_log[-1])
