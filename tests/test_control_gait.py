@@ -136,7 +136,7 @@ def test_retry_biases_start_on_the_side_the_walls_deflected():
 
 def test_retry_accepted_rules():
     from mhmap.control.step import retry_accepted
-    cfg = GaitConfig()
+    cfg = GaitConfig(extend_retry_move=0.42)
     e_stop = 5.0
     base = {"status": "ok", "obstructed": False, "extension": [5.0, 4.8, 4.8], "tip_moved": 0.5, "lead_err_max": 0.03}
     assert retry_accepted(base, e_stop, cfg)                                   # head turned into free space
@@ -144,6 +144,7 @@ def test_retry_accepted_rules():
     assert not retry_accepted({**base, "lead_err_max": 1.0}, e_stop, cfg)     # curl squashed by a wall
     assert not retry_accepted({**base, "obstructed": True}, e_stop, cfg)
     assert retry_accepted({**base, "tip_moved": 0.0, "extension": [5.0, 5.2, 5.2]}, e_stop, cfg)  # gained distance
+    assert not retry_accepted(base, e_stop, GaitConfig(extend_retry_move=None))   # no turn rule: gain only
 
 
 def test_curl_joints_cap_the_total_turn():
@@ -197,3 +198,14 @@ def test_shape_following_extension_goes_to_the_followed_shape():
     assert d.run(fe, 20000) == "ok"
     assert np.allclose(probe.phi[side.joints(5, 7)], 0.2, atol=0.02)
     assert np.allclose(probe.phi[side.joints(0, 3)], 0.0, atol=0.02)
+
+
+def test_follow_target_skips_the_curled_lead():
+    from mhmap.control.gait import follow_target
+    side = Side(39, True)
+    shape = np.zeros(39)
+    shape[side.joints(0, 7)] = 0.4          # a retry's curl
+    shape[side.joints(8, 9)] = 0.6          # the bend the walls gave
+    t = follow_target(shape, side, shift=2, upto=20, skip=8)
+    assert np.allclose(t[side.joints(10, 11)], 0.6)
+    assert np.allclose(np.delete(t, side.joints(10, 11)), 0.0)

@@ -69,12 +69,13 @@ class Side:
         return chain_angles(heads, toward_head), len(heads), complete
 
 
-def follow_target(shape, side: Side, shift: int, upto: int) -> np.ndarray:
+def follow_target(shape, side: Side, shift: int, upto: int, skip: int = 0) -> np.ndarray:
     """Shape-following Front-Extend target (5.9: the walls guide the body): the bend the walls
     gave the front (``shape``, absolute joint indices) moved ``shift`` joints towards the rear,
     because the extension carries the body that far along a bend that stays put in the world;
     the ``shift`` joints nearest the tip extend straight (on into the new pipe) and joints
-    more than ``upto`` from the tip are not used."""
+    more than ``upto`` from the tip are not used, nor the ``skip`` nearest the tip (the curl
+    of an accepted retry is a command, not a shape the walls gave)."""
     shape = np.asarray(shape, float)
     ifr = side.index_from_front
     by_t = np.zeros(side.n)
@@ -82,7 +83,7 @@ def follow_target(shape, side: Side, shift: int, upto: int) -> np.ndarray:
     out_t = np.zeros(side.n)
     hi = min(side.n, int(upto) + 1)
     src = np.arange(hi) - int(shift)
-    ok = src >= 0
+    ok = src >= int(skip)
     out_t[:hi][ok] = by_t[src[ok]]
     return out_t[ifr]
 
@@ -232,7 +233,8 @@ class FrontExtend(Stage):
         curled by ``bias`` rad each (a recovery retry that steers the head towards one wall)."""
         t = np.zeros(self.side.n)
         if self.follow is not None:
-            t = follow_target(self.follow, self.side, self.cfg.extend_follow_shift, self.cfg.extend_follow_upto)
+            t = follow_target(self.follow, self.side, self.cfg.extend_follow_shift, self.cfg.extend_follow_upto,
+                              self.cfg.extend_follow_from)
         if self.bias:
             t[self.side.index_from_front < self.curl_joints()] = self.bias
         return t

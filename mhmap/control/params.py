@@ -24,7 +24,11 @@ class GaitConfig:
     extend_retry_gain: float = 0.15      # m of extra tip extension for a retry to count
     # progressively larger curls (rad per lead joint) tried first on the side the walls already
     # deflected the compliant lead joints to (their joint error φ − α), then on the other side
-    extend_retry_biases: tuple = (0.2, 0.4, 0.8)
+    # Default (0.2,): measured at 5e2daf3, 20 steps each: (0.2, 0.4, 0.8) with the 0.42 m turn
+    # rule passed neither T_side (GPAC x 1.20, junction 2.19: the larger curls turned the head
+    # into the side branch) nor L_left (−0.93 m before the bend); (0.2,) without the turn rule
+    # passed T_side (GPAC x 3.50, not unrecovered) and failed L_left (−2.04 m)
+    extend_retry_biases: tuple = (0.2,)
     # rad: total curl of a retry (fewer lead joints for a larger bias). Bullet, L_left: 1.6
     # (0.4 → 4 joints, 0.8 → 2) left the head at the end wall in steps 3-7 (all retries moved the
     # tip < 0.03 m); the whole lead (6.4) got the head 0.8 m into the branch by step 4 but then
@@ -39,7 +43,7 @@ class GaitConfig:
     # curl put the head 0.3 m into the branch while losing 0.2 m of distance from the rear)
     # dead_end in Bullet: curled retries against the end wall moved the tip 0.29-0.33 m with the
     # head fitting its curl (lead error 0.04 rad); the accepted L turns moved it 0.49-0.51 m
-    extend_retry_move: float = 0.42      # m
+    extend_retry_move: float | None = None   # m; None = no turn rule (only the gain counts); 0.42 tried
     extend_retry_shape_err: float = 0.3  # rad: max lead joint error of a curled head that fits
     # lead joints at the front anchor: None = straighten them first (5.11.2); otherwise, after a
     # curled retry was accepted, the anchor keeps the wall-given shape of the front (measured
@@ -52,6 +56,8 @@ class GaitConfig:
     extend_follow: bool = False
     extend_follow_shift: int = 2
     extend_follow_upto: int = 20
+    # joints nearest the tip whose kept shape is not followed (8 = the curled lead of a retry)
+    extend_follow_from: int = 0
     # the followed shape is dropped when no joint of it bends more than this [rad]
     extend_follow_min: float = 0.05
     # smooth motion (section 5.7)

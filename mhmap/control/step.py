@@ -81,6 +81,8 @@ def retry_accepted(r: dict, e_stop: float, cfg: GaitConfig) -> bool:
         return False
     if r["extension"][1] >= e_stop + cfg.extend_retry_gain:
         return True
+    if cfg.extend_retry_move is None:
+        return False
     return r.get("tip_moved", 0.0) >= cfg.extend_retry_move and r.get("lead_err_max", 1e9) <= cfg.extend_retry_shape_err
 
 
@@ -121,6 +123,14 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     fe = log["front_extend"]
     e_stop = fe["extension"][1]
     accepted_bias = 0.0
+    if st == "stalled" and follow is not None:
+        # the followed bend may be behind the body already (a straight pipe after the junction):
+        # first retry = the plain straight extension; if it gets through, the follow is dropped
+        retries = log.setdefault("front_extend_retries", {})
+        st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), retries)
+        retries["straight"] = retries.pop("front_extend")
+        if st == "ok":
+            follow = None
     if st == "stalled" and cfg.extend_retry_bias:
         retries = log.setdefault("front_extend_retries", {})
         for b in retry_biases(cfg, fe.get("lead_err_sum", 0.0)):
@@ -139,7 +149,8 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("stalled", forward, driver.ticks - t0, log)
     log["turn_bias"] = accepted_bias
-    bent = (bool(accepted_bias) or (follow is not None and "front_extend_retries" not in log)) and cfg.anchor_keep_bent_front
+    bent = (bool(accepted_bias) or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
+        and cfg.anchor_keep_bent_front
     fa = FrontAnchor(driver, side, cfg, keep_shape=bent)
     st = _run_stage(driver, fa, left(), log)
     # the wall-given front shape the next extension follows (GaitConfig.extend_follow)
