@@ -131,6 +131,21 @@ def case_junction(out, name, n):
             "pass": bool(passed and not unrec)}
 
 
+def _slide_diag(steps):
+    """Per-step slip diagnosis: est − true travel, the harness's true front/rear anchor slides
+    (``true_anchor_slide``, ground truth, never seen by the controller) and the joint-only
+    ``front_anchor_deform`` candidate slip signal."""
+    out = []
+    for st in steps:
+        sl = st.get("true_anchor_slide") or {}
+        out.append({"i": st["index"], "status": st["status"],
+                    "est_minus_true": round(st["travel_est"] - st["travel_true"], 3),
+                    "front_slide": (sl.get("front") or {}).get("max"),
+                    "rear_slide": (sl.get("rear") or {}).get("max"),
+                    "deform": st["stages"].get("front_anchor_deform")})
+    return out
+
+
 def case_width(out, width, n):
     w = builder.straight_pipe(width=width)
     path = out / f"straight_w{width:g}.json"
@@ -142,6 +157,7 @@ def case_width(out, width, n):
     return {"case": f"width_{width:g}", "steps": f"{n}f", "statuses": _statuses(s["steps"]), "initial": s["initial_anchor"],
             "front_amps": amps, "travel_true_m": true_t, "travel_est_m": est_t,
             "est_err_pct": 100 * abs(est_t - true_t) / max(true_t, 1e-9), "per_step_s": s["per_step_s"],
+            "per_step": _slide_diag(s["steps"]),
             "pass": bool(s["initial_anchor"] == "ok" and all(st["status"] == "ok" for st in s["steps"])
                          and true_t > 0.2 * n)}
 
