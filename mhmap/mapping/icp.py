@@ -305,35 +305,16 @@ def icp_utheta(host, source, init_pose=None, *, arc0: float | None = None, dthet
     converted like ``init_pose``; default the start). Off (None) by default. In a featureless
     pipe u is otherwise free (the fit slides along the host); the prior holds it near the
     motion estimate while the overlap still sets θ."""
-    _check_method(method)
-    hc = as_curve(host, "host")
-    a, ang_a = hc.points, hc.angles
-    b, ang_b = curve_arrays(source, "source")
-    _, ref = reference_point(source, ref_index)
     if arc0 is None:
         if init_pose is None:
             raise ICPError("icp_utheta: give init_pose or arc0")
-        arc0, dtheta0 = utheta_from_pose(hc, init_pose, ref)
-    if not (math.isfinite(arc0) and math.isfinite(dtheta0)):
-        raise ICPError(f"icp_utheta: non-finite start (arc0={arc0}, dtheta0={dtheta0})")
-
-    unwrapped = np.unwrap(ang_a)
-    inv_ref = inverse(ref)
-
-    def to_pose(p):
-        h = host_frame(hc, p[0], unwrapped)
-        h[2] += p[1]
-        return compose(h, inv_ref)
-
-    pw = prior_weights(prior_sigma, 2, method)
-    p0 = _utheta_prior(hc, ref, prior, (arc0, dtheta0))
-    if method == "nm":
-        params, it, conv = _run(a, ang_a, b, ang_b, to_pose, [arc0, dtheta0], _NM_STEP[:2], cfg)
+        start = np.asarray(init_pose, float).reshape(1, 3)     # converted to (u, θ) by icp_utheta_many
     else:
-        ps, its, convs = _gn(method, a, ang_a, b, ang_b, np.array([[arc0, dtheta0]]), 1, hc.dist, unwrapped,
-                             inv_ref, cfg, p0, pw)
-        params, it, conv = ps[0], int(its[0]), bool(convs[0])
-    return _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg)
+        if not (math.isfinite(arc0) and math.isfinite(dtheta0)):
+            raise ICPError(f"icp_utheta: non-finite start (arc0={arc0}, dtheta0={dtheta0})")
+        start = np.array([[arc0, dtheta0]], float)
+    return icp_utheta_many(host, source, start, ref_index=ref_index, cfg=cfg, method=method,
+                           prior=prior, prior_sigma=prior_sigma)[0]
 
 
 def _utheta_result(a, ang_a, b, ang_b, to_pose, params, it, conv, cfg) -> ICPResult:

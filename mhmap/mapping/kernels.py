@@ -53,22 +53,11 @@ def closest_indices(a, b):
 
 @njit(cache=True)
 def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
-    na = a.shape[0]
-    nb = b.shape[0]
-    out = np.full(na, -1, np.int64)
-    lim = max_dist * max_dist
-    for i in range(na):
-        best = np.inf
-        bj = 0
-        for j in range(nb):
-            dx = a[i, 0] - b[j, 0]
-            dy = a[i, 1] - b[j, 1]
-            d2 = dx * dx + dy * dy
-            if d2 < best:
-                best = d2
-                bj = j
-        if best <= lim and abs(wrap_period(ang_a[i] - ang_b[bj], period)) <= angle_gate:
-            out[i] = bj
+    idx, dist = closest_indices(a, b)
+    out = np.full(a.shape[0], -1, np.int64)
+    for i in range(a.shape[0]):
+        if dist[i] <= max_dist and abs(wrap_period(ang_a[i] - ang_b[idx[i]], period)) <= angle_gate:
+            out[i] = idx[i]
     return out
 
 
