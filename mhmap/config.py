@@ -133,6 +133,7 @@ class FilterConfig:
     icp_prior_sigma_theta: float = 0.04     # ... and σ_θ [rad]
     relocalize: bool = True                 # 8.10 relocalization (spaced starts) of a contained node per hypothesis
     align_start: bool = True                # first node's heading from its sensed curve's axis (junction.start_heading_offset)
+    branch_prior_sigma: float = 0.15        # Gaussian prior [m] on a branch's bin about the particle's own branch point (0 = off)
 
 
 RASTERIZERS = ("numba", "numpy", "opencv")

@@ -156,3 +156,29 @@ def test_population_log_roundtrip(tmp_path):
         log.append({"weights": []})
     with pytest.raises(FileNotFoundError):
         load_population(tmp_path / "nope")
+
+
+def test_chosen_bin_prior_keeps_flat_scores_at_the_divergence_point():
+    """A nearly flat overlap score over a window clipped at the parent's end (T_side s0, node 8)
+    must not move the branch away from the particle's own branch point; a peaked score within ~2σ wins."""
+    import dataclasses
+
+    from mhmap.config import MhmapConfig
+    from mhmap.filter.mapper import ParticleFilterMapper
+
+    cfg = MhmapConfig()
+    pf = ParticleFilterMapper(cfg, np.random.default_rng(0))
+    g = B.make_grid_from_bins(1, 0, [B.window(69, 11, 70)], 0.1, 7.0)   # window 60..70, centre 69
+    assert g.bins[0].tolist() == list(range(60, 71))
+    flat = np.array([0.080, 0.082, 0.086, 0.095, 0.098, 0.096, 0.096, 0.093, 0.095, 0.092, 0.086])
+    g.scores = flat
+    assert g.best_bin(0) == 64                       # the overlap alone: 0.5 m back
+    assert pf._chosen_bin(g, 0, 69) == 69            # with the prior: at the divergence point
+    peaked = flat.copy()
+    peaked[6] = 5.0                                  # a clear overlap peak at bin 66, 0.3 m (2σ) back
+    g.scores = peaked
+    assert pf._chosen_bin(g, 0, 69) == 66
+    off = ParticleFilterMapper(dataclasses.replace(cfg, filter=dataclasses.replace(cfg.filter, branch_prior_sigma=0.0)),
+                               np.random.default_rng(0))
+    g.scores = flat
+    assert off._chosen_bin(g, 0, 69) == 64           # 0 switches the prior off

@@ -189,6 +189,23 @@ class ParticleFilterMapper:
         g.n_evaluations = len(h.bin_scores[child]) - before
         return g, idx
 
+    def _chosen_bin(self, g, row: int, centre: int) -> int:
+        """The bin a hypothesis moves its child to: the best slot of its most probable
+        particle's window by overlap score (8.15) times a Gaussian prior (σ =
+        FilterConfig.branch_prior_sigma) about that particle's own branch point ``centre``
+        (the divergence point at its pose). Decision (not fixed by the text): the overlap score
+        alone is nearly flat where the parent has been seen only up to the junction (T_side s0
+        node 8: beliefs 0.080–0.098 over the window) and its argmax moved the branch — and the
+        node with it — 0.45 m back along the parent; the prior keeps such a flat score from
+        overriding the divergence point. With σ = 0.15 m a clear overlap peak still wins within
+        about 2σ (0.3 m) of it; farther bins of the ±0.5 m window are effectively excluded."""
+        sig = self.fcfg.branch_prior_sigma
+        if sig <= 0:
+            return g.best_bin(row)
+        bins = g.bins[row]
+        sc = g.row_scores()[row] * np.exp(-0.5 * ((bins - centre) * self.fcfg.branch_bin_width / sig) ** 2)
+        return int(bins[int(np.argmax(sc))])
+
     def _score_branches(self, h: Hypothesis, children, record: dict) -> str | None:
         """(Re-)score the grids of ``children`` of ``h``; update particle branch factors and move
         each child to the best bin of the hypothesis' most probable particle. Returns a
@@ -209,7 +226,7 @@ class ParticleFilterMapper:
                 self.log_w[i] += new[j] - self.branch_factor[i].get(child, 0.0)
                 self.branch_factor[i][child] = float(new[j])
             top = idx[int(np.argmax(w[idx]))]
-            bb = g.best_bin(idx.index(top))
+            bb = self._chosen_bin(g, idx.index(top), self.windows[top][child])
             host = self._parent_host(h.map, child)
             arc = min(bb * self.fcfg.branch_bin_width, polyline_length(host))
             h.map = h.map.with_branch(child, h.map.branch_on_parent(child, arc))
