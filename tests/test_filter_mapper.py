@@ -19,7 +19,7 @@ from mhmap.geometry.poses import compose
 from mhmap.io.run_dir import write_json
 from mhmap.mapping.factory import make_mapper
 
-sim = pytest.importorskip("sim.synthetic")
+import sim.synthetic as sim  # noqa: E402
 
 
 def body_sensed(r, width=0.18):

@@ -3,7 +3,7 @@ estimate from joint angles agrees with the ground truth within tolerance."""
 import numpy as np
 import pytest
 
-pytest.importorskip("pybullet")
+import pybullet  # noqa: F401  (a missing body is a failure, not a skip)
 
 from mhmap.control.driver import Driver
 from mhmap.control.params import GaitConfig

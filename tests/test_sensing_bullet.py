@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("pybullet")
+import pybullet  # noqa: F401  (a missing body is a failure, not a skip)
 
 
 @pytest.mark.bullet
