@@ -20,6 +20,7 @@ Decisions:
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -51,6 +52,23 @@ class LocalizeParams:
     # heading error plus host-tangent noise. Used only when localize(..., motion_prior=True).
     prior_sigma_arc: float = 0.05     # [m]
     prior_sigma_theta: float = 0.04   # [rad]
+    # Decision (issue 5, 60° bend): the gate/bias above is for a featureless pipe, where ICP
+    # slides along the pipe and the odometry is the better estimate. In a bend the odometry errs
+    # more (the GPAC frame of a bent body moves unevenly; measured on 60_left s3: 0.13 rad heading
+    # and 0.2 m across the pipe within one bend), while the bent host pins the fit across the pipe
+    # and in heading. So where the host turns by more than ``bend_turn`` [rad] within
+    # ``bend_radius`` of the prediction, the fit's offset is split along / across the host tangent:
+    # the along part keeps ``motion_gate``/``motion_sigma``, the across part gets
+    # ``bend_gate_across``/``bend_sigma_across``, and the heading gate is ``bend_gate_theta``.
+    # Bends are found by the node's own curve (curve_turn) or the host near the prediction.
+    # OFF by default (bend_turn None = the single Euclidean gate everywhere): measured with
+    # bend_turn 0.3 it lifts 60_left (mean coverage 0.728 -> 0.80) but drops L_left (0.982 ->
+    # 0.92, seeds 0 and 4), so it is not yet a fix; see experiments/results/mapper_table.md.
+    bend_turn: float | None = None     # [rad]
+    bend_radius: float = 1.0           # [m]
+    bend_gate_across: float = 0.15     # [m]
+    bend_sigma_across: float = 0.05    # [m]
+    bend_gate_theta: float = 0.12      # [rad]
 
 
 @dataclass(frozen=True)
@@ -68,6 +86,9 @@ class Candidate:
     kind: str
     utility: float
     rejected: str | None          # reason or None
+    along_dist: float = math.nan  # |offset from the prediction| along the host tangent [m]
+    across_dist: float = math.nan  # ... and across it [m]
+    host_turn: float = 0.0         # tangent range of the host near the prediction [rad]
 
 
 def utility(ang_diff: float, contig_frac: float, pos_dist: float, ext_or_div: bool) -> float:
@@ -122,7 +143,8 @@ def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeParams, spaced: bo
 
 
 def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
-             icp: ICPConfig, div: DivergenceConfig, loc: LocalizationConfig, allow_extension: bool) -> Candidate:
+             icp: ICPConfig, div: DivergenceConfig, loc: LocalizationConfig, allow_extension: bool,
+             bend_radius: float = LocalizeParams.bend_radius) -> Candidate:
     """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
     ov = compare(host, curve, pose, icp, div)
     dv = compute_divergence(host, curve, pose, div, icp)
@@ -142,8 +164,53 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
         reason = "position"
     elif ang > loc.max_ang_diff:
         reason = "angle"
+    along, across = split_offset(host, pose, pred_pose)
     return Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
-                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
+                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason, along, across,
+                     host_turn(host, pred_pose, bend_radius))
+
+
+def curve_turn(curve: np.ndarray, smooth: float = 0.1) -> float:
+    """Range of the tangent along a node's own curve [rad], after averaging tangents over
+    ``smooth`` metres: the bend the body lies in (at the frontier the host has not seen it yet)."""
+    pts = np.asarray(curve, float)[:, :2]
+    d = np.diff(pts, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    d, seg = d[seg > 0], seg[seg > 0]
+    if len(d) < 3:
+        return 0.0
+    a = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    k = max(1, int(round(smooth / max(float(np.median(seg)), 1e-9))))
+    if len(a) > k:
+        a = np.convolve(a, np.ones(k) / k, mode="valid")
+    return float(a.max() - a.min())
+
+
+def host_turn(host: np.ndarray, xy, radius: float) -> float:
+    """Range of the host's (unwrapped) tangent over its stretch within ``radius`` of ``xy``
+    [rad]: ~0 on a straight pipe, the bend angle where the host bends nearby."""
+    c = crop_splice(np.asarray(host, float), xy, radius)
+    if c is None or len(c) < 3:
+        return 0.0
+    d = np.diff(c, axis=0)
+    a = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    return float(a.max() - a.min())
+
+
+def split_offset(host: np.ndarray, pose, pred_pose) -> tuple[float, float]:
+    """|Offset of ``pose`` from ``pred_pose``| along and across the host's tangent at the host
+    point closest to the prediction (positions only)."""
+    h = np.asarray(host, float)
+    q = np.asarray(pred_pose, float)[:2]
+    i = int(np.argmin(np.hypot(*(h - q).T)))
+    a, b = h[max(i - 1, 0)], h[min(i + 1, len(h) - 1)]
+    t = b - a
+    n = float(np.hypot(*t))
+    d = np.asarray(pose, float)[:2] - q
+    if n == 0.0:
+        return float(np.hypot(*d)), 0.0
+    t = t / n
+    return abs(float(d @ t)), abs(float(d[0] * t[1] - d[1] * t[0]))
 
 
 def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
@@ -161,6 +228,7 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
     _, ref = reference_point(curve)
     out = []
+    own_turn = curve_turn(curve)
     for si, h in enumerate(hosts):
         host = Curve(h, spline=False, samples=len(h))
         arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
@@ -171,7 +239,9 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
             r: ICPResult = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp, **kw)
             if r.n_matches == 0:
                 continue
-            out.append(evaluate(h, curve, r.pose, pred_pose, si, r.arc, r.cost, icp, div, loc, allow_extension))
+            c = evaluate(h, curve, r.pose, pred_pose, si, r.arc, r.cost, icp, div, loc, allow_extension,
+                         params.bend_radius)
+            out.append(dataclasses.replace(c, host_turn=max(c.host_turn, own_turn)))
     return out
 
 
@@ -183,11 +253,24 @@ def best(cands: list[Candidate], params: LocalizeParams | None = None, motion: b
     ok = [c for c in cands if c.rejected is None]
     if motion:
         p = params or LocalizeParams()
-        ok = [c for c in ok if c.pos_dist <= p.motion_gate and c.ang_dist <= p.motion_gate_theta]
+        bend = lambda c: p.bend_turn is not None and c.host_turn > p.bend_turn
+
+        def gated(c) -> bool:
+            if bend(c):
+                return (c.ang_dist <= p.bend_gate_theta and c.along_dist <= p.motion_gate
+                        and c.across_dist <= p.bend_gate_across)
+            return c.ang_dist <= p.motion_gate_theta and c.pos_dist <= p.motion_gate
+
+        def pos_pen(c) -> float:
+            if bend(c):
+                return 0.5 * (c.along_dist / p.motion_sigma) ** 2 + 0.5 * (c.across_dist / p.bend_sigma_across) ** 2
+            return 0.5 * (c.pos_dist / p.motion_sigma) ** 2
+
+        ok = [c for c in ok if gated(c)]
         if not ok:
             return None
-        return max(ok, key=lambda c: (c.utility - 0.5 * (c.pos_dist / p.motion_sigma) ** 2
-                                      - 0.5 * (c.ang_dist / p.motion_sigma_theta) ** 2, -c.pos_dist))
+        return max(ok, key=lambda c: (c.utility - pos_pen(c) - 0.5 * (c.ang_dist / p.motion_sigma_theta) ** 2,
+                                      -c.pos_dist))
     if not ok:
         return None
     return max(ok, key=lambda c: (c.utility, -c.pos_dist))
