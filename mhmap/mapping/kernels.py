@@ -83,6 +83,21 @@ def match_pairs(a, ang_a, b, ang_b, max_dist, angle_gate, period):
 
 
 @njit(cache=True)
+def _pair_info(ang_ai, ang_bj, th, cov_along, cov_across):
+    """(m11, m12, m22, det) of C_a + R(θ) C_b R(θ)ᵀ for one pair (eq. 6.4 covariances)."""
+    dal = cov_along - cov_across
+    ca = math.cos(ang_ai)
+    sa = math.sin(ang_ai)
+    eb = ang_bj + th
+    cb = math.cos(eb)
+    sb = math.sin(eb)
+    m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
+    m22 = cov_along * sa * sa + cov_across * ca * ca + cov_along * sb * sb + cov_across * cb * cb
+    m12 = dal * ca * sa + dal * cb * sb
+    return m11, m12, m22, m11 * m22 - m12 * m12
+
+
+@njit(cache=True)
 def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
     """Eq. 6.5: Σ dᵢᵀ (C_aᵢ + R C_bᵢ Rᵀ)⁻¹ dᵢ, dᵢ = a_i − T(b_j), with the point covariances of
     eq. 6.4 (diag(along, across) rotated to the tangent, R Σ Rᵀ). ``pose`` = (x, y, θ) of T."""
@@ -91,7 +106,6 @@ def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
     th = pose[2]
     c = math.cos(th)
     s = math.sin(th)
-    dal = cov_along - cov_across
     total = 0.0
     for k in range(pairs.shape[0]):
         i = pairs[k, 0]
@@ -100,15 +114,7 @@ def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
         by = y + s * b[j, 0] + c * b[j, 1]
         dx = a[i, 0] - bx
         dy = a[i, 1] - by
-        ca = math.cos(ang_a[i])
-        sa = math.sin(ang_a[i])
-        eb = ang_b[j] + th
-        cb = math.cos(eb)
-        sb = math.sin(eb)
-        m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
-        m22 = cov_along * sa * sa + cov_across * ca * ca + cov_along * sb * sb + cov_across * cb * cb
-        m12 = dal * ca * sa + dal * cb * sb
-        det = m11 * m22 - m12 * m12
+        m11, m12, m22, det = _pair_info(ang_a[i], ang_b[j], th, cov_along, cov_across)
         total += (m22 * dx * dx - 2.0 * m12 * dx * dy + m11 * dy * dy) / det
     return total
 
@@ -127,19 +133,10 @@ def gicp_weights(ang_a, ang_b, th, pairs, cov_along, cov_across):
     """Per pair (w11, w12, w22) of Wᵢ = (C_aᵢ + R(θ) C_bᵢ R(θ)ᵀ)⁻¹ (eq. 6.4 covariances), shape (m, 3)."""
     m = pairs.shape[0]
     out = np.empty((m, 3), np.float64)
-    dal = cov_along - cov_across
     for k in range(m):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        ca = math.cos(ang_a[i])
-        sa = math.sin(ang_a[i])
-        eb = ang_b[j] + th
-        cb = math.cos(eb)
-        sb = math.sin(eb)
-        m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
-        m22 = cov_along * sa * sa + cov_across * ca * ca + cov_along * sb * sb + cov_across * cb * cb
-        m12 = dal * ca * sa + dal * cb * sb
-        det = m11 * m22 - m12 * m12
+        m11, m12, m22, det = _pair_info(ang_a[i], ang_b[j], th, cov_along, cov_across)
         out[k, 0] = m22 / det
         out[k, 1] = -m12 / det
         out[k, 2] = m11 / det
