@@ -61,9 +61,11 @@ class Side:
             posture[self.joint(t)] = a
         return posture
 
-    def chain(self, curve: AnchorCurve, root_t: int, toward_front: bool, seg_length: float):
-        """Fit ``curve`` rooted at joint ``root_t``; returns (angles, n_joints_set, complete)."""
-        n_max = root_t + 1 if toward_front else self.n - root_t
+    def chain(self, curve: AnchorCurve, root_t: int, toward_front: bool, seg_length: float, n_max: int | None = None):
+        """Fit ``curve`` rooted at joint ``root_t`` onto at most ``n_max`` joints (default: all up
+        to that end of the body); returns (angles, n_joints_set, complete)."""
+        room = root_t + 1 if toward_front else self.n - root_t
+        n_max = room if n_max is None else min(room, int(n_max))
         heads, complete = fit_curve(curve, n_max, seg_length)
         toward_head = toward_front == self.forward
         return chain_angles(heads, toward_head), len(heads), complete
@@ -236,7 +238,9 @@ class FrontExtend(Stage):
             t = follow_target(self.follow, self.side, self.cfg.extend_follow_shift, self.cfg.extend_follow_upto,
                               self.cfg.extend_follow_from)
         if self.bias:
-            t[self.side.index_from_front < self.curl_joints()] = self.bias
+            curl = self.side.index_from_front < self.curl_joints()
+            # on a followed shape the curl steers the head further round the bend it is in
+            t[curl] = (t[curl] if self.follow is not None else 0.0) + self.bias
         return t
 
     def curl_joints(self) -> int:
@@ -332,10 +336,15 @@ class FrontAnchor(Stage):
     segments or an insecure anchor, retry with the merge joint 2 joints further in."""
     name = "front_anchor"
 
-    def __init__(self, driver, side, cfg, merge: int | None = None, jerk: bool = True, keep_shape: bool = False):
+    def __init__(self, driver, side, cfg, merge: int | None = None, jerk: bool = True, keep_shape: bool = False,
+                 skip: int = 0):
         super().__init__(driver, side, cfg)
         self.jerk = jerk
-        self.merge0 = cfg.front_merge if merge is None else merge
+        # skip: the joints nearest the tip that keep their measured (wall-given) shape at the
+        # compliant lead torque; the anchor curve goes on the next front_merge + 1 joints (a head
+        # turned into a bend stays there instead of being levered out by the sine, 5.9)
+        self.skip = max(0, int(skip)) if keep_shape else 0
+        self.merge0 = (cfg.front_merge if merge is None else merge) + self.skip
         self.merge = self.merge0
         self.front_angle = 0.0
         # keep_shape: the anchor curve is added on top of the measured front angles (the shape
@@ -352,7 +361,7 @@ class FrontAnchor(Stage):
 
         def make(amp):
             curve = AnchorCurve((amp, amp), cfg.front_period, extent=cfg.front_periods * cfg.front_period)
-            ang, m, complete = side.chain(curve, k, True, l)
+            ang, m, complete = side.chain(curve, k, True, l, n_max=k - self.skip + 1)
             p = self.cmd.copy()
             js = side.joints(0, k)
             p[js] = 0.0
@@ -367,24 +376,40 @@ class FrontAnchor(Stage):
         if self.keep_shape:
             self.base = np.asarray(self.phi, float).copy()
         self.flags["keep_shape"] = self.keep_shape
+        turn = abs(float(np.sum(self.base[side.joints(0, self.merge0)])))
+        self.flags["front_turn"] = round(turn, 3)
+        if self.keep_shape and cfg.anchor_bent_hook is not None and turn >= cfg.anchor_bent_hook:
+            # hook anchor (5.9): a head the walls turned into a bend is held rigidly in that
+            # shape; wedged round the corner it resists the pull of Back-Extend without a sine
+            k = self.merge0
+            torque = np.full(side.n, cfg.torque_high)
+            yield from self.move(self.base, torque=torque, settle_joints=side.joints(0, k))
+            self.front_angle = float(self.cmd[side.joint(k)])
+            self.flags.update(merge=k, amplitude=0.0, hook=True, attempts=1)
+            return "ok"
         for attempt in range(cfg.front_retries + 1):
             k = self.merge0 + 2 * attempt
             if k + 5 >= side.n:
                 break
+            self.flags["skip"] = self.skip
             self.merge = k
-            anchor = side.joints(0, k)
+            anchor = side.joints(self.skip, k)
             torque = np.full(side.n, cfg.torque_compliant)
             rear = side.joints(int(cfg.slide_c_to) + 2, side.n - 1)
             torque[rear] = cfg.torque_high
-            torque[anchor] = cfg.torque_high
+            torque[side.joints(0, k)] = cfg.torque_high
+            if self.skip:
+                torque[side.joints(0, self.skip - 1)] = cfg.torque_extend_lead
             # restart from a straight front
             start = self.cmd.copy()
-            start[anchor] = self.base_for(k)
+            start[side.joints(0, k)] = self.base_for(k)
             yield from self.move(start, torque=torque, settle_joints=anchor)
             result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor)
             self.flags["attempts"] = attempt + 1
-            if result == "ok" and cfg.anchor_amp_scale != 1.0:
-                amp *= cfg.anchor_amp_scale
+            if result == "ok" and (cfg.anchor_amp_scale != 1.0 or cfg.anchor_amp_margin):
+                # past first contact by a margin (the last amplitude without contact is the
+                # lightest anchor that touches; in Bullet it slid in 0.3/0.6 m pipes)
+                amp = amp * cfg.anchor_amp_scale + cfg.anchor_amp_margin
                 yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
             if result != "ok":
                 self.flags["last_failure"] = result

@@ -49,6 +49,15 @@ class GaitConfig:
     # curled retry was accepted, the anchor keeps the wall-given shape of the front (measured
     # angles) and adds the anchor curve on top, so it does not lever the head out of the bend
     anchor_keep_bent_front: bool = True
+    # ... and with a bent front, this many joints nearest the tip keep the wall-given shape
+    # (compliant) while the anchor curve goes on the next front_merge + 1 joints; 0 = the curve
+    # covers the tip (Bullet, L_left: the sine on top of the curled head levered it back out of
+    # the branch onto the end wall)
+    anchor_bent_skip: int = 0
+    # ... or, with a bent front that turns at least this much [rad] between the merge joint and
+    # the tip, no anchor curve at all: the wall-given shape is held rigidly (a hook round the
+    # corner; see FrontAnchor); None = never
+    anchor_bent_hook: float | None = None
     # shape-following extension: after a step whose front was anchored with a wall-given bent
     # shape, the next Front-Extend goes to that shape moved ``extend_follow_shift`` joints
     # towards the rear (the bend stays put in the world while the body advances) instead of
@@ -60,6 +69,9 @@ class GaitConfig:
     extend_follow_from: int = 0
     # the followed shape is dropped when no joint of it bends more than this [rad]
     extend_follow_min: float = 0.05
+    # curled retries of a stalled followed extension curl the followed shape (True) instead of
+    # a straight front (False)
+    extend_retry_on_follow: bool = False
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
@@ -95,6 +107,8 @@ class GaitConfig:
     obst_gap: float = 0.10               # m
     # deliberately weaken anchors (1 = as found by Algorithm 5); only for slip experiments
     anchor_amp_scale: float = 1.0
+    # front anchor amplitude added to the one Algorithm 5 found [m] (continue past contact)
+    anchor_amp_margin: float = 0.0
     # reference poses (Algorithm 3) need a stricter local stability than the behaviours' settling:
     # with S_v = 0.001 rad² over 20 ticks a joint still turning at 0.5 rad/s passes as stable, and
     # references created on such segments carry their motion into the estimate

@@ -134,7 +134,8 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     if st == "stalled" and cfg.extend_retry_bias:
         retries = log.setdefault("front_extend_retries", {})
         for b in retry_biases(cfg, fe.get("lead_err_sum", 0.0)):
-            st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b), left(), retries)
+            fol = follow if cfg.extend_retry_on_follow else None
+            st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b, follow=fol), left(), retries)
             r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
             if st == "ok" and not retry_accepted(r, e_stop, cfg):
                 st = r["status"] = "stalled"
@@ -151,7 +152,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     log["turn_bias"] = accepted_bias
     bent = (bool(accepted_bias) or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
         and cfg.anchor_keep_bent_front
-    fa = FrontAnchor(driver, side, cfg, keep_shape=bent)
+    fa = FrontAnchor(driver, side, cfg, keep_shape=bent, skip=cfg.anchor_bent_skip)
     st = _run_stage(driver, fa, left(), log)
     # the wall-given front shape the next extension follows (GaitConfig.extend_follow)
     driver.front_shape = (forward, fa.base.copy()) if bent else None

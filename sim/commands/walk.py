@@ -91,10 +91,12 @@ def run(args) -> int:
 
 
 def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: GaitConfig | None = None,
-         progress=None, stop_on_stall: bool = False) -> dict:
+         progress=None, stop_on_stall: bool = False, on_stage=None) -> dict:
     """Run the gait steps of ``plan`` (a string of 'f'/'b', one letter per step) in ``world``;
     writes the run directory ``out`` and returns the summary (also in run.json). With
-    ``stop_on_stall`` the plan ends at the first "stalled" step (a dead end ahead)."""
+    ``stop_on_stall`` the plan ends at the first "stalled" step (a dead end ahead). ``on_stage``
+    (harness diagnosis, e.g. pictures): called as ``on_stage(step_index, stage_name, status,
+    true_segment_xy)`` after every gait stage."""
     from sim.bullet_probe import BulletProbe
 
     if any(c not in "fb" for c in plan):
@@ -129,7 +131,10 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
 
         def watch_stage(name, status):      # harness only: true segment poses after each stage
             stage_truth.append((name, probe.true_segment_poses()[:, :2].copy()))
+            if on_stage is not None:
+                on_stage(step_idx[0], name, status, stage_truth[-1][1])
 
+        step_idx = [-1]           # -1 = the initial anchor
         driver.stage_listeners.append(watch_stage)
         tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
         t0 = time.time()
@@ -173,6 +178,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             tip_range[:] = [np.inf, -np.inf]
             tip_path.clear()
             stage_truth.clear()
+            step_idx[0] = i
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
             step_times.append(dt)
