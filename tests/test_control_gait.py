@@ -209,3 +209,54 @@ def test_follow_target_skips_the_curled_lead():
     t = follow_target(shape, side, shift=2, upto=20, skip=8)
     assert np.allclose(t[side.joints(10, 11)], 0.6)
     assert np.allclose(np.delete(t, side.joints(10, 11)), 0.0)
+
+
+def _bent_front(n=39, lead=8, bend=0.15):
+    phi = np.zeros(n)
+    phi[n - lead:] = bend                      # the lead joints turned by the walls
+    return phi
+
+
+def test_hook_anchor_holds_the_wall_given_shape():
+    """anchor_bent_hook: a bent front is held as measured, no anchor curve (amplitude 0)."""
+    probe = FakeProbe(wall=1.0)
+    probe.phi[:] = probe.alpha[:] = _bent_front()
+    d = Driver(probe)
+    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8), jerk=False, keep_shape=True)
+    assert d.run(fa, 5000) == "ok"
+    assert fa.flags["hook"] and fa.flags["amplitude"] == 0.0
+    assert abs(fa.flags["front_turn"] - 8 * 0.15) < 1e-9
+    np.testing.assert_allclose(probe.phi, _bent_front(), atol=1e-9)
+
+
+def test_hook_needs_the_turn_and_a_bent_front():
+    probe = FakeProbe(wall=0.5)
+    probe.phi[:] = probe.alpha[:] = _bent_front(bend=0.05)       # 0.4 rad < 0.8: ordinary anchor
+    d = Driver(probe)
+    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8), jerk=False, keep_shape=True)
+    assert d.run(fa, 20000) == "ok"
+    assert "hook" not in fa.flags and fa.flags["amplitude"] > 0.02
+
+
+def test_skip_anchor_keeps_the_lead_and_moves_the_merge_joint():
+    """anchor_bent_skip: the lead keeps its measured shape, the curve goes on the next joints."""
+    probe = FakeProbe(wall=0.5)
+    probe.phi[:] = probe.alpha[:] = _bent_front()
+    d = Driver(probe)
+    cfg = GaitConfig(anchor_bent_skip=8)
+    fa = FrontAnchor(d, Side(39, True), cfg, jerk=False, keep_shape=True, skip=8)
+    assert d.run(fa, 20000) == "ok"
+    assert fa.flags["merge"] == cfg.front_merge + 8
+    np.testing.assert_allclose(probe.phi[39 - 8:], 0.15, atol=1e-6)       # lead as measured
+    assert np.max(np.abs(probe.phi[39 - 8 - 10:39 - 8] )) > 0.05             # the anchor curve behind it
+
+
+def test_amplitude_margin_is_added_to_the_contact_amplitude():
+    amps = []
+    for margin in (0.0, 0.03):
+        probe = FakeProbe(wall=0.5)
+        d = Driver(probe)
+        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_amp_margin=margin), jerk=False)
+        assert d.run(fa, 20000) == "ok"
+        amps.append(fa.flags["amplitude"])
+    assert abs(amps[1] - amps[0] - 0.03) < 1e-9
