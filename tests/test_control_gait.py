@@ -260,3 +260,52 @@ def test_amplitude_margin_is_added_to_the_contact_amplitude():
         assert d.run(fa, 20000) == "ok"
         amps.append(fa.flags["amplitude"])
     assert abs(amps[1] - amps[0] - 0.03) < 1e-9
+
+
+class BlockingProbe(FakeProbe):
+    """The front half stops moving ``after`` ticks into Front-Extend (a tip obstruction) and is
+    released when the stage ends (see ``_block_front_extend``)."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.ticks, self.block_at, self.blocked = 0, None, False
+
+    def step(self, n=1):
+        for _ in range(n):
+            self.ticks += 1
+            if self.block_at is not None and self.ticks >= self.block_at:
+                self.blocked = True
+            keep = self.phi.copy()
+            super().step(1)
+            if self.blocked:
+                self.phi[self.n_joints // 2:] = keep[self.n_joints // 2:]
+
+
+def _block_front_extend(probe, driver, after):
+    def cb(name, status):
+        if name == "rest" and probe.block_at is None:
+            probe.block_at = probe.ticks + after
+        elif name == "front_extend":
+            probe.blocked, probe.block_at = False, 10 ** 9     # released; not blocked again
+    driver.stage_listeners.append(cb)
+
+
+def _stepped(after, cfg):
+    probe = BlockingProbe(wall=1.0)
+    d = Driver(probe)
+    assert initial_anchor(d, True, cfg).status == "ok"
+    _block_front_extend(probe, d, after)
+    return concertina_step(d, True, cfg)
+
+
+def test_partial_step_anchors_what_was_extended():
+    """partial_gain: an extension obstructed after it gained enough anchors instead of stalling."""
+    base = GaitConfig(extend_retry_bias=0.0)
+    stalled = _stepped(150, base)
+    assert stalled.status == "stalled" and stalled.stages["front_extend"]["obstructed"]
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    assert part.status != "stalled" and part.stages["partial"]
+    assert part.stages["partial_gain"] >= 0.2 and "front_anchor" in part.stages and "retract" not in part.stages
+    # blocked from the start: no gain, still a stall
+    early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    assert early.status == "stalled" and not early.stages["partial"]

@@ -382,10 +382,23 @@ class FrontAnchor(Stage):
             # hook anchor (5.9): a head the walls turned into a bend is held rigidly in that
             # shape; wedged round the corner it resists the pull of Back-Extend without a sine
             k = self.merge0
+            js = side.joints(0, k)
             torque = np.full(side.n, cfg.torque_high)
-            yield from self.move(self.base, torque=torque, settle_joints=side.joints(0, k))
+            yield from self.move(self.base, torque=torque, settle_joints=js)
+            amp = 0.0
+            if cfg.anchor_hook_curl:
+                # a bend of constant curvature slides round the corner like a train on its
+                # track: curl it tighter than the walls allow (Algorithm 5 on the extra curl per
+                # joint, contact = joint error) so that it wedges across the corner
+                sign = 1.0 if np.sum(self.base[js]) >= 0 else -1.0
+
+                def make(a):
+                    p = self.cmd.copy()
+                    p[js] = self.base[js] + sign * a
+                    return p, True
+                _, amp = yield from self.amplitude_search(make, lambda a: js)
             self.front_angle = float(self.cmd[side.joint(k)])
-            self.flags.update(merge=k, amplitude=0.0, hook=True, attempts=1)
+            self.flags.update(merge=k, amplitude=round(amp, 4), hook=True, attempts=1)
             return "ok"
         for attempt in range(cfg.front_retries + 1):
             k = self.merge0 + 2 * attempt

@@ -58,6 +58,8 @@ class GaitConfig:
     # the tip, no anchor curve at all: the wall-given shape is held rigidly (a hook round the
     # corner; see FrontAnchor); None = never
     anchor_bent_hook: float | None = None
+    # the hook is curled tighter by an amplitude search (extra rad per joint) until contact
+    anchor_hook_curl: bool = False
     # shape-following extension: after a step whose front was anchored with a wall-given bent
     # shape, the next Front-Extend goes to that shape moved ``extend_follow_shift`` joints
     # towards the rear (the bend stays put in the world while the body advances) instead of
@@ -72,6 +74,16 @@ class GaitConfig:
     # curled retries of a stalled followed extension curl the followed shape (True) instead of
     # a straight front (False)
     extend_retry_on_follow: bool = False
+    # keep following a remembered bend (shifted extend_follow_shift joints per step) after a
+    # step that anchored without a bent front, until it passes extend_follow_upto
+    extend_follow_keep: bool = False
+    # partial step: when the extension and its retries are obstructed but the tip ended at least
+    # this much [m] further from the rear than at Rest, anchor there (kept shape) instead of
+    # retracting; None = a stall always retracts
+    partial_gain: float | None = None
+    # partial step judged right after the first obstructed extension (True: a front that got
+    # that far anchors without trying the curled retries) or after every retry failed (False)
+    partial_first: bool = False
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

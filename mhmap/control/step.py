@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..motion.reference import largest_contiguous_run, pose_from
-from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side
+from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side, follow_target
 from .params import GaitConfig
 
 
@@ -114,6 +114,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     rest_cmd = driver.alpha.copy()
     follow = followed_shape(driver, forward, cfg)
+    follow0 = follow
     st = _run_stage(driver, FrontExtend(driver, side, cfg, follow=follow), left(), log)
     log["front_extend"]["follow"] = follow is not None
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
@@ -131,6 +132,18 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         retries["straight"] = retries.pop("front_extend")
         if st == "ok":
             follow = None
+    partial = False
+
+    def partial_step():
+        # partial step (5.11.1: "abort the behavior at the current posture"): the obstructed
+        # front still got ``partial_gain`` further from the rear than at Rest, so it anchors
+        # with what has been extended, in the shape the walls gave it, instead of retracting
+        e_now = FrontExtend(driver, side, cfg).extension(driver.phi)
+        log["partial_gain"] = round(e_now - fe["extension"][0], 4)
+        return e_now >= fe["extension"][0] + cfg.partial_gain
+
+    if st == "stalled" and cfg.partial_gain is not None and cfg.partial_first and partial_step():
+        partial, st = True, "ok"        # only a tip blocked from the start tries to turn
     if st == "stalled" and cfg.extend_retry_bias:
         retries = log.setdefault("front_extend_retries", {})
         for b in retry_biases(cfg, fe.get("lead_err_sum", 0.0)):
@@ -144,18 +157,25 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
                 break
             if driver.ticks - t0 >= budget:
                 break
+    if st == "stalled" and cfg.partial_gain is not None and not cfg.partial_first and partial_step():
+        partial, st = True, "ok"        # after the turns failed too
+    log["partial"] = partial
     if st == "stalled":
         # a stall ends the step (5.11.1): back to the anchored posture the step started from
         _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("stalled", forward, driver.ticks - t0, log)
     log["turn_bias"] = accepted_bias
-    bent = (bool(accepted_bias) or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
+    bent = (bool(accepted_bias) or partial or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
         and cfg.anchor_keep_bent_front
     fa = FrontAnchor(driver, side, cfg, keep_shape=bent, skip=cfg.anchor_bent_skip)
     st = _run_stage(driver, fa, left(), log)
     # the wall-given front shape the next extension follows (GaitConfig.extend_follow)
     driver.front_shape = (forward, fa.base.copy()) if bent else None
+    if not bent and cfg.extend_follow_keep and follow0 is not None:
+        # bend memory: the bend stays put in the world while the body advances, so after a
+        # step anchored without a wall-given shape it is remembered shifted towards the rear
+        driver.front_shape = (forward, follow_target(follow0, side, cfg.extend_follow_shift, side.n - 1))
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
