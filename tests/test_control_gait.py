@@ -309,3 +309,22 @@ def test_partial_step_anchors_what_was_extended():
     # blocked from the start: no gain, still a stall
     early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
     assert early.status == "stalled" and not early.stages["partial"]
+
+
+def test_smoothed_front_target_cancels_waves_and_keeps_a_bend():
+    """extend_smooth: anchor waves average out (a straight front), a bend of the body is kept
+    (same total turn, spread over the window), both directions."""
+    from mhmap.control.gait import smoothed_front_target
+    n = 39
+    for forward in (True, False):
+        side = Side(n, forward)
+        wave = 0.3 * np.sin(np.arange(n) * 2 * np.pi / 4.67)
+        t = smoothed_front_target(wave, side, 0.15, 5, 20)
+        assert np.max(np.abs(t[side.joints(0, 17)])) < 0.05
+        np.testing.assert_allclose(t[side.joints(21, n - 1)], wave[side.joints(21, n - 1)])   # rear kept
+        bend = np.zeros(n)
+        bend[side.joints(12, 14)] = 0.5
+        t = smoothed_front_target(bend, side, 0.15, 5, 20)
+        front = t[side.joints(0, 20)]
+        assert abs(np.sum(front) - 1.5) < 0.02 and np.max(front) < 0.45
+        assert np.max(np.abs(t[side.joints(0, 8)])) < 1e-6            # straight beyond the bend

@@ -90,6 +90,58 @@ def follow_target(shape, side: Side, shift: int, upto: int, skip: int = 0) -> np
     return out_t[ifr]
 
 
+def smoothed_front_target(phi, side: Side, seg_length: float, window: int, upto: int) -> np.ndarray:
+    """Smoothed Front-Extend target (5.9, 5.11.1): instead of a straight front, the front joints
+    0..``upto`` go onto the body's own centreline — the joint positions averaged over ``window``
+    joints (about one anchor period, which cancels the anchor waves and keeps a bend the walls
+    gave the body) — and on along its last tangent; joints further back keep their angles.
+    A bend the body already lies in is kept, a straight pipe gives a straight front."""
+    phi = np.asarray(phi, float)
+    n_pts = side.n + 2                                   # N + 1 points, tail tip .. head tip
+    pts = joint_points(phi, seg_length, root=0)
+    if not side.forward:
+        pts = pts[::-1]                                  # rear tip .. front tip in travel order
+    h = max(1, int(window) // 2)
+    q = np.array([pts[m - h:m + h + 1].mean(axis=0) for m in range(h, n_pts - h)])
+    m0 = (n_pts - 2) - int(upto)                         # point of joint t = upto
+    out = phi.copy()
+    c = pts[m0].copy()
+    d = c - pts[m0 - 1]
+    h_prev = math.atan2(d[1], d[0])
+    # path progress: start at the smoothed point nearest to the held joint
+    k = int(np.argmin(np.linalg.norm(q - c, axis=1)))
+    sgn = 1.0 if side.forward else -1.0
+    for t in range(int(upto), -1, -1):
+        nxt = None
+        while k < len(q) - 1:
+            a, b = q[k], q[k + 1]
+            if np.linalg.norm(b - c) >= seg_length:
+                # the crossing of the circle |x - c| = l on segment a-b (bisection)
+                lo, hi = 0.0, 1.0
+                if np.linalg.norm(a - c) >= seg_length:
+                    lo = 0.0
+                    nxt = a
+                else:
+                    for _ in range(30):
+                        mid = 0.5 * (lo + hi)
+                        if np.linalg.norm(a + mid * (b - a) - c) < seg_length:
+                            lo = mid
+                        else:
+                            hi = mid
+                    nxt = a + hi * (b - a)
+                break
+            k += 1
+        if nxt is None:                                  # past the smoothed path: on along its tangent
+            tan = q[-1] - q[-2]
+            nxt = c + seg_length * tan / max(np.linalg.norm(tan), 1e-12)
+        d = nxt - c
+        hh = math.atan2(d[1], d[0])
+        out[side.joint(t)] = sgn * math.atan2(math.sin(h_prev - hh), math.cos(h_prev - hh))
+        c = c + seg_length * np.array([math.cos(hh), math.sin(hh)])
+        h_prev = hh
+    return out
+
+
 class Stage(GenBehaviour):
     """Common machinery of the gait stages: commands, bits, smooth moves and settling."""
     name = "stage"
@@ -234,6 +286,9 @@ class FrontExtend(Stage):
         """The extended posture: straight, or with the ``extend_lead`` joints nearest the tip
         curled by ``bias`` rad each (a recovery retry that steers the head towards one wall)."""
         t = np.zeros(self.side.n)
+        if self.cfg.extend_smooth and self.phi is not None:
+            t = smoothed_front_target(self.phi, self.side, self.d.robot.seg_length,
+                                      self.cfg.extend_smooth_window, int(self.cfg.slide_c_to))
         if self.follow is not None:
             t = follow_target(self.follow, self.side, self.cfg.extend_follow_shift, self.cfg.extend_follow_upto,
                               self.cfg.extend_follow_from)

@@ -77,6 +77,12 @@ class GaitConfig:
     # keep following a remembered bend (shifted extend_follow_shift joints per step) after a
     # step that anchored without a bent front, until it passes extend_follow_upto
     extend_follow_keep: bool = False
+    # curled retries on a followed shape only towards the side the followed bend turns to
+    extend_retry_follow_side: bool = False
+    # smoothed extension: the front goes onto the body's own averaged centreline instead of
+    # straight (gait.smoothed_front_target), window in joints (~ one anchor period)
+    extend_smooth: bool = False
+    extend_smooth_window: int = 5
     # partial step: when the extension and its retries are obstructed but the tip ended at least
     # this much [m] further from the rear than at Rest, anchor there (kept shape) instead of
     # retracting; None = a stall always retracts
@@ -84,6 +90,9 @@ class GaitConfig:
     # partial step judged right after the first obstructed extension (True: a front that got
     # that far anchors without trying the curled retries) or after every retry failed (False)
     partial_first: bool = False
+    # ... judged first only in a step that follows a remembered bend (progress along a known
+    # bend is real; the curls are for an obstruction met in unexplored pipe)
+    partial_first_on_follow: bool = False
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

@@ -142,11 +142,17 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         log["partial_gain"] = round(e_now - fe["extension"][0], 4)
         return e_now >= fe["extension"][0] + cfg.partial_gain
 
-    if st == "stalled" and cfg.partial_gain is not None and cfg.partial_first and partial_step():
+    first = cfg.partial_first or (cfg.partial_first_on_follow and follow0 is not None)
+    if st == "stalled" and cfg.partial_gain is not None and first and partial_step():
         partial, st = True, "ok"        # only a tip blocked from the start tries to turn
     if st == "stalled" and cfg.extend_retry_bias:
         retries = log.setdefault("front_extend_retries", {})
-        for b in retry_biases(cfg, fe.get("lead_err_sum", 0.0)):
+        biases = retry_biases(cfg, fe.get("lead_err_sum", 0.0))
+        if follow is not None and cfg.extend_retry_on_follow and cfg.extend_retry_follow_side:
+            # inside a remembered bend only curl further round it (the sign of its turn)
+            side_sign = 1.0 if np.sum(follow) >= 0 else -1.0
+            biases = [b for b in biases if b * side_sign > 0]
+        for b in biases:
             fol = follow if cfg.extend_retry_on_follow else None
             st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b, follow=fol), left(), retries)
             r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
@@ -157,7 +163,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
                 break
             if driver.ticks - t0 >= budget:
                 break
-    if st == "stalled" and cfg.partial_gain is not None and not cfg.partial_first and partial_step():
+    if st == "stalled" and cfg.partial_gain is not None and not first and partial_step():
         partial, st = True, "ok"        # after the turns failed too
     log["partial"] = partial
     if st == "stalled":
