@@ -65,7 +65,7 @@ class ParticleFilterMapper:
     kind = "pf"
 
     def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
-                 map_params: SkeletonMapParams = SkeletonMapParams(), localize_params: LocalizeParams = LocalizeParams(),
+                 map_params: SkeletonMapParams = SkeletonMapParams(), localize_params: LocalizeParams | None = None,
                  population_path=None):
         self.cfg = cfg
         self.fcfg = cfg.filter
@@ -74,7 +74,9 @@ class ParticleFilterMapper:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.entropy = int(self.rng.integers(0, 2 ** 63 - 1))
         self.map_params = map_params
-        self.loc_params = localize_params
+        # measured (experiments/results/filter_table.md, round 3): the full-pose fits that fixed
+        # the junction mapper do not help the pf as it stands, so it keeps (u, θ) by default
+        self.loc_params = localize_params or LocalizeParams(full_pose=self.fcfg.localize_full_pose)
         self.origin = np.zeros(3)
         self.hyps: dict[int, Hypothesis] = {}
         self.next_hyp = 0
@@ -291,6 +293,8 @@ class ParticleFilterMapper:
             if not idx:
                 continue
             x = self._node_pose(idx, w)
+            if f.refine_motion and record.action != "0":
+                x = self._refine(h, x, ng, idx, rec)
             before = h.map.copy()
             try:
                 res = h.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
@@ -408,6 +412,27 @@ class ParticleFilterMapper:
             fork["no_branch"] = f"hypothesis {nid}"
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
+
+    def _refine(self, h: Hypothesis, x, ng, idx, rec) -> np.ndarray:
+        """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
+        ICP of the node's curve on every splice of ``h`` from the node pose ``x`` with the 8.6
+        motion prior, extensions allowed, gated by the motion gate; the accepted fit becomes the
+        node pose and the hypothesis' particles move rigidly with it (their spread is kept)."""
+        try:
+            cands = localize(ng.curve, x, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
+                             loc=self.cfg.localization, params=self.loc_params, spaced=False, neighbourhood=True,
+                             allow_extension=True, motion_prior=True)
+        except SkeletonError:
+            return x
+        b = best(cands, self.loc_params, motion=True)
+        if b is None:
+            return x
+        shift = compose(b.pose, inverse(x))
+        for i in idx:
+            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+        rec.setdefault("refined", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
+                                              "dtheta": round(float(b.pose[2] - x[2]), 4)})
+        return np.asarray(b.pose, float)
 
     def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from

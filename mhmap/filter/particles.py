@@ -43,7 +43,7 @@ from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConf
 from ..geometry.curves import Curve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping.divergence import compute_divergence
-from ..mapping.icp import ICPError, as_curve, host_frame, icp_utheta
+from ..mapping.icp import ICPError, as_curve, host_frame, icp_full, icp_utheta
 from ..mapping.overlap import compare
 
 REJECTED_LOGL = -200.0
@@ -240,7 +240,10 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
 
 
 def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
-    """Steps 2–3 for one distinct start: ICP (u, θ) on the splice, then :func:`evaluate_fit`.
+    """Steps 2–3 for one distinct start: ICP on the splice — full (x, y, θ) by default
+    (``FilterConfig.icp_full_pose``; the (u, θ) form of 6.2.1 turns the curve to close any
+    cross-track offset of its reference point, see ``LocalizeParams.full_pose``), the resulting
+    pose projected back to (u, θ) — then :func:`evaluate_fit`.
     (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
     sp = ctx.splices[job.hyp][job.splice]
     try:
@@ -248,8 +251,15 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
         kw = {}
         if f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0:   # 8.6 prior about the start
             kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta))
-        r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
-        pose, arc, dth = r.pose, r.arc, r.dtheta
+        if f.icp_full_pose:
+            if kw:
+                kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_arc, f.icp_prior_sigma_theta))
+            r = icp_full(sp, ctx.curve, np.asarray(job.start), cfg=ctx.icp, **kw)
+            pose = r.pose
+            arc, dth = splice_utheta(sp, pose)
+        else:
+            r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
+            pose, arc, dth = r.pose, r.arc, r.dtheta
     except ICPError:
         pose, arc, dth = np.asarray(job.start), math.nan, math.nan
     if not np.all(np.isfinite(pose)):

@@ -34,6 +34,7 @@ class JunctionParams:
     skeleton_map: SkeletonMapParams = field(default_factory=SkeletonMapParams)
     localize: LocalizeParams = field(default_factory=LocalizeParams)
     relocalize: bool = True         # step 4 (8.10) for contained nodes
+    relocalize_in_place: bool = True  # ... including in-place nodes (action '0', the other sweep)
     merge: bool = True              # step 5 (8.12)
     motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4
     align_start: bool = True        # first node's heading from its sensed curve's axis (start_heading_offset)
@@ -107,7 +108,8 @@ class JunctionMapper:
                 info["motion"] = None if b is None else {"splice": b.splice, "kind": b.kind, "utility": round(b.utility, 3)}
         res = self.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
         info["add"] = res["kind"]
-        if self.params.relocalize and res["kind"] == "contained" and self.last is not None:
+        if (self.params.relocalize and res["kind"] == "contained" and self.last is not None
+                and (self.params.relocalize_in_place or record.action != "0")):
             splices = self.map.global_splices()
             cands = localize(ng.curve, x, splices, icp=c.icp, div=c.divergence, loc=c.localization,
                              params=self.params.localize, spaced=True, neighbourhood=True, allow_extension=False,

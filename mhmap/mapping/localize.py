@@ -31,7 +31,7 @@ from ..config import DivergenceConfig, ICPConfig, LocalizationConfig
 from ..geometry.curves import Curve
 from ..geometry.poses import wrap_angle
 from .divergence import compute_divergence
-from .icp import ICPResult, icp_utheta, reference_point, utheta_from_pose
+from .icp import ICPResult, icp_full, icp_utheta, pose_from_utheta, reference_point, utheta_from_pose
 from .overlap import compare
 
 
@@ -69,6 +69,19 @@ class LocalizeParams:
     bend_gate_across: float = 0.15     # [m]
     bend_sigma_across: float = 0.05    # [m]
     bend_gate_theta: float = 0.12      # [rad]
+    # Decision (issue 5): ICP in the full (x, y, θ) instead of (u, θ) of 6.2.1. The (u, θ) form
+    # puts the source curve's reference point exactly on the host; when that point lies a
+    # centimetre or two beside the host (a node's medial axis vs the skeleton of the union of
+    # hulls) and the overlap is one-sided (every frontier fit: the rear of the curve on the map,
+    # the front beyond it), the only way to close the offset is to turn — measured on T_side s0
+    # with the map built from true poses, frontier fits started AT the truth returned heading
+    # errors of +0.015…+0.036 rad at every step, which compound along an arm. With ``full_pose``
+    # the fit has a cross-track freedom, held by the same MAP motion prior (σ_arc on x and y).
+    full_pose: bool = True
+    # Terminal ends of the skeletons hook (the medial axis of a hull bends into its rounded end),
+    # and a frontier fit matches its rear on exactly that stretch; ``trim_ends`` [m] is cut from
+    # both ends of every splice (terminal to terminal) before it is used as an ICP host.
+    trim_ends: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -111,6 +124,15 @@ def crop_splice(splice: np.ndarray, xy, radius: float) -> np.ndarray | None:
     return splice[a:b + 1]
 
 
+def trim_splice(splice: np.ndarray, trim: float) -> np.ndarray | None:
+    """``splice`` without ``trim`` metres of arc at either end (None if nothing is left)."""
+    if trim <= 0.0:
+        return splice
+    L = np.r_[0.0, np.cumsum(np.hypot(*np.diff(splice, axis=0).T))]
+    keep = (L >= trim) & (L <= L[-1] - trim)
+    return splice[keep] if keep.sum() >= 3 else None
+
+
 def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     da, _ = cKDTree(b).query(a)
     db, _ = cKDTree(a).query(b)
@@ -121,7 +143,10 @@ def choose_splices(splices, pose, params: LocalizeParams = LocalizeParams()) -> 
     """Splices for localizing near ``pose`` under the neighbourhood rule (8.10.2)."""
     out: list[np.ndarray] = []
     for s in splices:
-        c = crop_splice(np.asarray(s, float), pose, params.crop_radius)
+        s = trim_splice(np.asarray(s, float), params.trim_ends)
+        if s is None:
+            continue
+        c = crop_splice(s, pose, params.crop_radius)
         if c is None or len(c) < 3 or np.sum(np.hypot(*np.diff(c, axis=0).T)) < params.min_splice_len:
             continue
         if any(_same(c, o, params.dedupe_dist) for o in out):
@@ -235,11 +260,20 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
         kw = {}
         if motion_prior:
             kw = dict(prior=(arcs[0], dth0), prior_sigma=(params.prior_sigma_arc, params.prior_sigma_theta))
+        if params.full_pose and motion_prior:
+            kw = dict(prior=pred_pose, prior_sigma=(params.prior_sigma_arc, params.prior_sigma_arc,
+                                                    params.prior_sigma_theta))
         for a0 in arcs:
-            r: ICPResult = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp, **kw)
+            if params.full_pose:
+                init = pred_pose if a0 == arcs[0] else pose_from_utheta(host, a0, dth0, ref)
+                r: ICPResult = icp_full(host, curve, init, cfg=icp, **kw)
+                arc = utheta_from_pose(host, r.pose, ref)[0]
+            else:
+                r = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp, **kw)
+                arc = r.arc
             if r.n_matches == 0:
                 continue
-            c = evaluate(h, curve, r.pose, pred_pose, si, r.arc, r.cost, icp, div, loc, allow_extension,
+            c = evaluate(h, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension,
                          params.bend_radius)
             out.append(dataclasses.replace(c, host_turn=max(c.host_turn, own_turn)))
     return out
