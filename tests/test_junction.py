@@ -41,3 +41,25 @@ def test_filter_and_motion_gate():
     assert best([near, far], motion=True) is near
     assert best([far], motion=True) is None
     assert best([bad]) is None
+
+
+
+
+def test_full_pose_frontier_fit_moves_towards_the_true_pose():
+    """Frontier motion fit (8.6 prior, extension allowed) in the full (x, y, θ) form
+    (LocalizeParams.full_pose): the node's curve runs round the bend and 0.5 m past the map's
+    end; from a prediction 4.5 cm / 0.03 rad off, the fit lands within 1.5 cm / 0.012 rad of
+    the true pose (the prior pulls it a little towards the prediction), and from the true pose
+    it stays there."""
+    host = L_splice()
+    true = np.array([-0.5, 0.03, 0.02])
+    ext = np.column_stack([np.full(10, 0.8), np.linspace(3.85, 4.3, 10)])
+    curve = transform_points(inverse(true), np.vstack([host[60:], ext]))
+    p = LocalizeParams(full_pose=True)
+    for err, tol_xy, tol_th in (([0.04, -0.02, 0.03], 0.015, 0.012), ([0.0, 0.0, 0.0], 0.002, 0.002)):
+        pred = compose(true, err)
+        b = best(localize(curve, pred, [host[:130]], params=p, spaced=False, allow_extension=True, motion_prior=True),
+                 p, motion=True)
+        assert b is not None and b.kind == "extending"
+        assert np.hypot(*(b.pose[:2] - true[:2])) < tol_xy, b.pose
+        assert abs(b.pose[2] - true[2]) < tol_th, b.pose

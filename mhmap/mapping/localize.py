@@ -69,14 +69,15 @@ class LocalizeParams:
     bend_gate_across: float = 0.15     # [m]
     bend_sigma_across: float = 0.05    # [m]
     bend_gate_theta: float = 0.12      # [rad]
-    # Decision (issue 5): ICP in the full (x, y, θ) instead of (u, θ) of 6.2.1. The (u, θ) form
-    # puts the source curve's reference point exactly on the host; when that point lies a
-    # centimetre or two beside the host (a node's medial axis vs the skeleton of the union of
-    # hulls) and the overlap is one-sided (every frontier fit: the rear of the curve on the map,
-    # the front beyond it), the only way to close the offset is to turn — measured on T_side s0
-    # with the map built from true poses, frontier fits started AT the truth returned heading
-    # errors of +0.015…+0.036 rad at every step, which compound along an arm. With ``full_pose``
-    # the fit has a cross-track freedom, held by the same MAP motion prior (σ_arc on x and y).
+    # Decision (issue 5): ICP in the full (x, y, θ) instead of the (u, θ) form of 6.2.1, with the
+    # same MAP motion prior (σ_arc on x and y, σ_θ on θ). The (u, θ) form pins the curve's
+    # reference point onto the host; a node's medial axis lies 1–4 cm beside the skeleton of the
+    # union of hulls, unevenly along it. Measured with the map built from true poses, fits started
+    # AT the truth (T_side s0, all nodes): mean |heading error| 0.012 -> 0.008 rad and mean
+    # |cross-track error| 0.022 -> 0.016 m with the full form (on straight s3 the frontier heading
+    # error, +0.015 rad, is unchanged). On the 35 nominal synthetic runs the junction mapper goes
+    # from coverage 0.834 to 0.925 and 15 -> 24 runs meeting all targets
+    # (experiments/results/mapper_table.md, round 3).
     full_pose: bool = True
     # Terminal ends of the skeletons hook (the medial axis of a hull bends into its rounded end),
     # and a frontier fit matches its rear on exactly that stretch; ``trim_ends`` [m] is cut from
