@@ -323,6 +323,7 @@ class FrontExtend(Stage):
         obstructed = False
         tip0 = self.tip_from_rear(self.phi)
         e0 = self.extension(self.phi)
+        e_cmd0 = self.extension(self.cmd)
         e = e_cmd = e0
         for _ in range(limit):
             o = hst.step()
@@ -340,7 +341,13 @@ class FrontExtend(Stage):
                     gained = float(np.linalg.norm(tip - past))
                 else:
                     gained = e - float(np.linalg.norm(past))
-                if gained < cfg.obst_eps and e_cmd - e > cfg.obst_gap:
+                # lag of the tip behind the command; relative: only the lag that grew during
+                # this extension (in a bend the walls hold the body off its commanded shape
+                # from the start, which is no obstruction)
+                lag = e_cmd - e
+                if cfg.obst_relative:
+                    lag = min(lag, (e_cmd - e_cmd0) - (e - e0))
+                if gained < cfg.obst_eps and lag > cfg.obst_gap:
                     obstructed = True
                     break
             yield self.out(o.alpha)

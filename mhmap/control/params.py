@@ -126,6 +126,10 @@ class GaitConfig:
     obst_window: int = 100               # ticks
     obst_eps: float = 0.01               # m
     obst_gap: float = 0.10               # m
+    # the lag must also have grown during this extension (commanded gain − achieved gain), not
+    # only be there (commanded − achieved distance; Bullet, L_left: a front lying in a bend was
+    # held ~1 m off its commanded extension from the start, so extensions "stalled" at 100 ticks)
+    obst_relative: bool = False
     # deliberately weaken anchors (1 = as found by Algorithm 5); only for slip experiments
     anchor_amp_scale: float = 1.0
     # front anchor amplitude added to the one Algorithm 5 found [m] (continue past contact)
