@@ -293,8 +293,8 @@ class ParticleFilterMapper:
             if not idx:
                 continue
             x = self._node_pose(idx, w)
-            if f.refine_motion and record.action != "0":
-                x = self._refine(h, x, ng, idx, rec)
+            if f.refine_motion and record.action != "0" and self.order:
+                x = self._refine(h, x, compose(h.map.node_pose(self.order[-1]), record.motion), ng, idx, rec)
             before = h.map.copy()
             try:
                 res = h.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
@@ -413,26 +413,29 @@ class ParticleFilterMapper:
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
 
-    def _refine(self, h: Hypothesis, x, ng, idx, rec) -> np.ndarray:
+    def _refine(self, h: Hypothesis, x, pred, ng, idx, rec) -> np.ndarray:
         """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
-        ICP of the node's curve on every splice of ``h`` from the node pose ``x`` with the 8.6
-        motion prior, extensions allowed, gated by the motion gate; the accepted fit becomes the
-        node pose and the hypothesis' particles move rigidly with it (their spread is kept)."""
+        ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
+        node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
+        the motion gate; the accepted fit (else ``pred``) becomes the node pose and the
+        hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
+        kept)."""
+        b = None
         try:
-            cands = localize(ng.curve, x, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
+            cands = localize(ng.curve, pred, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
                              loc=self.cfg.localization, params=self.loc_params, spaced=False, neighbourhood=True,
                              allow_extension=True, motion_prior=True)
+            b = best(cands, self.loc_params, motion=True)
         except SkeletonError:
-            return x
-        b = best(cands, self.loc_params, motion=True)
-        if b is None:
-            return x
-        shift = compose(b.pose, inverse(x))
+            pass
+        new = np.asarray(pred if b is None else b.pose, float)
+        shift = compose(new, inverse(x))
         for i in idx:
             self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
-        rec.setdefault("refined", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
-                                              "dtheta": round(float(b.pose[2] - x[2]), 4)})
-        return np.asarray(b.pose, float)
+        rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,
+                                              "shift": round(float(np.hypot(*(new[:2] - x[:2]))), 4),
+                                              "dtheta": round(float(new[2] - x[2]), 4)})
+        return new
 
     def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
