@@ -118,10 +118,20 @@ def test_wrong_initial_hypothesis_is_dropped():
 
 
 def test_t_junction_traversed_twice_has_one_junction_near_truth():
+    """The explore route of the synthetic T passes the junction on the way in, again on the way
+    back from the side arm and once more into the far arm. Sensed by the real pipeline
+    (mhmap.sensing). The stand-in above (curve = the body's GPAC) is too crude for this: on it
+    the junction mapper, too, maps two junctions at (2.34, 0.07) and (3.14, 0.18)."""
+    from mhmap.sensing.pipeline import SpatialSensor
     from sim.truth import truth_of
     from sim.worlds import load_world
     exp = experience("T_side_junction", 0)
-    m = run(exp, n_particles=10)
+    cfg = MhmapConfig(filter=FilterConfig(n_particles=10))
+    sensor = SpatialSensor(cfg)
+    m = ParticleFilterMapper(cfg, np.random.default_rng(0))
+    m.set_origin(np.asarray(exp.meta["start"], float))
+    for r in exp.nodes:
+        m.add_node(r, sensor.process(r))
     d = m.to_map_dict()
     tj = truth_of(load_world("T_side_junction")).junctions
     js = np.array([j["xy"] for j in d["junctions"]]).reshape(-1, 2)

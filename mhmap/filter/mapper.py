@@ -61,6 +61,10 @@ class Hypothesis:
     splices: list = field(default_factory=list)
 
 
+class _NoFit(Exception):
+    pass
+
+
 class ParticleFilterMapper:
     kind = "pf"
 
@@ -74,8 +78,8 @@ class ParticleFilterMapper:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.entropy = int(self.rng.integers(0, 2 ** 63 - 1))
         self.map_params = map_params
-        # measured (experiments/results/filter_table.md, round 3): the full-pose fits that fixed
-        # the junction mapper do not help the pf as it stands, so it keeps (u, θ) by default
+        # 8.10 fits in (x, y, θ) by default (FilterConfig.localize_full_pose; measured in
+        # experiments/results/filter_table.md, round 3, together with refine_motion)
         self.loc_params = localize_params or LocalizeParams(full_pose=self.fcfg.localize_full_pose)
         self.origin = np.zeros(3)
         self.hyps: dict[int, Hypothesis] = {}
@@ -293,8 +297,9 @@ class ParticleFilterMapper:
             if not idx:
                 continue
             x = self._node_pose(idx, w)
-            if f.refine_motion and record.action != "0" and self.order:
-                x = self._refine(h, x, compose(h.map.node_pose(self.order[-1]), record.motion), ng, idx, rec)
+            if f.refine_motion and self.order:
+                x = self._refine(h, x, compose(h.map.node_pose(self.order[-1]), record.motion), ng, idx, rec,
+                                 fit=record.action != "0")
             before = h.map.copy()
             try:
                 res = h.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
@@ -413,20 +418,23 @@ class ParticleFilterMapper:
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
 
-    def _refine(self, h: Hypothesis, x, pred, ng, idx, rec) -> np.ndarray:
+    def _refine(self, h: Hypothesis, x, pred, ng, idx, rec, fit: bool = True) -> np.ndarray:
         """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
         ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
         node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
         the motion gate; the accepted fit (else ``pred``) becomes the node pose and the
         hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
-        kept)."""
+        kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
+        junction mapper — so resampling between the two sweeps does not move the rest posture."""
         b = None
         try:
+            if not fit:
+                raise _NoFit
             cands = localize(ng.curve, pred, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
                              loc=self.cfg.localization, params=self.loc_params, spaced=False, neighbourhood=True,
                              allow_extension=True, motion_prior=True)
             b = best(cands, self.loc_params, motion=True)
-        except SkeletonError:
+        except (SkeletonError, _NoFit):
             pass
         new = np.asarray(pred if b is None else b.pose, float)
         shift = compose(new, inverse(x))
