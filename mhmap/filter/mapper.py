@@ -7,10 +7,13 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
 1. Every particle is re-attached to the closest splice of its map (splices change as the
    skeletons regenerate), then moved, ICP-localized on its local splices, evaluated and weighted
    (:func:`mhmap.filter.particles.pose_update`; costly steps in parallel, identical for any n_jobs).
-2. Each map hypothesis adds the node at one pose — the maximum-likelihood approach to past
-   poses of 8.14: by default the weighted mean of its particles (``FilterConfig.node_pose =
-   'mean'``; measured on T_side seed 0 with 40 particles: ATE 0.11 m against 0.89 m for the
-   single most probable particle, 'best', whose pick jumps between near-equal fits).
+2. Each map hypothesis adds the node at one pose. By default (``FilterConfig.refine_motion``)
+   it is the junction mapper's motion fit (Algorithm 11, full-pose ICP with the 8.6 prior)
+   about that hypothesis' previous node pose ⊕ the motion estimate, and an in-place node keeps
+   the previous pose; the hypothesis' particles move rigidly with it (measured in
+   experiments/results/filter_table.md, round 3: topology 30 -> 33 of 35 runs). Without it,
+   the weighted mean of its particles (``node_pose = 'mean'``; measured on T_side seed 0 with 40
+   particles: ATE 0.11 m against 0.89 m for the single most probable particle, 'best').
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
    once per distinct bin by the child-on-parent overlap, 8.15) and *no-branch* (the node
