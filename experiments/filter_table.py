@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.mapper_table import summary_cells
+
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction",
           "L_left_junction", "60_left_junction"]
 MAPPERS = ["pf", "junction"]
@@ -66,15 +68,11 @@ def table(results, worlds, mappers, conds) -> str:
                 rs = [r for r in results if r["world"] == w and r["mapper"] == m and r["condition"] == c]
                 if not rs:
                     continue
-                f = lambda k: np.nanmean([r.get(k, math.nan) if r.get(k) is not None else math.nan for r in rs])
-                topo = sum(bool(r.get("topology_ok")) for r in rs)
-                lines.append(f"| {c} | {w} | {m} | {len(rs)} | {topo}/{len(rs)} | {f('coverage'):.3f} | "
-                             f"{f('centreline_error'):.3f} | {f('ate'):.3f} |")
+                lines.append(f"| {c} | {w} | {m} | {summary_cells(rs)} |")
         for m in mappers:
             rs = [r for r in results if r["mapper"] == m and r["condition"] == c]
             if rs:
-                lines.append(f"| {c} | **all** | {m} | {len(rs)} | {sum(bool(r.get('topology_ok')) for r in rs)}/{len(rs)} "
-                             f"| {np.nanmean([r.get('coverage') or 0 for r in rs]):.3f} | | |")
+                lines.append(f"| {c} | **all** | {m} | {summary_cells(rs)} |")
     return "\n".join(lines)
 
 

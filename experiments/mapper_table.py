@@ -34,6 +34,16 @@ def one(world: str, seed: int, mapper: str, out: Path) -> dict:
     return r
 
 
+def summary_cells(rs: list[dict]) -> str:
+    """The 'runs | topology right | coverage | centreline error | ATE' cells of a group of runs
+    (means over the runs that have the figure)."""
+    def f(k):
+        v = [r.get(k) for r in rs]
+        return np.nanmean([math.nan if x is None else x for x in v])
+    topo = sum(bool(r.get("topology_ok")) for r in rs)
+    return f"{len(rs)} | {topo}/{len(rs)} | {f('coverage'):.3f} | {f('centreline_error'):.3f} | {f('ate'):.3f}"
+
+
 def table(results: list[dict], worlds, mappers) -> str:
     lines = ["| world | mapper | runs | topology right | coverage | centreline error [m] | ATE [m] |",
              "|---|---|---|---|---|---|---|"]
@@ -42,10 +52,7 @@ def table(results: list[dict], worlds, mappers) -> str:
             rs = [r for r in results if r["world"] == w and r["mapper"] == m]
             if not rs:
                 continue
-            f = lambda k: np.nanmean([r.get(k, math.nan) for r in rs])
-            topo = sum(bool(r["topology_ok"]) for r in rs)
-            lines.append(f"| {w} | {m} | {len(rs)} | {topo}/{len(rs)} | {f('coverage'):.3f} | "
-                         f"{f('centreline_error'):.3f} | {f('ate'):.3f} |")
+            lines.append(f"| {w} | {m} | {summary_cells(rs)} |")
     return "\n".join(lines)
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from ..config import MhmapConfig
 from ..geometry.poses import compose, inverse, relative, transform_points
 from ..mapping.divergence import DIVERGING
-from ..mapping.localize import LocalizeParams, best, localize
+from ..mapping.localize import LocalizeParams, best, contained_fit, localize, motion_fit
 from ..mapping.overlap import compare
 from ..mapping.skeleton import SkeletonError, polyline_length
 from ..mapping.skeleton_map import NodeData, SkeletonMap, SkeletonMapParams, node_geometry
@@ -62,10 +62,6 @@ class Hypothesis:
     bin_scores: dict = field(default_factory=dict)    # child sid -> {bin: score}
     members_seen: dict = field(default_factory=dict)  # child sid -> member count at last scoring
     splices: list = field(default_factory=list)
-
-
-class _NoFit(Exception):
-    pass
 
 
 class ParticleFilterMapper:
@@ -430,23 +426,23 @@ class ParticleFilterMapper:
         kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
         junction mapper — so resampling between the two sweeps does not move the rest posture."""
         b = None
-        try:
-            if not fit:
-                raise _NoFit
-            cands = localize(ng.curve, pred, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
-                             loc=self.cfg.localization, params=self.loc_params, spaced=False, neighbourhood=True,
-                             allow_extension=True, motion_prior=True)
-            b = best(cands, self.loc_params, motion=True)
-        except (SkeletonError, _NoFit):
-            pass
+        if fit:
+            try:
+                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self.loc_params)
+            except SkeletonError:
+                pass
         new = np.asarray(pred if b is None else b.pose, float)
-        shift = compose(new, inverse(x))
-        for i in idx:
-            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+        self._move_particles(idx, x, new)
         rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,
                                               "shift": round(float(np.hypot(*(new[:2] - x[:2]))), 4),
                                               "dtheta": round(float(new[2] - x[2]), 4)})
         return new
+
+    def _move_particles(self, idx, x, new) -> None:
+        """Moves particles ``idx`` rigidly by the world-frame correction taking ``x`` to ``new``."""
+        shift = compose(new, inverse(x))
+        for i in idx:
+            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
 
     def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
@@ -456,18 +452,13 @@ class ParticleFilterMapper:
         particles and the motion estimate drift together; the spaced starts find the fit the
         local ICP cannot reach."""
         try:
-            cands = localize(ng.curve, x, h.map.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
-                             loc=self.cfg.localization, params=self.loc_params, spaced=True, neighbourhood=True,
-                             allow_extension=False, motion_prior=True)
+            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self.loc_params)
         except SkeletonError:
             return
-        b = best(cands, self.loc_params, motion=True)
         if b is None:
             return
         h.map.set_node_pose(k, b.pose)
-        shift = compose(b.pose, inverse(x))   # world-frame rigid correction x -> b.pose
-        for i in idx:
-            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+        self._move_particles(idx, x, b.pose)
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
 

@@ -44,6 +44,7 @@ from ..geometry.curves import Curve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping.divergence import compute_divergence
 from ..mapping.icp import ICPError, as_curve, host_frame, icp_full, icp_utheta
+from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
 
 REJECTED_LOGL = -200.0
@@ -203,12 +204,6 @@ class FitContext:
     loc: LocalizationConfig
 
 
-def utility(ang_diff: float, contig: float, pos_dist: float, ext_or_div: bool) -> float:
-    """Utility of 8.10.5: (0.5 − angDiff)/0.5 + (contigFrac − 0.5)/0.5 + (3 − posDist)/3
-    + 1 − 0.5·(isExtension or isDivergence)."""
-    return (0.5 - ang_diff) / 0.5 + (contig - 0.5) / 0.5 + (3.0 - pos_dist) / 3.0 + 1.0 - 0.5 * float(ext_or_div)
-
-
 def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
     """Step 3: the 8.10.5 metrics, filter and utility of a fitted pose, and its log-likelihood."""
     sp = ctx.splices[job.hyp][job.splice]
@@ -240,24 +235,21 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
 
 
 def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
-    """Steps 2–3 for one distinct start: ICP on the splice — full (x, y, θ) by default
-    (``FilterConfig.icp_full_pose``; the (u, θ) form of 6.2.1 turns the curve to close any
-    cross-track offset of its reference point, see ``LocalizeParams.full_pose``), the resulting
-    pose projected back to (u, θ) — then :func:`evaluate_fit`.
+    """Steps 2–3 for one distinct start: ICP on the splice — in the (u, θ) form of 6.2.1, or in
+    full (x, y, θ) with the pose projected back to (u, θ) when ``FilterConfig.icp_full_pose``
+    (opt-in; see ``LocalizeParams.full_pose``) — then :func:`evaluate_fit`.
     (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
     sp = ctx.splices[job.hyp][job.splice]
+    f = ctx.filter
+    prior = f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0   # 8.6 prior about the start
     try:
-        f = ctx.filter
-        kw = {}
-        if f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0:   # 8.6 prior about the start
-            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta))
         if f.icp_full_pose:
-            if kw:
-                kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_arc, f.icp_prior_sigma_theta))
+            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_arc, f.icp_prior_sigma_theta)) if prior else {}
             r = icp_full(sp, ctx.curve, np.asarray(job.start), cfg=ctx.icp, **kw)
             pose = r.pose
             arc, dth = splice_utheta(sp, pose)
         else:
+            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta)) if prior else {}
             r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
             pose, arc, dth = r.pose, r.arc, r.dtheta
     except ICPError:

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..config import MhmapConfig
 from ..geometry.poses import compose
-from .localize import LocalizeParams, best, localize
+from .localize import LocalizeParams, contained_fit, motion_fit
 from .skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
 
 log = logging.getLogger(__name__)
@@ -34,7 +34,6 @@ class JunctionParams:
     skeleton_map: SkeletonMapParams = field(default_factory=SkeletonMapParams)
     localize: LocalizeParams = field(default_factory=LocalizeParams)
     relocalize: bool = True         # step 4 (8.10) for contained nodes
-    relocalize_in_place: bool = True  # ... including in-place nodes (action '0', the other sweep)
     merge: bool = True              # step 5 (8.12)
     motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4
     align_start: bool = True        # first node's heading from its sensed curve's axis (start_heading_offset)
@@ -99,22 +98,14 @@ class JunctionMapper:
             # an in-place node (action '0': the other sweep of the same rest posture) keeps the
             # pose: the in-place constraint of 6.2.3 with the GPAC frame unchanged
             if splices and record.action != "0":
-                cands = localize(ng.curve, pred, splices, icp=c.icp, div=c.divergence, loc=c.localization,
-                                 params=self.params.localize, spaced=False, neighbourhood=True, allow_extension=True,
-                                 motion_prior=self.params.motion_prior)
-                b = best(cands, self.params.localize, motion=True)
+                b = motion_fit(ng.curve, pred, splices, c, self.params.localize, self.params.motion_prior)
                 if b is not None:
                     x = b.pose
                 info["motion"] = None if b is None else {"splice": b.splice, "kind": b.kind, "utility": round(b.utility, 3)}
         res = self.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
         info["add"] = res["kind"]
-        if (self.params.relocalize and res["kind"] == "contained" and self.last is not None
-                and (self.params.relocalize_in_place or record.action != "0")):
-            splices = self.map.global_splices()
-            cands = localize(ng.curve, x, splices, icp=c.icp, div=c.divergence, loc=c.localization,
-                             params=self.params.localize, spaced=True, neighbourhood=True, allow_extension=False,
-                             motion_prior=self.params.motion_prior)
-            b = best(cands, self.params.localize, motion=True)
+        if self.params.relocalize and res["kind"] == "contained" and self.last is not None:
+            b = contained_fit(ng.curve, x, self.map.global_splices(), c, self.params.localize, self.params.motion_prior)
             if b is not None:
                 self.map.set_node_pose(k, b.pose)
                 info["localized"] = {"splice": b.splice, "utility": round(b.utility, 3),

@@ -272,18 +272,22 @@ def gn_normal(a, b, pose, dpose, pairs, w):
 
 
 @njit(cache=True)
+def prior_delta(p, prior0, q):
+    """p_q − p0_q, wrapped to [−π, π) for the last parameter (the heading)."""
+    d = p[q] - prior0[q]
+    if q == p.shape[0] - 1:
+        d = wrap_period(d, 2.0 * math.pi)
+    return d
+
+
+@njit(cache=True)
 def prior_cost(p, prior0, prior_w):
     """Gaussian motion prior of section 8.6 as a MAP term: Σ_q w_q (p_q − p0_q)², w_q = 1/σ_q²
-    (0 = no prior on that parameter); the last parameter is the heading, its difference wrapped
-    to [−π, π)."""
-    kdim = p.shape[0]
+    (0 = no prior on that parameter); the heading difference wrapped (:func:`prior_delta`)."""
     cost = 0.0
-    for q in range(kdim):
+    for q in range(p.shape[0]):
         if prior_w[q] > 0.0:
-            d = p[q] - prior0[q]
-            if q == kdim - 1:
-                d = wrap_period(d, 2.0 * math.pi)
-            cost += prior_w[q] * d * d
+            cost += prior_w[q] * prior_delta(p, prior0, q) ** 2
     return cost
 
 
@@ -291,17 +295,11 @@ def prior_cost(p, prior0, prior_w):
 def add_prior(p, prior0, prior_w, H, g):
     """Adds the prior of :func:`prior_cost` to normal equations in place (H += diag w,
     g += w (p − p0), the same half-gradient convention as :func:`gn_normal`) and returns its cost."""
-    kdim = p.shape[0]
-    cost = 0.0
-    for q in range(kdim):
+    for q in range(p.shape[0]):
         if prior_w[q] > 0.0:
-            d = p[q] - prior0[q]
-            if q == kdim - 1:
-                d = wrap_period(d, 2.0 * math.pi)
-            cost += prior_w[q] * d * d
-            g[q] += prior_w[q] * d
+            g[q] += prior_w[q] * prior_delta(p, prior0, q)
             H[q, q] += prior_w[q]
-    return cost
+    return prior_cost(p, prior0, prior_w)
 
 
 @njit(cache=True)

@@ -79,10 +79,6 @@ class LocalizeParams:
     # from coverage 0.834 to 0.925 and 15 -> 24 runs meeting all targets
     # (experiments/results/mapper_table.md, round 3).
     full_pose: bool = True
-    # Terminal ends of the skeletons hook (the medial axis of a hull bends into its rounded end),
-    # and a frontier fit matches its rear on exactly that stretch; ``trim_ends`` [m] is cut from
-    # both ends of every splice (terminal to terminal) before it is used as an ICP host.
-    trim_ends: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -125,15 +121,6 @@ def crop_splice(splice: np.ndarray, xy, radius: float) -> np.ndarray | None:
     return splice[a:b + 1]
 
 
-def trim_splice(splice: np.ndarray, trim: float) -> np.ndarray | None:
-    """``splice`` without ``trim`` metres of arc at either end (None if nothing is left)."""
-    if trim <= 0.0:
-        return splice
-    L = np.r_[0.0, np.cumsum(np.hypot(*np.diff(splice, axis=0).T))]
-    keep = (L >= trim) & (L <= L[-1] - trim)
-    return splice[keep] if keep.sum() >= 3 else None
-
-
 def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     da, _ = cKDTree(b).query(a)
     db, _ = cKDTree(a).query(b)
@@ -144,10 +131,7 @@ def choose_splices(splices, pose, params: LocalizeParams = LocalizeParams()) -> 
     """Splices for localizing near ``pose`` under the neighbourhood rule (8.10.2)."""
     out: list[np.ndarray] = []
     for s in splices:
-        s = trim_splice(np.asarray(s, float), params.trim_ends)
-        if s is None:
-            continue
-        c = crop_splice(s, pose, params.crop_radius)
+        c = crop_splice(np.asarray(s, float), pose, params.crop_radius)
         if c is None or len(c) < 3 or np.sum(np.hypot(*np.diff(c, axis=0).T)) < params.min_splice_len:
             continue
         if any(_same(c, o, params.dedupe_dist) for o in out):
@@ -170,8 +154,9 @@ def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeParams, spaced: bo
 
 def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
              icp: ICPConfig, div: DivergenceConfig, loc: LocalizationConfig, allow_extension: bool,
-             bend_radius: float = LocalizeParams.bend_radius) -> Candidate:
-    """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
+             bend_radius: float | None = None) -> Candidate:
+    """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``; with
+    ``bend_radius`` also the along/across split and host turn of the bend-aware gate."""
     ov = compare(host, curve, pose, icp, div)
     dv = compute_divergence(host, curve, pose, div, icp)
     pos_dist = float(np.hypot(pose[0] - pred_pose[0], pose[1] - pred_pose[1]))
@@ -190,10 +175,13 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
         reason = "position"
     elif ang > loc.max_ang_diff:
         reason = "angle"
+    c = Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
+                  ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
+    if bend_radius is None:       # the bend-aware gate is off: no along/across split needed
+        return c
     along, across = split_offset(host, pose, pred_pose)
-    return Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
-                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason, along, across,
-                     host_turn(host, pred_pose, bend_radius))
+    return dataclasses.replace(c, along_dist=along, across_dist=across,
+                               host_turn=host_turn(host, pred_pose, bend_radius))
 
 
 def curve_turn(curve: np.ndarray, smooth: float = 0.1) -> float:
@@ -254,16 +242,17 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
     _, ref = reference_point(curve)
     out = []
-    own_turn = curve_turn(curve)
+    bends = params.bend_turn is not None
+    own_turn = curve_turn(curve) if bends else 0.0
     for si, h in enumerate(hosts):
         host = Curve(h, spline=False, samples=len(h))
         arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
         kw = {}
-        if motion_prior:
-            kw = dict(prior=(arcs[0], dth0), prior_sigma=(params.prior_sigma_arc, params.prior_sigma_theta))
-        if params.full_pose and motion_prior:
+        if motion_prior and params.full_pose:
             kw = dict(prior=pred_pose, prior_sigma=(params.prior_sigma_arc, params.prior_sigma_arc,
                                                     params.prior_sigma_theta))
+        elif motion_prior:
+            kw = dict(prior=(arcs[0], dth0), prior_sigma=(params.prior_sigma_arc, params.prior_sigma_theta))
         for a0 in arcs:
             if params.full_pose:
                 init = pred_pose if a0 == arcs[0] else pose_from_utheta(host, a0, dth0, ref)
@@ -275,8 +264,8 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
             if r.n_matches == 0:
                 continue
             c = evaluate(h, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension,
-                         params.bend_radius)
-            out.append(dataclasses.replace(c, host_turn=max(c.host_turn, own_turn)))
+                         params.bend_radius if bends else None)
+            out.append(dataclasses.replace(c, host_turn=max(c.host_turn, own_turn)) if bends else c)
     return out
 
 
@@ -309,3 +298,24 @@ def best(cands: list[Candidate], params: LocalizeParams | None = None, motion: b
     if not ok:
         return None
     return max(ok, key=lambda c: (c.utility, -c.pos_dist))
+
+
+def motion_fit(curve, pred_pose, splices, cfg, params: LocalizeParams = LocalizeParams(),
+               motion_prior: bool = True) -> Candidate | None:
+    """MOTIONONSKELETONS (Algorithm 11): one ICP of ``curve`` on every splice from the motion
+    prediction ``pred_pose`` with the 8.6 prior, extensions allowed (at the frontier every fit
+    extends the map), the best by :func:`best` with the motion gate; None if none passes.
+    ``motion_prior`` False drops the 8.6 term inside the ICP (the gate stays). ``cfg`` is the :class:`~mhmap.config.MhmapConfig` (its icp / divergence / localization)."""
+    cands = localize(curve, pred_pose, splices, icp=cfg.icp, div=cfg.divergence, loc=cfg.localization,
+                     params=params, spaced=False, neighbourhood=True, allow_extension=True, motion_prior=motion_prior)
+    return best(cands, params, motion=True)
+
+
+def contained_fit(curve, pose, splices, cfg, params: LocalizeParams = LocalizeParams(),
+                  motion_prior: bool = True) -> Candidate | None:
+    """8.10 localization of a node contained in the map: ICP from spaced initial poses about
+    ``pose`` with the 8.6 prior, extensions and divergences rejected, the best by :func:`best`
+    with the motion gate; None if none passes."""
+    cands = localize(curve, pose, splices, icp=cfg.icp, div=cfg.divergence, loc=cfg.localization,
+                     params=params, spaced=True, neighbourhood=True, allow_extension=False, motion_prior=motion_prior)
+    return best(cands, params, motion=True)
