@@ -134,3 +134,23 @@ def test_branch_on_parent_grid_is_on_the_parent():
     for arc in (0.5, 2.0, 4.0):
         f = compose(m.world_frame(parent), m.branch_on_parent(c, arc))
         assert np.min(np.hypot(*(pp - f[:2]).T)) < 0.06
+
+
+def test_branch_grid_slides_the_child_without_rotating_it():
+    """8.15: a grid location moves the branch along its parent; the child keeps its heading (the
+    parent splice's tangent bends towards the branch near a junction and must not rotate it)."""
+    m = SkeletonMap()
+    for k, (pose, curve, hull) in enumerate(route_nodes(T_route_through_first())):
+        m.add_pose(k, pose, curve, hull)
+    c = max(sid for sid, s in m.skeletons.items() if s.parent is not None)
+    own_c = [k for k, (sid, _) in m.owner.items() if sid == c]
+    frame = m.skeletons[c].frame
+    for arc in (0.5, 2.0, 4.0):
+        f = m.branch_on_parent(c, arc)
+        assert f[2] == pytest.approx(frame[2], abs=1e-12)
+        moved = m.with_branch(c, f)
+        for k in own_c:
+            assert moved.node_pose(k)[2] == pytest.approx(m.node_pose(k)[2], abs=1e-9)
+            # a pure translation: every child node moved by the same vector as the branch point
+            t = compose(m.world_frame(m.skeletons[c].parent), f)[:2] - m.world_frame(c)[:2]
+            assert np.allclose(moved.node_pose(k)[:2] - m.node_pose(k)[:2], t, atol=1e-9)

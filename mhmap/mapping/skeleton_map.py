@@ -144,7 +144,12 @@ class SkeletonMap:
 
     def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
         """The frame (in the parent's frame) at arc length ``arc`` along the parent's longest
-        splice: the grid of branch locations of 8.15 moves a branch with this."""
+        splice, with the child's current heading: the grid of branch locations of 8.15 slides a
+        branch along its parent with this. The heading is kept (a translation, not a rotation):
+        the splice tangent near a junction bends towards the branch, and taking it as the
+        frame's θ rotated the whole child about its branch point (Y_junction seed 3, node 32:
+        the branch frame's θ 0.70 rad became 0.00–0.63 rad across the 11 bins, the node moved
+        0.72 m)."""
         s = self.skeletons[sid]
         if s.parent is None:
             raise ValueError(f"skeleton {sid} is the root and has no branch point")
@@ -155,9 +160,7 @@ class SkeletonMap:
         d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(host, axis=0).T))])
         a = float(np.clip(arc, 0.0, d[-1]))
         x, y = np.interp(a, d, host[:, 0]), np.interp(a, d, host[:, 1])
-        i = int(np.clip(np.searchsorted(d, a), 1, len(host) - 1))
-        th = math.atan2(*(host[i] - host[i - 1])[::-1])
-        return np.array([x, y, th])
+        return np.array([x, y, float(s.frame[2])])
 
     # ------------------------------------------------------------------ world geometry
     def world_geometry(self, sid: int) -> SkeletonGeometry | None:
