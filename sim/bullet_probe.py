@@ -361,6 +361,19 @@ class BulletProbe:
         """Number of snake–wall contact points after the last step (diagnostics)."""
         return len(pb.getContactPoints(bodyA=self.body, physicsClientId=self._cid))
 
+    def segment_contacts(self) -> list:
+        """Snake–wall contacts after the last step (harness diagnostics, never given to the
+        brain): one (segment index, world x, world y, normal force [N], lateral friction
+        force [N]) per contact point."""
+        out = []
+        for cp in pb.getContactPoints(bodyA=self.body, physicsClientId=self._cid):
+            link = cp[3]
+            if link < N_ROOT - 1:
+                continue
+            fr = float(np.hypot(cp[10], cp[12]))
+            out.append((int(link - (N_ROOT - 1)), float(cp[5][0]), float(cp[5][1]), float(cp[9]), fr))
+        return out
+
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
         if not self._closed:

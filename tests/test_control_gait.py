@@ -328,3 +328,74 @@ def test_smoothed_front_target_cancels_waves_and_keeps_a_bend():
         front = t[side.joints(0, 20)]
         assert abs(np.sum(front) - 1.5) < 0.02 and np.max(front) < 0.45
         assert np.max(np.abs(t[side.joints(0, 8)])) < 1e-6            # straight beyond the bend
+
+
+def _back_anchor_after(cfg, ticks=400):
+    """BackAnchor (merge 9) from a posture whose rear joints the walls left bent; returns the
+    driver after ``ticks`` ticks (the first back period's search is under way)."""
+    from mhmap.control.gait import BackAnchor
+    probe = FakeProbe(wall=0.5)
+    probe.phi[:10] = 0.3                 # tail joints 0..9: bent, as Back-Extend left them
+    probe.alpha = probe.phi.copy()
+    d = Driver(probe)
+    ba = BackAnchor(d, Side(39, True), cfg, merge=9, front_angle=0.0)
+    for _ in range(ticks):
+        d.tick(ba)
+    return d
+
+
+def test_back_anchor_keeps_the_tail_compliant_when_asked():
+    cfg = GaitConfig(back_keep_tail=False)
+    # off: the tail behind the first period is commanded straight at the high torque
+    d = _back_anchor_after(cfg)
+    assert np.allclose(d.alpha[:10], 0.0) and np.allclose(d.torque[:10], cfg.torque_high)
+    # back_keep_tail (the default): it keeps the measured (wall-given) shape, compliant
+    keep = GaitConfig()
+    assert keep.back_keep_tail
+    d = _back_anchor_after(keep)
+    assert np.allclose(d.alpha[:10], 0.3) and np.allclose(d.torque[:10], keep.torque_compliant)
+    # the joints of the period being formed run at the high torque in both cases
+    assert np.allclose(d.torque[29], keep.torque_high) and np.max(np.abs(d.alpha[20:30])) > 0.01
+
+
+class HeldJointProbe(FakeProbe):
+    """One front joint is held at ``held`` rad by the walls (it cannot straighten)."""
+
+    def __init__(self, joint, held, **k):
+        super().__init__(**k)
+        self.joint, self.held = joint, held
+        self.phi[joint] = held
+
+    def step(self, n=1):
+        super().step(n)
+        self.phi[self.joint] = self.held
+
+
+def test_relative_contact_error_ignores_a_joint_the_walls_held_before_the_search():
+    amps = {}
+    for rel, probe in ((False, HeldJointProbe(joint=36, held=0.4, wall=0.5)),
+                       (True, HeldJointProbe(joint=36, held=0.4, wall=0.5)), ("free", FakeProbe(wall=0.5))):
+        d = Driver(probe)
+        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_rel_error=rel is True), jerk=False)
+        assert d.run(fa, 20000) == "ok"
+        amps[rel] = fa.flags["amplitude"]
+    # raw error: the held joint's 0.4 rad flags "contact" before any amplitude -> no anchor
+    assert amps[False] == 0.0
+    # relative: the search goes on until the anchor curve meets the walls, as with no held joint
+    assert amps["free"] > 0.04 and amps[True] == amps["free"]
+
+
+def test_over_threshold_anchor_takes_the_smallest_amplitude_that_flagged_contact():
+    amps = {}
+    for over in (False, True):
+        probe = FakeProbe(wall=0.5)
+        d = Driver(probe)
+        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_over_threshold=over), jerk=False)
+        assert d.run(fa, 20000) == "ok"
+        amps[over] = (fa.flags["amplitude"], fa.last_a_max)
+        if over:
+            # the posture really is at that amplitude: some anchor joint is over the threshold
+            anchor = Side(39, True).joints(0, fa.merge)
+            assert np.max(np.abs(probe.phi[anchor] - d.alpha[anchor])) > 0.3 - 1e-9
+    a_min, a_max = amps[False]
+    assert amps[True][0] == a_max and a_min < a_max <= a_min + 0.04

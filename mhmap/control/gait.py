@@ -195,17 +195,26 @@ class Stage(GenBehaviour):
                 return True
         return False
 
-    def joint_error(self, joints) -> float:
+    def joint_error(self, joints, base=None) -> float:
+        """Largest |φ − α| over ``joints`` (section 5.4), less ``base`` (per joint) if given."""
         j = np.asarray(joints, int)
-        return float(np.max(np.abs(self.phi[j] - self.cmd[j]))) if j.size else 0.0
+        if not j.size:
+            return 0.0
+        e = np.abs(self.phi[j] - self.cmd[j])
+        if base is not None:
+            e = e - np.asarray(base, float)[j]
+        return float(np.max(e))
 
-    def amplitude_search(self, make, joints_of, start_amp: float = 0.0):
+    def amplitude_search(self, make, joints_of, start_amp: float = 0.0, relative: bool = False):
         """Algorithm 5. ``make(A)`` → (posture, complete); ``joints_of(A)`` → joints of the anchor
         curve. Returns (result, A) with result "ok", "short" (not enough segments for A) or
-        "too_wide" (no contact below the amplitude limit)."""
+        "too_wide" (no contact below the amplitude limit). ``relative``: contact is flagged on
+        the joint error in excess of the one each joint had when the search started."""
         a_cfg = self.d_anchor
         a_hat, a_min, a_max, da = start_amp, start_amp, math.inf, a_cfg.amp_step
         result = "ok"
+        # errors the joints already had before any amplitude (anchor_rel_error)
+        e0 = np.abs(self.phi - self.cmd) if (relative and self.phi is not None) else None
         while (a_max - a_min >= a_cfg.amp_tol) and (da >= a_cfg.amp_min_step):
             a_hat += da
             if a_hat > self.cfg.amp_limit:
@@ -217,7 +226,7 @@ class Stage(GenBehaviour):
                 break
             js = joints_of(a_hat)
             yield from self.move(posture, steps=self.steps_for(posture, self.cfg.amp_transition_steps), settle_joints=js)
-            flag = self.joint_error(js) > a_cfg.contact_error
+            flag = self.joint_error(js, e0) > a_cfg.contact_error
             if not flag:
                 a_min = a_hat
             else:
@@ -231,6 +240,7 @@ class Stage(GenBehaviour):
             posture, _ = make(a_min)
             yield from self.move(posture, settle_joints=joints_of(a_min))
         self.flags.setdefault("amplitudes", []).append(round(a_min, 4))
+        self.last_a_max = a_max          # the smallest amplitude seen over the threshold (or inf)
         return result, a_min
 
     @property
@@ -479,8 +489,14 @@ class FrontAnchor(Stage):
             start = self.cmd.copy()
             start[side.joints(0, k)] = self.base_for(k)
             yield from self.move(start, torque=torque, settle_joints=anchor)
-            result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor)
+            result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor,
+                                                           relative=cfg.anchor_rel_error)
             self.flags["attempts"] = attempt + 1
+            if result == "ok" and cfg.anchor_over_threshold and math.isfinite(self.last_a_max):
+                # 5.4: "a snug fit that is just over the error threshold": the smallest
+                # amplitude that flagged contact, not the largest that did not
+                amp = self.last_a_max
+                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
             if result == "ok" and (cfg.anchor_amp_scale != 1.0 or cfg.anchor_amp_margin):
                 # past first contact by a margin (the last amplitude without contact is the
                 # lightest anchor that touches; in Bullet it slid in 0.3/0.6 m pipes)
@@ -575,10 +591,17 @@ class BackAnchor(Stage):
             curve = AnchorCurve(amps, cfg.back_period)
             ang, m, complete = side.chain(curve, k, False, l)
             p = self.cmd.copy()
-            p[back] = 0.0
+            # the tail behind the curve: straight, or as Back-Extend left it (back_keep_tail)
+            p[back] = self.tail[back] if cfg.back_keep_tail else 0.0
             side.apply_chain(p, k, ang, False)
             p[side.joint(k)] += self.front_angle     # splice merge (5.8)
             self._used = m
+            if cfg.back_keep_tail:
+                # compliant beyond the joints the curve sets (5.9): the tail is dragged along
+                trq = np.full(side.n, cfg.torque_high)
+                beyond = side.joints(min(side.n - 1, k + len(ang)), side.n - 1) if k + len(ang) < side.n else []
+                trq[beyond] = cfg.torque_compliant if cfg.back_tail_torque is None else cfg.back_tail_torque
+                self.trq = trq
             return p, complete
         return make
 
@@ -594,6 +617,7 @@ class BackAnchor(Stage):
         side, cfg, k = self.side, self.cfg, self.merge
         self.trq = np.full(side.n, cfg.torque_high)
         self.owned[side.joints(k, side.n - 1)] = True
+        self.tail = np.asarray(self.phi if self.phi is not None else self.cmd, float).copy()
         start_amp = 0.0
         while True:
             make = self._make(self.amps)

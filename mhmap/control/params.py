@@ -114,6 +114,18 @@ class GaitConfig:
     jerk_tol: float = 0.10               # m, displacement of anchor segments deemed insecure
     # back anchors (section 5.11.4): 2-point anchors, one sine period each
     back_period: float = 0.7
+    # joints behind the back-anchor periods formed so far: False = commanded straight (0) at
+    # torque_high; True = they keep the posture Back-Extend left them in (the walls stopped the
+    # compliant straightening) at torque_compliant, so forming a period drags the tail instead of
+    # forcing it straight (Bullet, 0.6 m pipe: straightening the tail at 75 N·m at the start of
+    # Back-Anchor pushed the front anchor back 0.3-0.4 m per step). Default True since the
+    # 2026-12-13 evening round (with anchor_rel_error): T_side GPAC x 3.50 -> 5.74, straight
+    # true 4.90 -> 6.13 m (est +5.9 % -> -4.8 %), 60_left -1.31 -> -0.96 m before the vertex;
+    # 0.3 m pipe worse (est +55 % -> +70 %); see experiments/results/gait_matrix.md
+    back_keep_tail: bool = True
+    # ... the kept tail's torque [N·m]; None = torque_compliant (12: 0.3 m pipe front slide
+    # 0.06-0.12 m but 0.6 m pipe 0.24-0.53 m per step)
+    back_tail_torque: float | None = None
     amp_limit: float = 0.6               # give up the search beyond this amplitude [m]
     # front extend (section 5.11.1): HoldSlideTransition c from 8 to 20
     slide_c_from: float = 8.0
@@ -134,6 +146,15 @@ class GaitConfig:
     anchor_amp_scale: float = 1.0
     # front anchor amplitude added to the one Algorithm 5 found [m] (continue past contact)
     anchor_amp_margin: float = 0.0
+    # front anchor: Algorithm 5 contact flag on the joint error in excess of the one each joint
+    # already had when the search started (True) instead of the raw error (False; the back
+    # anchors always use the raw error). Bullet, 60_left with
+    # back_keep_tail: a front that did not fit straight (a joint held off by the wall) flagged
+    # "contact" at the first amplitude, gave 0.0-0.02 m "anchors" and the front slid 0.6-1.0 m
+    anchor_rel_error: bool = True
+    # front anchor at the smallest amplitude of the search that flagged contact (5.4: "a snug
+    # fit that is just over the error threshold") instead of the largest that did not
+    anchor_over_threshold: bool = False
     # reference poses (Algorithm 3) need a stricter local stability than the behaviours' settling:
     # with S_v = 0.001 rad² over 20 ticks a joint still turning at 0.5 rad/s passes as stable, and
     # references created on such segments carry their motion into the estimate
