@@ -45,7 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_world(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory to write")
-    p.add_argument("--seconds", type=float, default=3.0, help="simulated seconds to hold the start posture")
+    p.add_argument("--seconds", type=float, default=3.0, help="with --steps 0: simulated seconds to hold the start posture")
+    p.add_argument("--steps", type=int, default=0,
+                   help="concertina steps forward in Bullet, with a front and a back sweep after each, then mapped")
+    p.add_argument("--mapper", choices=["pf", "junction", "axis", "naive"], default="pf")
+    p.add_argument("--particles", type=int, default=None)
+    p.add_argument("--n-jobs", type=int, default=None)
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
 
     p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")

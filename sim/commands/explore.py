@@ -1,9 +1,16 @@
-"""``mhmap explore``: place the robot in a world, run the body, write the run directory.
+"""``mhmap explore``: run the robot in a world and write the run directory.
 
-For now (issue 2) the robot holds its straight start posture for ``--seconds`` simulated seconds;
-the run directory (DESIGN.md run artifacts) then holds one map node, the rest posture: its GPAC
-frame (section 4.4) estimated from the known start pose (``est_*``, the brain knows nothing else)
-and from ground truth (``true_*``). Later issues grow this into exploration and mapping.
+* ``--steps K`` (K > 0): the end-to-end job in Bullet — the initial anchor, then K adaptive
+  concertina steps forward (chapter 5) with a front and a back PokeWalls sweep after each
+  (``sim.bullet_source``: the brain's control stack, its reference-pose motion estimates and its
+  snapshot poses, joint angles only), saved as ``experience.npz`` first, then mapped by the chosen
+  mapper (``mhmap.mapping.pipeline``, default the particle filter) and pictured over the true walls
+  (``map_over_walls.png``). A run killed while mapping resumes from the saved experience and the
+  pipeline's checkpoint when run again with the same arguments; a run killed inside Bullet starts
+  the physics again.
+* ``--steps 0`` (default): the robot holds its straight start posture for ``--seconds`` simulated
+  seconds; the run directory holds one map node, the rest posture, with its GPAC frame (section
+  4.4) estimated from the known start pose (``est_*``) and from ground truth (``true_*``).
 """
 from __future__ import annotations
 
@@ -68,10 +75,66 @@ def save_robot_png(path, world, segment_poses, est_frame=None, true_frame=None, 
     plt.close(fig)
 
 
+def explore_mapped(args, world, steps: int) -> int:
+    """``--steps K``: K concertina steps with sweeps in Bullet, then mapping (see module doc)."""
+    from pathlib import Path
+    from mhmap.commands.replay import apply_overrides
+    from mhmap.mapping.factory import MapperError, make_mapper
+    from mhmap.mapping.pipeline import MappingPipeline, PipelineError
+    from mhmap.viz.map_plot import save_map_png
+    from sim.bullet_source import BulletSource
+
+    seed = int(getattr(args, "seed", 0))
+    mapper = getattr(args, "mapper", "pf") or "pf"
+    cfg = apply_overrides(MhmapConfig(), getattr(args, "particles", None), getattr(args, "n_jobs", None))
+    try:
+        make_mapper(mapper, cfg, np.random.default_rng(seed))     # refuse a bad mapper before the physics
+    except MapperError as exc:
+        raise UserError(str(exc)) from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ep = out / "experience.npz"
+    plan = "f" * steps
+    exp = None
+    if ep.exists():     # resume: the physics of this run finished before it was killed
+        old = Experience.load(ep)
+        if (old.meta.get("world"), old.meta.get("seed"), old.meta.get("plan")) == (world.name, seed, plan):
+            exp = old
+            log.info("explore: reusing the Bullet experience in %s", ep)
+    if exp is None:
+        t0 = time.perf_counter()
+        exp = BulletSource(world, seed=seed, cfg=cfg).run(
+            plan=plan, progress=lambda n, s: log.info("explore: %d sweep nodes after %.0f s", n, s))
+        log.info("explore: Bullet %.0f s wall for %d steps", time.perf_counter() - t0, steps)
+        tmp = out / "experience.tmp.npz"
+        exp.save(tmp)
+        tmp.replace(ep)
+    try:
+        m = MappingPipeline(cfg, mapper, seed, command="explore").run(exp, out)
+    except PipelineError as exc:
+        raise UserError(str(exc)) from None
+    from mhmap.io.run_dir import read_trajectory
+    rows = read_trajectory(out / "trajectory.csv")
+    est = np.array([[float(r[k]) for k in ("est_x", "est_y", "est_theta")] for r in rows]).reshape(-1, 3)
+    true = np.array([[float(r[k]) for k in ("true_x", "true_y", "true_theta")] for r in rows]).reshape(-1, 3)
+    save_map_png(out / "map_over_walls.png", m, poses=est, walls=world.walls, true_poses=true,
+                 title=f"{world.name} seed {seed}: {steps} Bullet steps, {mapper} mapper over the true walls")
+    statuses = [st.get("status") for st in exp.meta.get("steps", [])]
+    counts = {k: statuses.count(k) for k in dict.fromkeys(statuses)}
+    print(f"explore: {world.name}: {steps} concertina steps in Bullet ({counts}), {len(exp)} sweep nodes; "
+          f"{mapper} map with {len(m['skeletons'])} skeletons, {len(m['junctions'])} junctions -> {out}")
+    return 0
+
+
 def run(args) -> int:
     from sim.bullet_probe import BulletProbe
     from sim.worlds import load_world
 
+    steps = int(getattr(args, "steps", 0) or 0)
+    if steps < 0:
+        raise UserError(f"--steps must be >= 0, got {steps}")
+    if steps > 0:
+        return explore_mapped(args, load_world(args.world), steps)
     seconds = float(getattr(args, "seconds", 3.0))
     if not np.isfinite(seconds) or seconds < 0:
         raise UserError(f"--seconds must be a finite number >= 0, got {seconds}")
