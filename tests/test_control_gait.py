@@ -376,7 +376,8 @@ def test_relative_contact_error_ignores_a_joint_the_walls_held_before_the_search
     for rel, probe in ((False, HeldJointProbe(joint=36, held=0.4, wall=0.5)),
                        (True, HeldJointProbe(joint=36, held=0.4, wall=0.5)), ("free", FakeProbe(wall=0.5))):
         d = Driver(probe)
-        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_rel_error=rel is True), jerk=False)
+        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_rel_error=rel is True, anchor_narrow_margin=None),
+                         jerk=False)
         assert d.run(fa, 20000) == "ok"
         amps[rel] = fa.flags["amplitude"]
     # raw error: the held joint's 0.4 rad flags "contact" before any amplitude -> no anchor
@@ -390,7 +391,8 @@ def test_over_threshold_anchor_takes_the_smallest_amplitude_that_flagged_contact
     for over in (False, True):
         probe = FakeProbe(wall=0.5)
         d = Driver(probe)
-        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_over_threshold=over), jerk=False)
+        fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_over_threshold=over, anchor_narrow_margin=None),
+                         jerk=False)
         assert d.run(fa, 20000) == "ok"
         amps[over] = (fa.flags["amplitude"], fa.last_a_max)
         if over:
@@ -399,3 +401,18 @@ def test_over_threshold_anchor_takes_the_smallest_amplitude_that_flagged_contact
             assert np.max(np.abs(probe.phi[anchor] - d.alpha[anchor])) > 0.3 - 1e-9
     a_min, a_max = amps[False]
     assert amps[True][0] == a_max and a_min < a_max <= a_min + 0.04
+
+
+def test_narrow_margin_only_below_its_contact_amplitude():
+    def amp(wall, cfg):
+        probe = FakeProbe(wall=wall)
+        d = Driver(probe)
+        fa = FrontAnchor(d, Side(39, True), cfg, jerk=False)
+        assert d.run(fa, 20000) == "ok"
+        return fa.flags["amplitude"]
+    plain = {w: amp(w, GaitConfig(anchor_narrow_margin=None)) for w in (0.5, 1.0)}
+    assert plain[0.5] < plain[1.0]                     # the stiffer wall limit gives contact earlier
+    below = 0.5 * (plain[0.5] + plain[1.0])
+    cfg = GaitConfig(anchor_narrow_margin=(below, 0.02))
+    assert abs(amp(0.5, cfg) - (plain[0.5] + 0.02)) < 1e-9    # narrow: margin added
+    assert amp(1.0, cfg) == plain[1.0]                          # wide: unchanged

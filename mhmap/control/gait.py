@@ -497,6 +497,9 @@ class FrontAnchor(Stage):
                 # amplitude that flagged contact, not the largest that did not
                 amp = self.last_a_max
                 yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
+            if result == "ok" and cfg.anchor_narrow_margin is not None and amp < cfg.anchor_narrow_margin[0]:
+                amp = amp + float(cfg.anchor_narrow_margin[1])
+                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
             if result == "ok" and (cfg.anchor_amp_scale != 1.0 or cfg.anchor_amp_margin):
                 # past first contact by a margin (the last amplitude without contact is the
                 # lightest anchor that touches; in Bullet it slid in 0.3/0.6 m pipes)

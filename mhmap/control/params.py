@@ -146,6 +146,13 @@ class GaitConfig:
     anchor_amp_scale: float = 1.0
     # front anchor amplitude added to the one Algorithm 5 found [m] (continue past contact)
     anchor_amp_margin: float = 0.0
+    # (below, margin) [m]: a front anchor whose contact amplitude is below ``below`` (a narrow
+    # pipe, where the shallow anchor wave is lightly loaded) gets ``margin`` more; None = never.
+    # A threshold rule tuned in Bullet on the one 0.3 m pipe (contact amplitude 0.14 m there,
+    # 0.18-0.22 m in the 0.4 m worlds, 0.29 m at 0.6 m): 0.3 m pipe est error +70 % -> +12.5 %
+    # (front slide 0.15-0.18 -> 0.03-0.05 m per step); straight, T_side, L_left, dead_end, 0.4
+    # and 0.6 m identical; 60_left (small amplitudes in the branch) -0.96 -> -1.17 m (fails both)
+    anchor_narrow_margin: tuple | None = (0.16, 0.02)
     # front anchor: Algorithm 5 contact flag on the joint error in excess of the one each joint
     # already had when the search started (True) instead of the raw error (False; the back
     # anchors always use the raw error). Bullet, 60_left with
