@@ -34,7 +34,7 @@ from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.control.stability import segment_prescriptive_stable
-from mhmap.motion.estimate import MotionTracker, node_record, still_half_pose
+from mhmap.motion.estimate import MotionTracker, node_record, reseed_after_sweep, still_half_pose
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +54,7 @@ class BulletSource:
         self.seed = int(seed)
         self.cfg = MhmapConfig() if cfg is None else cfg
         self.gait = GaitConfig() if gait is None else gait
+        self.resettle = True
 
     def run(self, steps: int = 3, plan: str | None = None, progress=None) -> Experience:
         from sim.bullet_probe import BulletProbe
@@ -73,6 +74,10 @@ class BulletSource:
             if init.status != "ok":
                 log.warning("initial anchor: %s", init.status)
             motion = tracker.rest(driver.body_estimate(), driver.phi)
+            # the known start pose is the straight body's midpoint (DESIGN.md); the mappers take
+            # meta 'start' as node 0's GPAC frame, which the initial anchor has moved (0.6 m in
+            # the 0.4 m pipes): the brain's own estimate of it, from joint angles alone
+            start_gpac = tracker.world_pose()
             self._sweeps(driver, probe, nodes, "0", motion, forward0, init.status)
             if progress:
                 progress(len(nodes), time.time() - t_start)
@@ -89,7 +94,8 @@ class BulletSource:
                     progress(len(nodes), time.time() - t_start)
         finally:
             probe.close()
-        meta = {"world": self.world.name, "start": np.asarray(self.world.start).tolist(), "seed": self.seed,
+        meta = {"world": self.world.name, "start": np.asarray(start_gpac).tolist(),
+                "placed_at": np.asarray(self.world.start).tolist(), "seed": self.seed,
                 "source": "bullet", "plan": plan, "initial_anchor": init.status, "steps": step_log,
                 "bullet_seconds": round(time.time() - t_start, 1)}
         return Experience(nodes, meta=meta)
@@ -115,6 +121,11 @@ class BulletSource:
             t0 = time.time()
             pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
             status = driver.run(pw, gait.step_max_ticks)
+            if self.resettle:
+                # the swept half's references were deactivated and re-created while it moved; the
+                # held half did not move (5.13): the body estimate after the sweep is that half
+                # aligned with its rest shape, and only it carries references into the next stage
+                reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
             end_drift = relative(true_rest, probe.true_body_pose())
             extra = {"sweep_status": status, "step_status": step_status,
                      "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(time.time() - t0, 2),

@@ -34,3 +34,24 @@ def test_one_concertina_step_advances_and_estimate_agrees():
     assert res.stages["front_anchor"]["status"] == "ok"
     assert true[0] > 0.2                                   # advanced along the pipe
     assert abs(est[0] - true[0]) < 0.5 * true[0] + 0.05    # estimate within tolerance of the truth
+
+
+@pytest.mark.bullet
+def test_motion_estimate_survives_the_sweeps_of_the_bullet_source():
+    """sim.bullet_source: after the front and back sweeps of the initial rest posture, the next
+    step's motion estimate still agrees with the truth (the held half re-seeds the references)."""
+    from sim.bullet_source import BulletSource
+    from sim.worlds import load_world
+
+    exp = BulletSource(load_world("straight"), seed=0).run(1)
+    assert [r.action for r in exp.nodes] == ["0", "0", "f", "0"]
+    rec, prev = exp.nodes[2], exp.nodes[1]
+    true = relative(prev.truth_gpac_pose, rec.truth_gpac_pose)
+    assert true[0] > 0.3                                      # the robot advanced
+    assert abs(rec.motion[0] - true[0]) < 0.1                 # forward travel (seed 0: 0.576 vs 0.587 m)
+    assert abs(rec.motion[1] - true[1]) < 0.2 and abs(rec.motion[2] - true[2]) < 0.2
+    # the start the mappers use is the brain's own estimate of node 0's GPAC frame, not the
+    # straight body's placement, which the initial anchor has moved
+    start = np.asarray(exp.meta["start"])
+    assert np.hypot(*(start[:2] - exp.nodes[0].truth_gpac_pose[:2])) < 0.3
+    assert np.hypot(*(np.asarray(exp.meta["placed_at"])[:2] - exp.nodes[0].truth_gpac_pose[:2])) > 0.4

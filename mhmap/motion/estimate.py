@@ -73,3 +73,17 @@ def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = Rob
     c, s_ = np.cos(th), np.sin(th)
     t = ca - np.array([[c, -s_], [s_, c]]) @ cq
     return np.array([t[0], t[1], th])
+
+
+def reseed_after_sweep(refs, rest_phi, rest_body, phi, still, robot: RobotConfig = RobotConfig()) -> np.ndarray:
+    """After a PokeWalls sweep (5.13): the swept half's reference poses were deactivated and
+    re-created while it moved, and the references carried out of the sweep have drifted with
+    them. The held half did not move, so the body pose is that half aligned with its rest shape
+    (:func:`still_half_pose`), and only that half gets active references again (the first case of
+    4.3.2 with the body frame at that pose). Measured in Bullet, straight pipe, seed 0: the next
+    step's motion estimate went from (0.13, −0.73 m, 0.53 rad) to (0.58, −0.12 m, 0.13 rad)
+    against the true (0.59, 0.00 m, 0.02 rad). Returns the body pose."""
+    body = still_half_pose(rest_phi, rest_body, phi, still, robot)
+    refs.initialize(phi, body_pose=body, segments=still)
+    return body
+

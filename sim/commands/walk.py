@@ -23,7 +23,7 @@ from mhmap.geometry.poses import compose, relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
 from mhmap.control.stability import segment_prescriptive_stable
-from mhmap.motion.estimate import MotionTracker, node_record, still_half_pose
+from mhmap.motion.estimate import MotionTracker, node_record, reseed_after_sweep, still_half_pose
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +41,7 @@ def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
                    on_snapshot=lambda s: bodies.append(still_half_pose(rest_phi, rest_body, s, still, driver.robot)))
     t0 = time.time()
     status = driver.run(pw, cfg.step_max_ticks)
+    reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, driver.robot)
     return pw, bodies, status, time.time() - t0
 
 
@@ -151,6 +152,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             return tru
 
         motion = tracker.rest(driver.body_estimate(), driver.phi)
+        start_gpac = tracker.world_pose()     # node 0's GPAC frame as the brain estimates it (bullet_source)
         true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
         step_times, sweep_times = [], []
 
@@ -207,7 +209,8 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                 break
         rd.write_trajectory(rows)
         if sweep:
-            Experience(nodes, meta={"world": world.name, "start": np.asarray(world.start).tolist(), "seed": seed,
+            Experience(nodes, meta={"world": world.name, "start": np.asarray(start_gpac).tolist(),
+                                    "placed_at": np.asarray(world.start).tolist(), "seed": seed,
                                     "source": "bullet"}).save(rd.file("experience.npz"))
         if step_times:
             rd.timing("per_step_mean", float(np.mean(step_times)))
