@@ -187,6 +187,54 @@ class SensingConfig:
         raise TypeError(f"expected SensingConfig or MhmapConfig, got {type(cfg).__name__}")
 
 
+# Localization (8.6, 8.10, Algorithm 11) — fields documented where they were measured; used by
+# mhmap.mapping.localize (re-exported there), the junction mapper and the particle filter.
+@dataclass(frozen=True)
+class LocalizeParams:
+    init_spacing: float = 0.25        # S_d [m]
+    init_radius: float = 0.55         # D_n [m]
+    crop_radius: float = 3.5          # neighbourhood of the pose [m]
+    dedupe_dist: float = 0.1          # crops closer than this (mean) are one splice [m]
+    min_splice_len: float = 0.5
+    motion_sigma: float = 0.05        # σ of the Gaussian motion bias of 8.6 [m]
+    motion_gate: float = 0.12         # motion fits farther than this from the prediction are refused [m]
+    motion_sigma_theta: float = 0.03  # σ of the heading bias [rad]
+    motion_gate_theta: float = 0.06   # heading changes beyond this are refused [rad]
+    # MAP motion prior inside ICP (8.6; see icp_utheta): σ of the arc and heading offset about
+    # the prediction. The synthetic odometry has σ (0.03, 0.01, 0.02) per gait step; the arc σ
+    # covers the along-pipe error plus the host's arc-length distortion, the heading σ the
+    # heading error plus host-tangent noise. Used only when localize(..., motion_prior=True).
+    prior_sigma_arc: float = 0.05     # [m]
+    prior_sigma_theta: float = 0.04   # [rad]
+    # Decision (issue 5, 60° bend): the gate/bias above is for a featureless pipe, where ICP
+    # slides along the pipe and the odometry is the better estimate. In a bend the odometry errs
+    # more (the GPAC frame of a bent body moves unevenly; measured on 60_left s3: 0.13 rad heading
+    # and 0.2 m across the pipe within one bend), while the bent host pins the fit across the pipe
+    # and in heading. So where the host turns by more than ``bend_turn`` [rad] within
+    # ``bend_radius`` of the prediction, the fit's offset is split along / across the host tangent:
+    # the along part keeps ``motion_gate``/``motion_sigma``, the across part gets
+    # ``bend_gate_across``/``bend_sigma_across``, and the heading gate is ``bend_gate_theta``.
+    # Bends are found by the node's own curve (curve_turn) or the host near the prediction.
+    # OFF by default (bend_turn None = the single Euclidean gate everywhere): measured with
+    # bend_turn 0.3 it lifts 60_left (mean coverage 0.728 -> 0.80) but drops L_left (0.982 ->
+    # 0.92, seeds 0 and 4), so it is not yet a fix; see experiments/results/mapper_table.md.
+    bend_turn: float | None = None     # [rad]
+    bend_radius: float = 1.0           # [m]
+    bend_gate_across: float = 0.15     # [m]
+    bend_sigma_across: float = 0.05    # [m]
+    bend_gate_theta: float = 0.12      # [rad]
+    # Decision (issue 5): ICP in the full (x, y, θ) instead of the (u, θ) form of 6.2.1, with the
+    # same MAP motion prior (σ_arc on x and y, σ_θ on θ). The (u, θ) form pins the curve's
+    # reference point onto the host; a node's medial axis lies 1–4 cm beside the skeleton of the
+    # union of hulls, unevenly along it. Measured with the map built from true poses, fits started
+    # AT the truth (T_side s0, all nodes): mean |heading error| 0.012 -> 0.008 rad and mean
+    # |cross-track error| 0.022 -> 0.016 m with the full form (on straight s3 the frontier heading
+    # error, +0.015 rad, is unchanged). On the 35 nominal synthetic runs the junction mapper goes
+    # from coverage 0.834 to 0.925 and 15 -> 24 runs meeting all targets
+    # (experiments/results/mapper_table.md, round 3).
+    full_pose: bool = True
+
+
 @dataclass(frozen=True)
 class MhmapConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -200,6 +248,7 @@ class MhmapConfig:
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    localize: LocalizeParams = field(default_factory=LocalizeParams)
 
 
 def to_dict(cfg: Any) -> dict:

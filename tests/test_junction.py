@@ -63,3 +63,24 @@ def test_full_pose_frontier_fit_moves_towards_the_true_pose():
         assert b is not None and b.kind == "extending"
         assert np.hypot(*(b.pose[:2] - true[:2])) < tol_xy, b.pose
         assert abs(b.pose[2] - true[2]) < tol_th, b.pose
+
+
+def test_localization_settings_come_from_the_configuration():
+    """MhmapConfig.localize (8.6 / 8.10 gates and priors) reaches both mappers and loads from a
+    partial dictionary such as a run.json's config; an unknown key is refused by name."""
+    import dataclasses
+
+    import pytest
+
+    from mhmap.config import MhmapConfig, from_dict
+    from mhmap.filter.mapper import ParticleFilterMapper
+    from mhmap.mapping.junction import JunctionMapper
+
+    cfg = from_dict(MhmapConfig, {"localize": {"motion_gate_theta": 0.12, "prior_sigma_theta": 0.08}})
+    assert cfg.localize.motion_gate_theta == 0.12 and cfg.localize.prior_sigma_theta == 0.08
+    assert cfg.localize.motion_gate == MhmapConfig().localize.motion_gate      # the rest keep their defaults
+    assert JunctionMapper(cfg).params.localize == cfg.localize
+    pf = ParticleFilterMapper(dataclasses.replace(cfg, filter=dataclasses.replace(cfg.filter, localize_full_pose=False)))
+    assert pf.loc_params.motion_gate_theta == 0.12 and pf.loc_params.full_pose is False
+    with pytest.raises(ValueError, match="motion_gate_thet"):
+        from_dict(MhmapConfig, {"localize": {"motion_gate_thet": 0.1}})

@@ -79,7 +79,7 @@ class ParticleFilterMapper:
         self.map_params = map_params
         # 8.10 fits in (x, y, θ) by default (FilterConfig.localize_full_pose; measured in
         # experiments/results/filter_table.md, round 3, together with refine_motion)
-        self.loc_params = localize_params or LocalizeParams(full_pose=self.fcfg.localize_full_pose)
+        self.loc_params = localize_params or replace(cfg.localize, full_pose=self.fcfg.localize_full_pose)
         self.origin = np.zeros(3)
         self.hyps: dict[int, Hypothesis] = {}
         self.next_hyp = 0

@@ -67,9 +67,11 @@ class JunctionMapper:
     kind = "junction"
 
     def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
-                 params: JunctionParams = JunctionParams()):
+                 params: JunctionParams | None = None):
         self.cfg = cfg
         self.rng = rng
+        # the localization settings come from the configuration unless params are given
+        params = JunctionParams(localize=cfg.localize) if params is None else params
         self.params = params
         self.map = SkeletonMap(cfg.divergence, cfg.icp, params.skeleton_map)
         self.origin = np.zeros(3)
