@@ -54,7 +54,6 @@ class BulletSource:
         self.seed = int(seed)
         self.cfg = MhmapConfig() if cfg is None else cfg
         self.gait = GaitConfig() if gait is None else gait
-        self.resettle = True
 
     def run(self, steps: int = 3, plan: str | None = None, progress=None) -> Experience:
         from sim.bullet_probe import BulletProbe
@@ -121,11 +120,7 @@ class BulletSource:
             t0 = time.time()
             pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
             status = driver.run(pw, gait.step_max_ticks)
-            if self.resettle:
-                # the swept half's references were deactivated and re-created while it moved; the
-                # held half did not move (5.13): the body estimate after the sweep is that half
-                # aligned with its rest shape, and only it carries references into the next stage
-                reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
+            reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
             end_drift = relative(true_rest, probe.true_body_pose())
             extra = {"sweep_status": status, "step_status": step_status,
                      "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(time.time() - t0, 2),

@@ -492,19 +492,19 @@ class FrontAnchor(Stage):
             result, amp = yield from self.amplitude_search(self._make(k), lambda a: anchor,
                                                            relative=cfg.anchor_rel_error)
             self.flags["attempts"] = attempt + 1
-            if result == "ok" and cfg.anchor_over_threshold and math.isfinite(self.last_a_max):
-                # 5.4: "a snug fit that is just over the error threshold": the smallest
-                # amplitude that flagged contact, not the largest that did not
-                amp = self.last_a_max
-                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
-            if result == "ok" and cfg.anchor_narrow_margin is not None and amp < cfg.anchor_narrow_margin[0]:
-                amp = amp + float(cfg.anchor_narrow_margin[1])
-                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
-            if result == "ok" and (cfg.anchor_amp_scale != 1.0 or cfg.anchor_amp_margin):
+            if result == "ok":
+                found = amp
+                if cfg.anchor_over_threshold and math.isfinite(self.last_a_max):
+                    # 5.4: "a snug fit that is just over the error threshold": the smallest
+                    # amplitude that flagged contact, not the largest that did not
+                    amp = self.last_a_max
+                if cfg.anchor_narrow_margin is not None and amp < cfg.anchor_narrow_margin[0]:
+                    amp = amp + float(cfg.anchor_narrow_margin[1])
                 # past first contact by a margin (the last amplitude without contact is the
                 # lightest anchor that touches; in Bullet it slid in 0.3/0.6 m pipes)
                 amp = amp * cfg.anchor_amp_scale + cfg.anchor_amp_margin
-                yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
+                if amp != found:
+                    yield from self.move(self._make(k)(amp)[0], settle_joints=anchor)
             if result != "ok":
                 self.flags["last_failure"] = result
                 continue

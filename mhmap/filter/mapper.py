@@ -42,7 +42,7 @@ from ..mapping.divergence import DIVERGING
 from ..mapping.localize import LocalizeParams, best, contained_fit, localize, motion_fit
 from ..mapping.overlap import compare
 from ..mapping.skeleton import SkeletonError, polyline_length
-from ..mapping.skeleton_map import NodeData, SkeletonMap, SkeletonMapParams, node_geometry
+from ..mapping.skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
 from . import decisions
 from .branches import branch_score, make_grid_from_bins, window
 from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta, to_curves

@@ -43,7 +43,7 @@ from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConf
 from ..geometry.curves import Curve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping.divergence import compute_divergence
-from ..mapping.icp import ICPError, as_curve, host_frame, icp_full, icp_utheta
+from ..mapping.icp import ICPError, host_frame, icp_full, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
 

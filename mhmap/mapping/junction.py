@@ -17,7 +17,7 @@ Per node k (Algorithm 10, one node at a time so it works for any sweep/action se
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class JunctionParams:
     skeleton_map: SkeletonMapParams = field(default_factory=SkeletonMapParams)
-    localize: LocalizeParams = field(default_factory=LocalizeParams)
+    localize: LocalizeParams | None = None   # None: MhmapConfig.localize
     relocalize: bool = True         # step 4 (8.10) for contained nodes
     merge: bool = True              # step 5 (8.12)
     motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4
@@ -67,11 +67,11 @@ class JunctionMapper:
     kind = "junction"
 
     def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
-                 params: JunctionParams | None = None):
+                 params: JunctionParams = JunctionParams()):
         self.cfg = cfg
         self.rng = rng
-        # the localization settings come from the configuration unless params are given
-        params = JunctionParams(localize=cfg.localize) if params is None else params
+        if params.localize is None:          # the localization settings of the configuration
+            params = replace(params, localize=cfg.localize)
         self.params = params
         self.map = SkeletonMap(cfg.divergence, cfg.icp, params.skeleton_map)
         self.origin = np.zeros(3)

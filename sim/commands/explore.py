@@ -81,8 +81,8 @@ def explore_mapped(args, world, steps: int) -> int:
     from mhmap.commands.replay import apply_overrides
     from mhmap.mapping.factory import MapperError, make_mapper
     from mhmap.mapping.pipeline import MappingPipeline, PipelineError
-    from mhmap.viz.map_plot import save_map_png
     from sim.bullet_source import BulletSource
+    from sim.commands.synth import save_map_over_walls
 
     seed = int(getattr(args, "seed", 0))
     mapper = getattr(args, "mapper", "pf") or "pf"
@@ -113,12 +113,7 @@ def explore_mapped(args, world, steps: int) -> int:
         m = MappingPipeline(cfg, mapper, seed, command="explore").run(exp, out)
     except PipelineError as exc:
         raise UserError(str(exc)) from None
-    from mhmap.io.run_dir import read_trajectory
-    rows = read_trajectory(out / "trajectory.csv")
-    est = np.array([[float(r[k]) for k in ("est_x", "est_y", "est_theta")] for r in rows]).reshape(-1, 3)
-    true = np.array([[float(r[k]) for k in ("true_x", "true_y", "true_theta")] for r in rows]).reshape(-1, 3)
-    save_map_png(out / "map_over_walls.png", m, poses=est, walls=world.walls, true_poses=true,
-                 title=f"{world.name} seed {seed}: {steps} Bullet steps, {mapper} mapper over the true walls")
+    save_map_over_walls(out, m, world, f"{world.name} seed {seed}: {steps} Bullet steps, {mapper} mapper over the true walls")
     statuses = [st.get("status") for st in exp.meta.get("steps", [])]
     counts = {k: statuses.count(k) for k in dict.fromkeys(statuses)}
     print(f"explore: {world.name}: {steps} concertina steps in Bullet ({counts}), {len(exp)} sweep nodes; "

@@ -35,16 +35,18 @@ def synth(world, seed: int, out, mapper: str = "junction", cfg: MhmapConfig | No
     out.mkdir(parents=True, exist_ok=True)
     exp.save(out / "experience.npz")
     m = MappingPipeline(cfg, mapper, seed, command="synth").run(exp, out, progress=progress)
-    poses = np.array([[float(v) for v in r] for r in _est(out)]).reshape(-1, 3)
-    true = np.array([r.truth_gpac_pose for r in exp.nodes if r.truth_gpac_pose is not None]).reshape(-1, 3)
-    save_map_png(out / "map_over_walls.png", m, poses=poses, walls=w.walls, true_poses=true,
-                 title=f"{w.name} seed {seed} — {mapper} mapper over the true walls")
+    save_map_over_walls(out, m, w, f"{w.name} seed {seed} — {mapper} mapper over the true walls")
     return m
 
 
-def _est(out: Path):
+def save_map_over_walls(out: Path, map_dict: dict, world, title: str) -> None:
+    """``out``/map_over_walls.png: the map, the estimated and the true node poses of the run's
+    trajectory.csv, over the world's walls (harness picture)."""
     from mhmap.io.run_dir import read_trajectory
-    return [(r["est_x"], r["est_y"], r["est_theta"]) for r in read_trajectory(out / "trajectory.csv")]
+    rows = read_trajectory(Path(out) / "trajectory.csv")
+    est, true = ([[float(r[f"{col}_{k}"]) for k in ("x", "y", "theta")] for r in rows] for col in ("est", "true"))
+    save_map_png(Path(out) / "map_over_walls.png", map_dict, poses=np.array(est).reshape(-1, 3),
+                 walls=world.walls, true_poses=np.array(true).reshape(-1, 3), title=title)
 
 
 def run(args) -> int:

@@ -19,7 +19,7 @@ from mhmap.control.params import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
 from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
-from mhmap.geometry.poses import compose, relative
+from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
 from mhmap.control.stability import segment_prescriptive_stable
