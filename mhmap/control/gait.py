@@ -500,6 +500,8 @@ class FrontAnchor(Stage):
                     amp = self.last_a_max
                 if cfg.anchor_narrow_margin is not None and amp < cfg.anchor_narrow_margin[0]:
                     amp = amp + float(cfg.anchor_narrow_margin[1])
+                if cfg.anchor_wide_scale is not None and amp > cfg.anchor_wide_scale[0]:
+                    amp = amp * float(cfg.anchor_wide_scale[1])
                 # past first contact by a margin (the last amplitude without contact is the
                 # lightest anchor that touches; in Bullet it slid in 0.3/0.6 m pipes)
                 amp = amp * cfg.anchor_amp_scale + cfg.anchor_amp_margin

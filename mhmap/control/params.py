@@ -153,6 +153,11 @@ class GaitConfig:
     # (front slide 0.15-0.18 -> 0.03-0.05 m per step); straight, T_side, L_left, dead_end, 0.4
     # and 0.6 m identical; 60_left (small amplitudes in the branch) -0.96 -> -1.17 m (fails both)
     anchor_narrow_margin: tuple | None = (0.16, 0.02)
+    # (above, scale): a front anchor whose contact amplitude is above ``above`` (a wide pipe,
+    # where the steep wave touches with a light load: 17-24 N against 177-187 N at 0.4 m) is
+    # pressed ``scale`` times deeper; None = never. Contact amplitudes: 0.29 m at 0.6 m,
+    # 0.18-0.22 m in the 0.4 m worlds (untouched by a 0.26 threshold)
+    anchor_wide_scale: tuple | None = None
     # front anchor: Algorithm 5 contact flag on the joint error in excess of the one each joint
     # already had when the search started (True) instead of the raw error (False; the back
     # anchors always use the raw error). Bullet, 60_left with
