@@ -132,7 +132,6 @@ class FilterConfig:
     icp_prior_sigma_arc: float = 0.05       # MAP motion prior (8.6) inside each particle's ICP: σ_u [m] (0 = off)
     icp_prior_sigma_theta: float = 0.04     # ... and σ_θ [rad]
     refine_motion: bool = True              # each hypothesis places its node by the junction mapper's motion fit (Alg. 11) about its previous pose ⊕ motion
-    localize_full_pose: bool = True         # the pf's 8.10 relocalization / no-branch fits in (x, y, θ) (LocalizeParams.full_pose)
     icp_full_pose: bool = False             # particle ICP in (x, y, θ), prior σ_u on x and y (see LocalizeParams.full_pose)
     relocalize: bool = True                 # 8.10 relocalization (spaced starts) of a contained node per hypothesis
     align_start: bool = True                # first node's heading from its sensed curve's axis (junction.start_heading_offset)

@@ -80,7 +80,7 @@ def test_localization_settings_come_from_the_configuration():
     assert cfg.localize.motion_gate_theta == 0.12 and cfg.localize.prior_sigma_theta == 0.08
     assert cfg.localize.motion_gate == MhmapConfig().localize.motion_gate      # the rest keep their defaults
     assert JunctionMapper(cfg).params.localize == cfg.localize
-    pf = ParticleFilterMapper(dataclasses.replace(cfg, filter=dataclasses.replace(cfg.filter, localize_full_pose=False)))
+    pf = ParticleFilterMapper(dataclasses.replace(cfg, localize=dataclasses.replace(cfg.localize, full_pose=False)))
     assert pf.loc_params.motion_gate_theta == 0.12 and pf.loc_params.full_pose is False
     with pytest.raises(ValueError, match="motion_gate_thet"):
         from_dict(MhmapConfig, {"localize": {"motion_gate_thet": 0.1}})

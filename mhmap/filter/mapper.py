@@ -77,9 +77,9 @@ class ParticleFilterMapper:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.entropy = int(self.rng.integers(0, 2 ** 63 - 1))
         self.map_params = map_params
-        # 8.10 fits in (x, y, θ) by default (FilterConfig.localize_full_pose; measured in
-        # experiments/results/filter_table.md, round 3, together with refine_motion)
-        self.loc_params = localize_params or replace(cfg.localize, full_pose=self.fcfg.localize_full_pose)
+        # the 8.10 gates and priors of the configuration (MhmapConfig.localize; its fits in
+        # (x, y, θ) were measured in experiments/results/filter_table.md, round 3)
+        self.loc_params = localize_params or cfg.localize
         self.origin = np.zeros(3)
         self.hyps: dict[int, Hypothesis] = {}
         self.next_hyp = 0
