@@ -5,8 +5,8 @@ is driven by the brain's control stack (:mod:`mhmap.control`: ``initial_anchor``
 ``concertina_step``, the PokeWalls/Curl sweep of section 5.13) and every sweep becomes one
 ``NodeRecord`` (:func:`mhmap.motion.estimate.node_record`): joint-angle snapshots, the brain's
 snapshot poses (reference-pose body estimates, section 2.5.1, expressed in the node frame) and the
-GPAC motion estimate (section 4.4.3). The same flow as ``mhmap walk --sweep`` (whose loop is not
-importable as a function), written here against the control API only.
+GPAC motion estimate (section 4.4.3). ``mhmap walk --sweep`` uses the same sweeps
+(:func:`sweep_pair`); both are written against the control API only.
 
 Ground truth (harness only, for evaluation) is taken at the **rest posture at the start of each
 sweep** — the node frame — not after the sweep:
@@ -77,7 +77,7 @@ class BulletSource:
             # meta 'start' as node 0's GPAC frame, which the initial anchor has moved (0.6 m in
             # the 0.4 m pipes): the brain's own estimate of it, from joint angles alone
             start_gpac = tracker.world_pose()
-            self._sweeps(driver, probe, nodes, "0", motion, forward0, init.status)
+            sweep_pair(driver, probe, cfg, gait, nodes, "0", motion, forward0, init.status)
             if progress:
                 progress(len(nodes), time.time() - t_start)
             for i, action in enumerate(plan):
@@ -88,7 +88,7 @@ class BulletSource:
                 step_log.append({"index": i, "action": action, "status": res.status, "ticks": res.ticks,
                                  "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
                 log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)
-                self._sweeps(driver, probe, nodes, action, motion, forward, res.status)
+                sweep_pair(driver, probe, cfg, gait, nodes, action, motion, forward, res.status)
                 if progress:
                     progress(len(nodes), time.time() - t_start)
         finally:
@@ -99,36 +99,46 @@ class BulletSource:
                 "bullet_seconds": round(time.time() - t_start, 1)}
         return Experience(nodes, meta=meta)
 
-    def _sweeps(self, driver, probe, nodes, action, motion, forward, step_status):
-        """Front then back sweep from the current rest posture; two NodeRecords."""
-        cfg, gait = self.cfg, self.gait
-        for name, half in (("front", forward), ("back", not forward)):
-            rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
-            true_rest = probe.true_body_pose()
-            true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
-            bodies, true_snaps = [], []
-            side = Side(driver.n, half)
-            swept = np.zeros(driver.n, bool)
-            swept[side.joints(0, side.n // 2)] = True
-            still = np.nonzero(segment_prescriptive_stable(swept))[0]
 
-            def on_snapshot(s):
-                # the brain's snapshot pose: the still half aligned with its rest shape (joint angles only)
-                bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot))
-                true_snaps.append(relative(true_rest, probe.true_body_pose()))
+def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
+               forward: bool, step_status: str) -> list[float]:
+    """Front then back PokeWalls sweep (5.13) from the current rest posture; appends two
+    NodeRecords to ``nodes`` and returns the wall time of each sweep. Shared by
+    :class:`BulletSource` and ``mhmap walk --sweep``.
 
-            t0 = time.time()
-            pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
-            status = driver.run(pw, gait.step_max_ticks)
-            reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
-            end_drift = relative(true_rest, probe.true_body_pose())
-            extra = {"sweep_status": status, "step_status": step_status,
-                     "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(time.time() - t0, 2),
-                     "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
-                     "true_end_drift": np.round(end_drift, 5).tolist()}
-            nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
-                                     pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
-                                     truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
+    The brain's snapshot poses align the still half with its rest shape (joint angles only);
+    after each sweep the reference poses are re-seeded from the held half
+    (``reseed_after_sweep``). Ground truth (harness only) is read at the rest posture before
+    the sweep, which is the node frame."""
+    times = []
+    for name, half in (("front", forward), ("back", not forward)):
+        rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
+        true_rest = probe.true_body_pose()
+        true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
+        bodies, true_snaps = [], []
+        side = Side(driver.n, half)
+        swept = np.zeros(driver.n, bool)
+        swept[side.joints(0, side.n // 2)] = True
+        still = np.nonzero(segment_prescriptive_stable(swept))[0]
+
+        def on_snapshot(s):
+            bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot))
+            true_snaps.append(relative(true_rest, probe.true_body_pose()))
+
+        t0 = time.time()
+        pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
+        status = driver.run(pw, gait.step_max_ticks)
+        reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
+        times.append(time.time() - t0)
+        end_drift = relative(true_rest, probe.true_body_pose())
+        extra = {"sweep_status": status, "step_status": step_status,
+                 "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(times[-1], 2),
+                 "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
+                 "true_end_drift": np.round(end_drift, 5).tolist()}
+        nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
+                                 pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
+                                 truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
+    return times
 
 
 def true_snapshot_poses(rec) -> np.ndarray | None:

@@ -17,32 +17,14 @@ from mhmap.control.driver import Driver
 from mhmap.control.gait import Side
 from mhmap.control.params import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
-from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
-from mhmap.control.stability import segment_prescriptive_stable
-from mhmap.motion.estimate import MotionTracker, node_record, reseed_after_sweep, still_half_pose
+from mhmap.motion.estimate import MotionTracker
+from sim.bullet_source import sweep_pair
 
 log = logging.getLogger(__name__)
-
-
-def _sweep(driver, probe, forward_half: bool, cfg: GaitConfig):
-    """One PokeWalls sweep; snapshot body poses by aligning the still half with its rest shape
-    (``still_half_pose``: joint angles only)."""
-    side = Side(driver.n, forward_half)
-    bodies = []
-    rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
-    swept = np.zeros(driver.n, bool)
-    swept[side.joints(0, side.n // 2)] = True
-    still = np.nonzero(segment_prescriptive_stable(swept))[0]
-    pw = PokeWalls(driver, side, cfg,
-                   on_snapshot=lambda s: bodies.append(still_half_pose(rest_phi, rest_body, s, still, driver.robot)))
-    t0 = time.time()
-    status = driver.run(pw, cfg.step_max_ticks)
-    reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, driver.robot)
-    return pw, bodies, status, time.time() - t0
 
 
 def anchor_slide(stage_truth, stages, forward: bool, n_joints: int, gait: GaitConfig):
@@ -141,7 +123,6 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
         t0 = time.time()
         init = initial_anchor(driver, plan[:1] != "b", gait)
         rd.timing("initial_anchor", time.time() - t0)
-        node = 0
 
         def record(act, sweep_name="front", motion=None):
             phi = driver.phi
@@ -156,22 +137,18 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
         true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
         step_times, sweep_times = [], []
 
-        def do_sweeps(act, motion, forward):
-            nonlocal node
-            rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
-            for name, half in (("front", forward), ("back", not forward)):
-                pw, bodies, st, dt = _sweep(driver, probe, half, gait)
-                sweep_times.append(dt)
-                tru_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
-                nodes.append(node_record(node, name, act if name == "front" else "0", rest_phi, rest_body,
-                                         pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
-                                         truth_body=probe.true_body_pose(), truth_gpac=tru_gpac,
-                                         extra={"status": st, "tip_contacts": pw.flags.get("tip_contacts", 0)}))
-                record(act if name == "front" else "0", name)
-                node += 1
+        def do_sweeps(act, motion, forward, step_status):
+            # the sweeps of the Bullet experience source; the rows' truth is the node frame's
+            # (the rest posture before each sweep), as in the recorded experience
+            sweep_times.extend(sweep_pair(driver, probe, cfg, gait, nodes, act, motion, forward, step_status))
+            est = tracker.world_pose()
+            for rec in nodes[-2:]:
+                tru = rec.truth_gpac_pose
+                rows.append(dict(node=len(rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
+                                 est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
 
         if sweep:
-            do_sweeps("0", motion, plan[:1] != "b")
+            do_sweeps("0", motion, plan[:1] != "b", init.status)
         else:
             record("0")
         for i, action in enumerate(plan):
@@ -201,7 +178,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             if progress:
                 progress(step_log[-1])
             if sweep:
-                do_sweeps(action, motion, forward)
+                do_sweeps(action, motion, forward, res.status)
             else:
                 record(action)
             rd.update(steps=step_log)
