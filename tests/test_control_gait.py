@@ -416,3 +416,52 @@ def test_narrow_margin_only_below_its_contact_amplitude():
     cfg = GaitConfig(anchor_narrow_margin=(below, 0.02))
     assert abs(amp(0.5, cfg) - (plain[0.5] + 0.02)) < 1e-9    # narrow: margin added
     assert amp(1.0, cfg) == plain[1.0]                          # wide: unchanged
+
+
+def test_front_turn_sums_the_front_joint_angles():
+    """front_turn: a wall-given bend adds up, an end wall's buckle (alternating angles) cancels;
+    counted from the front tip in either direction."""
+    from mhmap.control.step import front_turn
+    f, b = Side(39, True), Side(39, False)
+    phi = np.zeros(39)
+    assert front_turn(phi, f, 9) == 0.0
+    bend = phi.copy()
+    bend[29:] = 0.11                                 # joints 0..9 from the head: a 1.1 rad turn
+    assert abs(front_turn(bend, f, 9) - 1.1) < 1e-9
+    assert abs(front_turn(-bend, f, 9) - 1.1) < 1e-9   # either way round
+    assert front_turn(bend, b, 9) == 0.0             # backwards the front is the tail: straight
+    buckle = phi.copy()
+    buckle[29:] = 0.3 * np.array([1, -1] * 5)        # zig-zag against an end wall
+    assert front_turn(buckle, f, 9) < 1e-9
+    assert abs(front_turn(bend[::-1], b, 9) - 1.1) < 1e-9
+    try:
+        front_turn(np.zeros(10), f, 9)
+    except ValueError as e:
+        assert "10 joint angles" in str(e)
+    else:
+        raise AssertionError("front_turn accepted a wrong-size posture")
+
+
+def test_partial_allowed_needs_the_gain_and_with_min_turn_a_turned_front():
+    from mhmap.control.step import partial_allowed
+    assert not partial_allowed(0.5, 2.0, GaitConfig())                       # partial step off
+    cfg = GaitConfig(partial_gain=0.1)
+    assert partial_allowed(0.29, 0.17, cfg) and not partial_allowed(0.05, 2.0, cfg)
+    cfg = GaitConfig(partial_gain=0.1, partial_min_turn=0.4)
+    # the Bullet figures: dead end's wall 0.29 m / 0.17 rad (refused), L bend 0.31 m / 1.10 rad
+    assert not partial_allowed(0.29, 0.17, cfg)
+    assert partial_allowed(0.31, 1.10, cfg)
+    assert not partial_allowed(0.05, 1.10, cfg)
+
+
+def test_partial_step_refused_when_the_front_did_not_turn():
+    """partial_min_turn: the same obstructed extension anchors when its front turned at least the
+    minimum and stalls (retracts) when it turned less."""
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    turn = part.stages["partial_turn"]
+    assert part.stages["partial"] and turn > 0.0
+    ok = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=0.9 * turn))
+    assert ok.stages["partial"] and ok.status != "stalled"
+    no = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=1.1 * turn))
+    assert no.status == "stalled" and not no.stages["partial"] and "retract" in no.stages
+    assert abs(no.stages["partial_turn"] - turn) < 1e-9

@@ -87,6 +87,12 @@ class GaitConfig:
     # this much [m] further from the rear than at Rest, anchor there (kept shape) instead of
     # retracting; None = a stall always retracts
     partial_gain: float | None = None
+    # ... and only when the front (joints 0..front_merge from the tip, measured angles) turns at
+    # least this much [rad] (|sum of the joint angles|): the outer wall of a bend deflects the
+    # compliant head round the corner, an end wall leaves it straight (it only buckles). None =
+    # no such test. Bullet, bend set A: the partial steps in L_left turned 1.10 rad, in 60_left
+    # 0.80-0.94 rad; the one at the dead end's wall 0.17 rad (it anchored there and hid the stall)
+    partial_min_turn: float | None = None
     # partial step judged right after the first obstructed extension (True: a front that got
     # that far anchors without trying the curled retries) or after every retry failed (False)
     partial_first: bool = False

@@ -62,6 +62,28 @@ def followed_shape(driver, forward: bool, cfg: GaitConfig):
     return shape
 
 
+def front_turn(phi, side: Side, upto: int) -> float:
+    """|Σ φ| over the joints 0..``upto`` from the front tip: how far the front turns (rad)
+    between joint ``upto`` and the tip, from joint angles only (5.9: the walls deflect the
+    compliant head; a head pushed straight into an end wall stays straight and only buckles,
+    the buckle's alternating angles cancelling in the sum)."""
+    phi = np.asarray(phi, float)
+    if phi.shape != (side.n,):
+        raise ValueError(f"front_turn: {phi.shape[0] if phi.ndim else 0} joint angles for a {side.n}-joint side")
+    k = max(0, min(side.n - 1, int(upto)))
+    return float(abs(np.sum(phi[side.joints(0, k)])))
+
+
+def partial_allowed(gain: float, turn: float, cfg: GaitConfig) -> bool:
+    """Whether an obstructed Front-Extend anchors where it stopped (the partial step,
+    ``GaitConfig.partial_gain``): the tip got ``partial_gain`` further from the rear than at
+    Rest and, with ``partial_min_turn``, the walls turned the front at least that much (a bend's
+    outer wall, not an end wall)."""
+    if cfg.partial_gain is None or gain < cfg.partial_gain:
+        return False
+    return cfg.partial_min_turn is None or turn >= cfg.partial_min_turn
+
+
 def retry_biases(cfg: GaitConfig, lead_err_sum: float) -> list:
     """Curl angles of the Front-Extend retries (rad per lead joint), in order: the sizes of
     ``cfg.extend_retry_biases`` on the side the walls deflected the compliant lead joints to
@@ -138,9 +160,13 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         # partial step (5.11.1: "abort the behavior at the current posture"): the obstructed
         # front still got ``partial_gain`` further from the rear than at Rest, so it anchors
         # with what has been extended, in the shape the walls gave it, instead of retracting
+        # ... unless the head pushed straight into a wall (partial_min_turn: an end wall)
         e_now = FrontExtend(driver, side, cfg).extension(driver.phi)
-        log["partial_gain"] = round(e_now - fe["extension"][0], 4)
-        return e_now >= fe["extension"][0] + cfg.partial_gain
+        gain = e_now - fe["extension"][0]
+        turn = front_turn(driver.phi, side, cfg.front_merge)
+        log["partial_gain"] = round(gain, 4)
+        log["partial_turn"] = round(turn, 4)
+        return partial_allowed(gain, turn, cfg)
 
     first = cfg.partial_first or (cfg.partial_first_on_follow and follow0 is not None)
     if st == "stalled" and cfg.partial_gain is not None and first and partial_step():
