@@ -222,7 +222,8 @@ def test_hook_anchor_holds_the_wall_given_shape():
     probe = FakeProbe(wall=1.0)
     probe.phi[:] = probe.alpha[:] = _bent_front()
     d = Driver(probe)
-    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8), jerk=False, keep_shape=True)
+    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8, anchor_hook_curl=False), jerk=False,
+                     keep_shape=True)
     assert d.run(fa, 5000) == "ok"
     assert fa.flags["hook"] and fa.flags["amplitude"] == 0.0
     assert abs(fa.flags["front_turn"] - 8 * 0.15) < 1e-9
@@ -233,7 +234,8 @@ def test_hook_needs_the_turn_and_a_bent_front():
     probe = FakeProbe(wall=0.5)
     probe.phi[:] = probe.alpha[:] = _bent_front(bend=0.05)       # 0.4 rad < 0.8: ordinary anchor
     d = Driver(probe)
-    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8), jerk=False, keep_shape=True)
+    fa = FrontAnchor(d, Side(39, True), GaitConfig(anchor_bent_hook=0.8, anchor_hook_curl=False), jerk=False,
+                     keep_shape=True)
     assert d.run(fa, 20000) == "ok"
     assert "hook" not in fa.flags and fa.flags["amplitude"] > 0.02
 
@@ -243,7 +245,7 @@ def test_skip_anchor_keeps_the_lead_and_moves_the_merge_joint():
     probe = FakeProbe(wall=0.5)
     probe.phi[:] = probe.alpha[:] = _bent_front()
     d = Driver(probe)
-    cfg = GaitConfig(anchor_bent_skip=8)
+    cfg = GaitConfig(anchor_bent_skip=8, anchor_bent_hook=None)
     fa = FrontAnchor(d, Side(39, True), cfg, jerk=False, keep_shape=True, skip=8)
     assert d.run(fa, 20000) == "ok"
     assert fa.flags["merge"] == cfg.front_merge + 8
@@ -303,11 +305,11 @@ def test_partial_step_anchors_what_was_extended():
     base = GaitConfig(extend_retry_bias=0.0)
     stalled = _stepped(150, base)
     assert stalled.status == "stalled" and stalled.stages["front_extend"]["obstructed"]
-    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
     assert part.status != "stalled" and part.stages["partial"]
     assert part.stages["partial_gain"] >= 0.2 and "front_anchor" in part.stages and "retract" not in part.stages
     # blocked from the start: no gain, still a stall
-    early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
     assert early.status == "stalled" and not early.stages["partial"]
 
 
@@ -444,8 +446,8 @@ def test_front_turn_sums_the_front_joint_angles():
 
 def test_partial_allowed_needs_the_gain_and_with_min_turn_a_turned_front():
     from mhmap.control.step import partial_allowed
-    assert not partial_allowed(0.5, 2.0, GaitConfig())                       # partial step off
-    cfg = GaitConfig(partial_gain=0.1)
+    assert not partial_allowed(0.5, 2.0, GaitConfig(partial_gain=None))      # partial step off
+    cfg = GaitConfig(partial_gain=0.1, partial_min_turn=None)
     assert partial_allowed(0.29, 0.17, cfg) and not partial_allowed(0.05, 2.0, cfg)
     cfg = GaitConfig(partial_gain=0.1, partial_min_turn=0.4)
     # the Bullet figures: dead end's wall 0.29 m / 0.17 rad (refused), L bend 0.31 m / 1.10 rad
@@ -457,7 +459,7 @@ def test_partial_allowed_needs_the_gain_and_with_min_turn_a_turned_front():
 def test_partial_step_refused_when_the_front_did_not_turn():
     """partial_min_turn: the same obstructed extension anchors when its front turned at least the
     minimum and stalls (retracts) when it turned less."""
-    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2))
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
     turn = part.stages["partial_turn"]
     assert part.stages["partial"] and turn > 0.0
     ok = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=0.9 * turn))
@@ -465,3 +467,50 @@ def test_partial_step_refused_when_the_front_did_not_turn():
     no = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=1.1 * turn))
     assert no.status == "stalled" and not no.stages["partial"] and "retract" in no.stages
     assert abs(no.stages["partial_turn"] - turn) < 1e-9
+
+
+def test_bend_joints_flags_a_corner_not_anchor_waves():
+    """bend_joints: a 90° or 60° corner is a bend, the anchor sines of the gait are not (window 8
+    segments, 0.7 rad), away from the body's ends where the windows are cut short."""
+    from mhmap.control.fitting import AnchorCurve
+    from mhmap.control.gait import bend_joints
+    side = Side(39, True)
+    assert not bend_joints(np.zeros(39), 8, 0.7).any()
+    for turn in (np.pi / 2, np.pi / 3, -np.pi / 2):
+        phi = np.zeros(39)
+        phi[15:21] = turn / 6
+        got = np.nonzero(bend_joints(phi, 8, 0.7))[0]
+        assert got.size and got.min() >= 13 and got.max() <= 22 and {16, 17, 18, 19} <= set(got)
+    for amp in (0.08, 0.2, 0.25):
+        ang, m, _ = side.chain(AnchorCurve((amp,) * 8, 0.7), 0, False, 0.15)
+        phi = np.zeros(39)
+        side.apply_chain(phi, 0, ang, False)
+        assert m == 39 and not bend_joints(phi, 8, 0.7)[6:34].any()
+    try:
+        bend_joints(np.zeros(39), 0, 0.7)
+    except ValueError as e:
+        assert "window" in str(e)
+    else:
+        raise AssertionError("bend_joints accepted a zero window")
+
+
+def test_bend_keeping_extension_keeps_the_corner_and_straightens_the_rest():
+    """extend_bend_turn: Front-Extend keeps the measured angles of the joints in a bend (behind the
+    lead) at the given torque and straightens the other front joints."""
+    probe = FakeProbe(wall=1.0)
+    phi = np.zeros(39)
+    phi[23:29] = (np.pi / 2) / 6            # a corner 10-15 joints from the head
+    phi[34:] = 0.3                          # a curled head
+    probe.phi[:] = probe.alpha[:] = phi
+    d = Driver(probe)
+    fe = FrontExtend(d, Side(39, True), GaitConfig(extend_bend_turn=0.7, extend_bend_torque=5.0))
+    d.run(fe, 5000)
+    assert fe.flags["bend_kept"] > 0
+    np.testing.assert_allclose(probe.phi[24:28], phi[24:28], atol=0.03)       # corner kept
+    assert np.max(np.abs(probe.phi[31:])) < 0.03                              # lead straightened
+    assert np.isclose(fe.trq[25], 5.0)
+    plain = FakeProbe(wall=1.0)
+    plain.phi[:] = plain.alpha[:] = phi
+    d2 = Driver(plain)
+    d2.run(FrontExtend(d2, Side(39, True), GaitConfig()), 5000)
+    assert np.max(np.abs(plain.phi[20:])) < 0.03                              # default: all straight

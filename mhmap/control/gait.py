@@ -90,6 +90,27 @@ def follow_target(shape, side: Side, shift: int, upto: int, skip: int = 0) -> np
     return out_t[ifr]
 
 
+def bend_joints(phi, window: int, min_turn: float) -> np.ndarray:
+    """Joints lying in a bend of the body (5.9: the shape the walls give it), from joint angles
+    only: joint j is in a bend when the mean heading of the ``window`` segments ahead of it
+    differs from that of the ``window`` segments behind it by at least ``min_turn`` rad. Anchor
+    waves of about one period per window average out; a corner does not. Bool per joint."""
+    phi = np.asarray(phi, float)
+    n = phi.size
+    w = int(window)
+    if w < 1:
+        raise ValueError(f"bend_joints: window must be >= 1 segment, got {window}")
+    h = np.concatenate([[0.0], np.cumsum(phi)])          # segment headings, segment 0 = 0
+    c = np.concatenate([[0.0], np.cumsum(h)])           # prefix sums of the headings
+    out = np.zeros(n, bool)
+    for j in range(n):                                    # joint j between segments j and j+1
+        lo, hi = max(0, j + 1 - w), min(n + 1, j + 1 + w)
+        behind = (c[j + 1] - c[lo]) / (j + 1 - lo)
+        ahead = (c[hi] - c[j + 1]) / (hi - j - 1)
+        out[j] = abs(ahead - behind) >= float(min_turn)
+    return out
+
+
 def smoothed_front_target(phi, side: Side, seg_length: float, window: int, upto: int) -> np.ndarray:
     """Smoothed Front-Extend target (5.9, 5.11.1): instead of a straight front, the front joints
     0..``upto`` go onto the body's own centreline — the joint positions averaged over ``window``
@@ -325,6 +346,13 @@ class FrontExtend(Stage):
         ext = convergence_weights(ifr, cfg.slide_c_to) > 0.5
         torque = np.where(ext, cfg.torque_extend, cfg.torque_high)
         torque[ifr < cfg.extend_lead] = cfg.torque_extend_lead
+        if cfg.extend_bend_turn is not None and self.follow is None and self.phi is not None:
+            # keep the bend the body lies in (a corner behind the head) instead of straightening it
+            keep = bend_joints(self.phi, cfg.extend_bend_window, cfg.extend_bend_turn) & ext & (ifr >= cfg.extend_lead)
+            straight = straight.copy()
+            straight[keep] = self.phi[keep]
+            torque[keep] = cfg.torque_extend_lead if cfg.extend_bend_torque is None else cfg.extend_bend_torque
+            self.flags["bend_kept"] = int(np.sum(keep))
         self.trq = torque
         self.owned = ext.copy()
         hst = HoldSlideTransition(self.cmd, straight, ifr, cfg.slide_c_from, cfg.slide_c_to, cfg.slide_steps)

@@ -43,7 +43,8 @@ class GaitConfig:
     # curl put the head 0.3 m into the branch while losing 0.2 m of distance from the rear)
     # dead_end in Bullet: curled retries against the end wall moved the tip 0.29-0.33 m with the
     # head fitting its curl (lead error 0.04 rad); the accepted L turns moved it 0.49-0.51 m
-    extend_retry_move: float | None = None   # m; None = no turn rule (only the gain counts); 0.42 tried
+    # Default 0.42 since the 2026-12-13 late round (bend set A made the default, see below)
+    extend_retry_move: float | None = 0.42   # m; None = no turn rule (only the gain counts)
     extend_retry_shape_err: float = 0.3  # rad: max lead joint error of a curled head that fits
     # lead joints at the front anchor: None = straighten them first (5.11.2); otherwise, after a
     # curled retry was accepted, the anchor keeps the wall-given shape of the front (measured
@@ -57,14 +58,14 @@ class GaitConfig:
     # ... or, with a bent front that turns at least this much [rad] between the merge joint and
     # the tip, no anchor curve at all: the wall-given shape is held rigidly (a hook round the
     # corner; see FrontAnchor); None = never
-    anchor_bent_hook: float | None = None
+    anchor_bent_hook: float | None = 0.8
     # the hook is curled tighter by an amplitude search (extra rad per joint) until contact
-    anchor_hook_curl: bool = False
+    anchor_hook_curl: bool = True
     # shape-following extension: after a step whose front was anchored with a wall-given bent
     # shape, the next Front-Extend goes to that shape moved ``extend_follow_shift`` joints
     # towards the rear (the bend stays put in the world while the body advances) instead of
     # straightening the front against the walls; joints up to ``extend_follow_upto`` from the tip
-    extend_follow: bool = False
+    extend_follow: bool = True
     extend_follow_shift: int = 2
     extend_follow_upto: int = 20
     # joints nearest the tip whose kept shape is not followed (8 = the curled lead of a retry)
@@ -73,12 +74,23 @@ class GaitConfig:
     extend_follow_min: float = 0.05
     # curled retries of a stalled followed extension curl the followed shape (True) instead of
     # a straight front (False)
-    extend_retry_on_follow: bool = False
+    extend_retry_on_follow: bool = True
     # keep following a remembered bend (shifted extend_follow_shift joints per step) after a
     # step that anchored without a bent front, until it passes extend_follow_upto
     extend_follow_keep: bool = False
     # curled retries on a followed shape only towards the side the followed bend turns to
     extend_retry_follow_side: bool = False
+    # bend-keeping extension: joints of the extending front (behind the compliant lead) that lie
+    # in a bend of the body — the mean segment heading over ``extend_bend_window`` segments ahead
+    # of the joint differs from the one behind it by at least ``extend_bend_turn`` rad (8
+    # segments = 1.2 m averages the anchor waves out: sines of 0.08-0.25 m amplitude flag no
+    # joint at 0.7 rad away from the body's ends, a 60 or 90 deg corner does) — keep their measured angle at
+    # ``extend_bend_torque`` (None = torque_extend_lead) instead of being straightened (Bullet,
+    # L_left: straightening the corner joints pressed the front into the branch's outer wall);
+    # None = off. Not applied to a shape-following extension.
+    extend_bend_turn: float | None = None
+    extend_bend_window: int = 8
+    extend_bend_torque: float | None = None
     # smoothed extension: the front goes onto the body's own averaged centreline instead of
     # straight (gait.smoothed_front_target), window in joints (~ one anchor period)
     extend_smooth: bool = False
@@ -86,13 +98,18 @@ class GaitConfig:
     # partial step: when the extension and its retries are obstructed but the tip ended at least
     # this much [m] further from the rear than at Rest, anchor there (kept shape) instead of
     # retracting; None = a stall always retracts
-    partial_gain: float | None = None
+    partial_gain: float | None = 0.1
     # ... and only when the front (joints 0..front_merge from the tip, measured angles) turns at
     # least this much [rad] (|sum of the joint angles|): the outer wall of a bend deflects the
     # compliant head round the corner, an end wall leaves it straight (it only buckles). None =
-    # no such test. Bullet, bend set A: the partial steps in L_left turned 1.10 rad, in 60_left
-    # 0.80-0.94 rad; the one at the dead end's wall 0.17 rad (it anchored there and hid the stall)
-    partial_min_turn: float | None = None
+    # no such test. Bullet (harness, 2026-12-13 late round): every partial decision with enough
+    # gain turned either <= 0.35 rad (dead end's wall 0.17; T_side's straight-on end wall
+    # 0.14-0.35) or >= 0.80 rad (L_left 1.10, 60_left 0.80-0.94, T_side step 12 1.13); 0.55 sits
+    # in the middle of the gap (0.4 measured identical). Default since that round, together with
+    # bend set A (extend_retry_move, anchor_bent_hook, anchor_hook_curl, extend_follow,
+    # extend_retry_on_follow, partial_gain): L_left -2.11 -> -0.45 m, 60_left -1.17 -> -0.23 m
+    # before the bend vertex (both still fail), dead end still a stall within one step
+    partial_min_turn: float | None = 0.55
     # partial step judged right after the first obstructed extension (True: a front that got
     # that far anchors without trying the curled retries) or after every retry failed (False)
     partial_first: bool = False
