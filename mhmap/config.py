@@ -60,6 +60,20 @@ class GPACConfig:
 
 
 @dataclass(frozen=True)
+class MotionConfig:
+    """Motion estimation (chapter 4) choices the dissertation leaves open; measured in Bullet
+    (T_side, 6 steps with sweeps, same physics: coverage 0.07 -> 0.14 with start_on_axis -> 0.31
+    with both, ATE 0.67 -> 0.49 -> 0.41 m)."""
+    # the first rest frame keeps the known start's heading and lateral position (DESIGN.md: the
+    # body starts straight along the pipe), only its displacement along the axis is estimated
+    # (MotionTracker.assume_start_axis)
+    start_on_axis: bool = True
+    # rad: a still-half joint that turned more than this during a sweep splits the rigid set its
+    # pose is aligned on (estimate.rigid_still_segments); None = the whole still half
+    still_joint_tol: float | None = 0.05
+
+
+@dataclass(frozen=True)
 class StabilityConfig:
     """Stability assurance, section 5.10."""
     window: int = 20                # K samples
@@ -241,6 +255,7 @@ class MhmapConfig:
     posture: PostureImageConfig = field(default_factory=PostureImageConfig)
     gpac: GPACConfig = field(default_factory=GPACConfig)
     stability: StabilityConfig = field(default_factory=StabilityConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
     anchor: AnchorConfig = field(default_factory=AnchorConfig)
     icp: ICPConfig = field(default_factory=ICPConfig)
     divergence: DivergenceConfig = field(default_factory=DivergenceConfig)

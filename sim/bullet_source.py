@@ -73,6 +73,8 @@ class BulletSource:
             if init.status != "ok":
                 log.warning("initial anchor: %s", init.status)
             motion = tracker.rest(driver.body_estimate(), driver.phi)
+            if cfg.motion.start_on_axis:
+                tracker.assume_start_axis()
             # the known start pose is the straight body's midpoint (DESIGN.md); the mappers take
             # meta 'start' as node 0's GPAC frame, which the initial anchor has moved (0.6 m in
             # the 0.4 m pipes): the brain's own estimate of it, from joint angles alone
@@ -122,13 +124,13 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
         still = np.nonzero(segment_prescriptive_stable(swept))[0]
 
         def on_snapshot(s):
-            bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot))
+            bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot, cfg.motion.still_joint_tol))
             true_snaps.append(relative(true_rest, probe.true_body_pose()))
 
         t0 = time.time()
         pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
         status = driver.run(pw, gait.step_max_ticks)
-        reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot)
+        reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot, cfg.motion.still_joint_tol)
         times.append(time.time() - t0)
         end_drift = relative(true_rest, probe.true_body_pose())
         extra = {"sweep_status": status, "step_status": step_status,

@@ -24,3 +24,47 @@ def test_still_half_pose_needs_two_segments():
     import pytest
     with pytest.raises(ValueError, match="at least 2"):
         still_half_pose(np.zeros(39), np.zeros(3), np.zeros(39), [3])
+
+
+def test_a_relaxing_still_joint_is_left_out_of_the_alignment():
+    """A loaded anchor joint of the held half (joint 7) relaxes by 0.17 rad during the sweep,
+    as measured in Bullet: aligning the whole held half then tilts the body pose, aligning the
+    rigid run that kept its shape (segments 8..19, the body side) does not."""
+    from mhmap.motion.estimate import rigid_still_segments
+
+    rest = 0.3 * np.sin(np.arange(39) * 0.7)
+    rest_body = np.array([1.0, -2.0, 0.4])
+    now = rest.copy()
+    now[7] += 0.17                                  # the tail side of joint 7 swings
+    now[25:] += 0.3                                 # and the front half sweeps
+    still = np.arange(0, 20)
+    run = rigid_still_segments(rest, now, still, tol=0.05)
+    assert run.tolist() == list(range(8, 20))
+    exact = still_half_pose(rest, rest_body, now, still, tol=0.05)
+    assert np.allclose(exact, rest_body, atol=1e-9)
+    whole = still_half_pose(rest, rest_body, now, still)
+    assert abs(whole[2] - rest_body[2]) > 0.01      # the whole half would have tilted it
+
+
+def test_start_axis_keeps_the_known_heading_and_lateral_position():
+    """MotionTracker.assume_start_axis: after the first anchors the GPAC frame keeps the known
+    start's heading and lateral offset; only the displacement along the pipe is estimated."""
+    import pytest
+
+    from mhmap.geometry.gpac import gpac_frame
+    from mhmap.motion.estimate import MotionTracker
+
+    tr = MotionTracker(origin=(1.0, 2.0, 0.5))
+    with pytest.raises(ValueError, match="no rest posture"):
+        tr.assume_start_axis()
+    phi = 0.2 * np.sin(np.arange(39) * 0.9)
+    tr.rest((0.4, 0.3, 0.2), phi)                   # an estimate that drifted sideways and turned
+    raw = gpac_frame(phi, root_pose=(0.4, 0.3, 0.2))
+    fixed = tr.assume_start_axis()
+    assert fixed == pytest.approx([raw[0], 0.0, 0.0])
+    w = tr.world_pose()
+    assert w[2] == pytest.approx(0.5)
+    assert w[:2] == pytest.approx([1.0 + raw[0] * np.cos(0.5), 2.0 + raw[0] * np.sin(0.5)])
+    # later steps compose on the corrected frame
+    m = tr.rest((0.9, 0.3, 0.2), phi)
+    assert tr.pose == pytest.approx(np.array([raw[0], 0.0, 0.0]) + np.array([m[0], m[1], m[2]]), abs=1e-9)

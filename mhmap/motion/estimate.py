@@ -36,6 +36,19 @@ class MotionTracker:
         self._last = (body, phi)
         return motion
 
+    def assume_start_axis(self) -> np.ndarray:
+        """Use the known start (DESIGN.md: the body lies straight along the pipe, its midpoint at
+        ``origin``): a first anchor formed in that pipe leaves the GPAC frame (4.4) on the pipe's
+        axis, so the last rest posture's frame keeps the start's heading and lateral position and
+        only its displacement along the axis comes from the estimate. Forming the first anchors
+        from a straight body moves the unanchored half, which the references take for immobile
+        (Bullet, T_side s0: estimated heading −0.125 rad against the true 0.004). Call after the
+        first ``rest``; returns the corrected frame in the estimate frame."""
+        if self.pose is None:
+            raise ValueError("assume_start_axis: no rest posture registered yet")
+        self.pose = np.array([float(self.pose[0]), 0.0, 0.0])
+        return self.pose.copy()
+
     def world_pose(self) -> np.ndarray:
         """Current GPAC frame composed with the known start pose (``origin``)."""
         return compose(self.origin, self.pose)
@@ -54,16 +67,40 @@ def node_record(node: int, sweep: str, action: str, rest_phi, rest_body, snapsho
                       extra=dict(extra or {}))
 
 
-def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = RobotConfig()) -> np.ndarray:
+def rigid_still_segments(rest_phi, phi, segments, tol: float) -> np.ndarray:
+    """The longest run of consecutive ``segments`` whose joints between them turned at most
+    ``tol`` rad since the rest posture: the part of the still half that kept its shape (the
+    largest contiguous set of 2.5.1, applied to the held half). A loaded anchor joint that
+    relaxes while the other half sweeps would otherwise bend the alignment. Falls back to all
+    ``segments`` when no run has two segments."""
+    seg = np.unique(np.asarray(segments, int))
+    turned = np.abs(np.asarray(phi, float) - np.asarray(rest_phi, float))
+    best, run = seg[:1], seg[:1]
+    for a, b in zip(seg[:-1], seg[1:]):
+        # segments a and b are joined rigidly when adjacent and joint a (between them) held
+        if b == a + 1 and turned[a] <= tol:
+            run = np.append(run, b)
+        else:
+            run = np.array([b])
+        if run.size > best.size:
+            best = run
+    return best if best.size >= 2 else seg
+
+
+def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = RobotConfig(),
+                    tol: float | None = None) -> np.ndarray:
     """Body-frame pose during a sweep from the joint angles alone: the segments of the still
     (anchored) half, placed kinematically from the body frame, are aligned rigidly (2-D least
     squares, Kabsch) with the same segments in the rest posture placed at ``rest_body``. The
     still half is immobile by assumption (section 5.13, PokeWalls holds it), so the alignment
     gives the body pose without the stale or re-activated references of the swept half
-    (section 2.5.1 concerns)."""
+    (section 2.5.1 concerns). With ``tol`` only the still segments that kept their shape
+    (:func:`rigid_still_segments`) are aligned."""
     seg = np.asarray(segments, int)
     if seg.size < 2:
         raise ValueError(f"still_half_pose needs at least 2 still segments, got {seg.size}")
+    if tol is not None:
+        seg = rigid_still_segments(rest_phi, phi, seg, tol)
     l, b = robot.seg_length, robot.body_index
     a = segment_poses(np.asarray(rest_phi, float), l, root=b, root_pose=np.asarray(rest_body, float))[seg, :2]
     q = segment_poses(np.asarray(phi, float), l, root=b, root_pose=(0.0, 0.0, 0.0))[seg, :2]
@@ -75,7 +112,8 @@ def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = Rob
     return np.array([t[0], t[1], th])
 
 
-def reseed_after_sweep(refs, rest_phi, rest_body, phi, still, robot: RobotConfig = RobotConfig()) -> np.ndarray:
+def reseed_after_sweep(refs, rest_phi, rest_body, phi, still, robot: RobotConfig = RobotConfig(),
+                       tol: float | None = None) -> np.ndarray:
     """After a PokeWalls sweep (5.13): the swept half's reference poses were deactivated and
     re-created while it moved, and the references carried out of the sweep have drifted with
     them. The held half did not move, so the body pose is that half aligned with its rest shape
@@ -83,7 +121,7 @@ def reseed_after_sweep(refs, rest_phi, rest_body, phi, still, robot: RobotConfig
     4.3.2 with the body frame at that pose). Measured in Bullet, straight pipe, seed 0: the next
     step's motion estimate went from (0.13, −0.73 m, 0.53 rad) to (0.58, −0.12 m, 0.13 rad)
     against the true (0.59, 0.00 m, 0.02 rad). Returns the body pose."""
-    body = still_half_pose(rest_phi, rest_body, phi, still, robot)
+    body = still_half_pose(rest_phi, rest_body, phi, still, robot, tol)
     refs.initialize(phi, body_pose=body, segments=still)
     return body
 

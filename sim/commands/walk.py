@@ -133,6 +133,8 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             return tru
 
         motion = tracker.rest(driver.body_estimate(), driver.phi)
+        if cfg.motion.start_on_axis:
+            tracker.assume_start_axis()
         start_gpac = tracker.world_pose()     # node 0's GPAC frame as the brain estimates it (bullet_source)
         true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
         step_times, sweep_times = [], []
