@@ -160,6 +160,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             tip_path.clear()
             stage_truth.clear()
             step_idx[0] = i
+            rec0 = driver.refs.recoveries
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
             step_times.append(dt)
@@ -174,6 +175,8 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                              "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
                              "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(tip_path),
                              "reference_spread": res.stages.get("reference_spread"),
+                             # every reference lost at once and re-derived from the last best one (4.3.2)
+                             "reference_recoveries": int(driver.refs.recoveries - rec0),
                              "true_anchor_slide": anchor_slide(stage_truth, res.stages, forward, driver.n, gait),
                              "stages": res.stages})
             log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
