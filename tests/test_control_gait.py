@@ -118,12 +118,18 @@ def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
     probe = StuckFrontProbe(stuck_from=17, wall=0.5)
     probe.phi[17:] = probe.alpha[17:] = 0.3          # a curled front held by an obstacle
     d = Driver(probe)
-    cfg = GaitConfig()
+    cfg = GaitConfig(extend_short_reach=None)
     res = concertina_step(d, True, cfg)
     retries = res.stages.get("front_extend_retries", {})
     # progressively larger curls on one side, then on the other (all fail against the obstacle)
     assert set(retries) == {f"bias_{s * b:+.2f}" for s in (1, -1) for b in cfg.extend_retry_biases}
     assert res.status in ("stalled", "anchor_failed")
+    # default: the front lies curled (a bend), so a short extension is tried last; it fails too
+    probe = StuckFrontProbe(stuck_from=17, wall=0.5)
+    probe.phi[17:] = probe.alpha[17:] = 0.3
+    res = concertina_step(Driver(probe), True, GaitConfig())
+    assert "short" in res.stages["front_extend_retries"] and not res.stages["short"]
+    assert res.status == "stalled"
 
 
 def test_retry_biases_start_on_the_side_the_walls_deflected():
@@ -305,11 +311,11 @@ def test_partial_step_anchors_what_was_extended():
     base = GaitConfig(extend_retry_bias=0.0)
     stalled = _stepped(150, base)
     assert stalled.status == "stalled" and stalled.stages["front_extend"]["obstructed"]
-    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None, extend_short_reach=None))
     assert part.status != "stalled" and part.stages["partial"]
     assert part.stages["partial_gain"] >= 0.2 and "front_anchor" in part.stages and "retract" not in part.stages
     # blocked from the start: no gain, still a stall
-    early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
+    early = _stepped(1, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None, extend_short_reach=None))
     assert early.status == "stalled" and not early.stages["partial"]
 
 
@@ -459,12 +465,12 @@ def test_partial_allowed_needs_the_gain_and_with_min_turn_a_turned_front():
 def test_partial_step_refused_when_the_front_did_not_turn():
     """partial_min_turn: the same obstructed extension anchors when its front turned at least the
     minimum and stalls (retracts) when it turned less."""
-    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None))
+    part = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=None, extend_short_reach=None))
     turn = part.stages["partial_turn"]
     assert part.stages["partial"] and turn > 0.0
-    ok = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=0.9 * turn))
+    ok = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=0.9 * turn, extend_short_reach=None))
     assert ok.stages["partial"] and ok.status != "stalled"
-    no = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=1.1 * turn))
+    no = _stepped(150, GaitConfig(extend_retry_bias=0.0, partial_gain=0.2, partial_min_turn=1.1 * turn, extend_short_reach=None))
     assert no.status == "stalled" and not no.stages["partial"] and "retract" in no.stages
     assert abs(no.stages["partial_turn"] - turn) < 1e-9
 
@@ -514,3 +520,48 @@ def test_bend_keeping_extension_keeps_the_corner_and_straightens_the_rest():
     d2 = Driver(plain)
     d2.run(FrontExtend(d2, Side(39, True), GaitConfig()), 5000)
     assert np.max(np.abs(plain.phi[20:])) < 0.03                              # default: all straight
+
+
+def test_short_extension_straightens_only_up_to_its_reach():
+    """FrontExtend(reach=12): the joints up to ~12 from the tip straighten, the corner behind
+    them keeps its angles (extend_short_reach)."""
+    probe = FakeProbe(wall=1.0)
+    phi = np.zeros(39)
+    phi[20:26] = (np.pi / 2) / 6            # a corner 13-18 joints from the head
+    phi[30:] = 0.2 * np.array([1, -1] * 4 + [1])   # an anchor wave ahead of it
+    probe.phi[:] = probe.alpha[:] = phi
+    d = Driver(probe)
+    fe = FrontExtend(d, Side(39, True), GaitConfig(), reach=12)
+    assert d.run(fe, 5000) == "ok"
+    assert np.max(np.abs(probe.phi[30:])) < 0.03                              # ahead: straight
+    np.testing.assert_allclose(probe.phi[20:23], phi[20:23], atol=0.01)       # corner kept (sigmoid tail)
+    full = FakeProbe(wall=1.0)
+    full.phi[:] = full.alpha[:] = phi
+    d2 = Driver(full)
+    d2.run(FrontExtend(d2, Side(39, True), GaitConfig()), 5000)
+    assert np.max(np.abs(full.phi[21:])) < 0.02                               # default reach 20: all
+
+
+def test_short_extension_accepted_only_when_it_gained_unobstructed():
+    from mhmap.control.step import short_accepted
+    cfg = GaitConfig(extend_retry_gain=0.15)
+    good = {"status": "ok", "obstructed": False, "extension": [3.44, 3.82, 4.42]}      # L_left step 9
+    assert short_accepted(good, cfg)
+    assert not short_accepted({**good, "obstructed": True}, cfg)
+    assert not short_accepted({**good, "extension": [4.435, 4.435, 4.593]}, cfg)     # dead end wall
+    assert not short_accepted({**good, "extension": [3.97, 3.90, 3.95]}, cfg)        # went back
+    assert not short_accepted({**good, "status": "stalled"}, cfg)
+
+
+def test_short_extension_rest_rule_is_a_partial_step_of_a_bent_front():
+    from mhmap.control.step import short_accepted
+    cfg = GaitConfig(extend_short_accept="rest", partial_gain=0.1)
+    r = {"status": "ok", "obstructed": True, "extension": [4.71, 4.709, 5.186]}          # L_left step 2
+    assert short_accepted(r, cfg, e_rest=4.395) and not short_accepted(r, cfg, e_rest=4.65)
+    for bad, msg in ((GaitConfig(extend_short_accept="rest"), "e_rest"), (GaitConfig(extend_short_accept="x"), "'gain' or 'rest'")):
+        try:
+            short_accepted(r, bad)
+        except ValueError as e:
+            assert msg in str(e)
+        else:
+            raise AssertionError("short_accepted accepted a bad configuration")

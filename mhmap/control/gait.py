@@ -303,9 +303,11 @@ class FrontExtend(Stage):
     not an obstruction; lagging the straight command at the end of the slide is not one either."""
     name = "front_extend"
 
-    def __init__(self, driver, side, cfg, bias: float = 0.0, follow=None):
+    def __init__(self, driver, side, cfg, bias: float = 0.0, follow=None, reach: float | None = None):
         super().__init__(driver, side, cfg)
         self.bias = float(bias)
+        # joints straightened: the slide's c runs up to ``reach`` (default cfg.slide_c_to)
+        self.reach = float(cfg.slide_c_to if reach is None else reach)
         # shape-following extension (5.9, 5.11.1): per joint (absolute index) the wall-given
         # shape the front had when it was last anchored in a bend; None = extend straight
         self.follow = None if follow is None else np.asarray(follow, float).copy()
@@ -343,7 +345,9 @@ class FrontExtend(Stage):
         cfg, side = self.cfg, self.side
         ifr = side.index_from_front
         straight = self.target()
-        ext = convergence_weights(ifr, cfg.slide_c_to) > 0.5
+        c_to = self.reach
+        c_from = min(float(cfg.slide_c_from), c_to)
+        ext = convergence_weights(ifr, c_to) > 0.5
         torque = np.where(ext, cfg.torque_extend, cfg.torque_high)
         torque[ifr < cfg.extend_lead] = cfg.torque_extend_lead
         if cfg.extend_bend_turn is not None and self.follow is None and self.phi is not None:
@@ -355,9 +359,9 @@ class FrontExtend(Stage):
             self.flags["bend_kept"] = int(np.sum(keep))
         self.trq = torque
         self.owned = ext.copy()
-        hst = HoldSlideTransition(self.cmd, straight, ifr, cfg.slide_c_from, cfg.slide_c_to, cfg.slide_steps)
+        hst = HoldSlideTransition(self.cmd, straight, ifr, c_from, c_to, cfg.slide_steps)
         tips = []
-        limit = int((cfg.slide_c_to - cfg.slide_c_from + 2) * (cfg.slide_steps + 2) * 4)
+        limit = int((c_to - c_from + 2) * (cfg.slide_steps + 2) * 4)
         obstructed = False
         tip0 = self.tip_from_rear(self.phi)
         e0 = self.extension(self.phi)

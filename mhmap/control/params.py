@@ -91,6 +91,24 @@ class GaitConfig:
     extend_bend_turn: float | None = None
     extend_bend_window: int = 8
     extend_bend_torque: float | None = None
+    # short extension (default on since the 2026-12-13 late round, after the partial step): when
+    # the extension and its curled retries are obstructed with the front
+    # lying in a bend (|sum of the angles of joints 0..slide_c_to| >= extend_short_min_turn), a last
+    # retry straightens only the joints up to ``extend_short_reach`` from the tip (the part in
+    # the new pipe) and leaves the corner as it is; accepted when it is not obstructed and the
+    # tip gains ``extend_retry_gain`` of distance from the rear (step.short_accepted). None = off.
+    # Bullet, seed 0, 20 steps (a single run each; the bends are chaotic: every variant tried
+    # moved them by metres): L_left -0.45 -> +0.46 m and 60_left -0.23 -> +0.49 m past the bend
+    # vertex (both still end stuck in the branch: "unrecovered"), T_side and dead end still pass
+    extend_short_reach: float | None = 12.0
+    extend_short_min_turn: float = 0.8
+    # "gain" (its own unobstructed gain) or "rest" (the tip further than at Rest, obstructed or
+    # not: a partial step of a front lying in a bend); see step.short_accepted
+    extend_short_accept: str = "gain"
+    # the short extension before the partial step (True) or only when the partial step was
+    # refused (False). True: T_side failed (the attempt changed the posture its partial step
+    # anchored, the run then stalled 1.2 m short of the dead end), 60_left passed, L_left -0.44 m
+    extend_short_first: bool = False
     # smoothed extension: the front goes onto the body's own averaged centreline instead of
     # straight (gait.smoothed_front_target), window in joints (~ one anchor period)
     extend_smooth: bool = False

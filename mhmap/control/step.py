@@ -84,6 +84,25 @@ def partial_allowed(gain: float, turn: float, cfg: GaitConfig) -> bool:
     return cfg.partial_min_turn is None or turn >= cfg.partial_min_turn
 
 
+def short_accepted(r: dict, cfg: GaitConfig, e_rest: float | None = None) -> bool:
+    """Whether the short extension (``GaitConfig.extend_short_reach``, its stage log ``r``) got
+    anywhere. ``extend_short_accept`` "gain": not obstructed and ``extend_retry_gain`` more
+    distance of the tip from the rear than where it started (the posture the failed retries
+    left; a front pressed against an end wall gains nothing: Bullet dead end, obstructed,
+    +0.000 m). "rest": the tip ended ``partial_gain`` (0.1 m if None) further from the rear than
+    at Rest (``e_rest``), obstructed or not — a partial step of a front lying in a bend."""
+    if cfg.extend_short_accept == "rest":
+        if e_rest is None:
+            raise ValueError("short_accepted: extend_short_accept 'rest' needs the Rest extension e_rest")
+        need = cfg.partial_gain if cfg.partial_gain is not None else 0.1
+        return r["extension"][1] >= e_rest + need
+    if cfg.extend_short_accept != "gain":
+        raise ValueError(f"GaitConfig.extend_short_accept must be 'gain' or 'rest', got {cfg.extend_short_accept!r}")
+    if r.get("status") != "ok" or r.get("obstructed"):
+        return False
+    return r["extension"][1] >= r["extension"][0] + cfg.extend_retry_gain
+
+
 def retry_biases(cfg: GaitConfig, lead_err_sum: float) -> list:
     """Curl angles of the Front-Extend retries (rad per lead joint), in order: the sizes of
     ``cfg.extend_retry_biases`` on the side the walls deflected the compliant lead joints to
@@ -189,8 +208,30 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
                 break
             if driver.ticks - t0 >= budget:
                 break
+    short = False
+
+    def short_step():
+        # a front lying in a bend: straighten only the part ahead of the corner
+        nonlocal st
+        turn20 = front_turn(driver.phi, side, int(cfg.slide_c_to))
+        log["short_turn"] = round(turn20, 4)
+        if turn20 < cfg.extend_short_min_turn:
+            return False
+        retries = log.setdefault("front_extend_retries", {})
+        st = _run_stage(driver, FrontExtend(driver, side, cfg, reach=cfg.extend_short_reach), left(), retries)
+        r = retries["short"] = retries.pop("front_extend")
+        ok = short_accepted(r, cfg, fe["extension"][0])
+        st = r["status"] = "ok" if ok else "stalled"
+        return ok
+
+    use_short = cfg.extend_short_reach is not None
+    if st == "stalled" and use_short and cfg.extend_short_first:
+        short = short_step()
     if st == "stalled" and cfg.partial_gain is not None and not first and partial_step():
         partial, st = True, "ok"        # after the turns failed too
+    if st == "stalled" and use_short and not cfg.extend_short_first:
+        short = short_step()            # after the partial step was refused
+    log["short"] = short
     log["partial"] = partial
     if st == "stalled":
         # a stall ends the step (5.11.1): back to the anchored posture the step started from
@@ -198,7 +239,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("stalled", forward, driver.ticks - t0, log)
     log["turn_bias"] = accepted_bias
-    bent = (bool(accepted_bias) or partial or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
+    bent = (bool(accepted_bias) or partial or short or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
         and cfg.anchor_keep_bent_front
     fa = FrontAnchor(driver, side, cfg, keep_shape=bent, skip=cfg.anchor_bent_skip)
     st = _run_stage(driver, fa, left(), log)
