@@ -71,6 +71,9 @@ class MotionConfig:
     # rad: a still-half joint that turned more than this during a sweep splits the rigid set its
     # pose is aligned on (estimate.rigid_still_segments); None = the whole still half
     still_joint_tol: float | None = 0.05
+    # each step's end pose from the anchors the gait holds (control.odometry.AnchorOdometry)
+    # instead of the per-tick references (Algorithm 3)
+    anchor_odometry: bool = True
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ import numpy as np
 from mhmap.config import MhmapConfig
 from mhmap.control.driver import Driver
 from mhmap.control.gait import Side
+from mhmap.control.odometry import AnchorOdometry
 from mhmap.control.params import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
 from mhmap.control.sweep import PokeWalls
@@ -68,6 +69,7 @@ class BulletSource:
         try:
             driver = Driver(probe, cfg.robot, gait, cfg.stability)
             tracker = MotionTracker(cfg.robot, cfg.gpac, origin=self.world.start)
+            odo = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
             forward0 = plan[:1] != "b"
             init = initial_anchor(driver, forward0, gait)
             if init.status != "ok":
@@ -85,8 +87,10 @@ class BulletSource:
             for i, action in enumerate(plan):
                 forward = action == "f"
                 t1 = time.time()
+                if odo:
+                    odo.begin()
                 res = concertina_step(driver, forward, gait)
-                motion = tracker.rest(driver.body_estimate(), driver.phi)
+                motion = tracker.rest(odo.finish(res) if odo else driver.body_estimate(), driver.phi)
                 step_log.append({"index": i, "action": action, "status": res.status, "ticks": res.ticks,
                                  "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
                 log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)

@@ -14,10 +14,10 @@ import numpy as np
 
 from mhmap.config import MhmapConfig, to_dict
 from mhmap.control.driver import Driver
-from mhmap.control.gait import Side
+from mhmap.control.odometry import AnchorOdometry, anchor_segments
 from mhmap.control.params import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
-from mhmap.geometry.gpac import gpac_frame
+from mhmap.geometry.gpac import gpac_frame, step_transform
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
@@ -39,13 +39,7 @@ def anchor_slide(stage_truth, stages, forward: bool, n_joints: int, gait: GaitCo
     p0 = stage_truth[0][1]
     pfa = stage_truth[names.index("front_anchor")][1]
     pend = stage_truth[-1][1]
-    side = Side(n_joints, forward)
-    k = int(stages["front_anchor"]["merge"])
-    # joint j joins segments j and j+1: the segments strictly in front of joint t=k+1 / behind t=c+2
-    jf = side.joints(0, k)
-    front = np.unique(jf + 1) if forward else np.unique(jf)
-    jr = side.joints(int(gait.slide_c_to) + 2, n_joints - 1)
-    rear = np.unique(jr) if forward else np.unique(jr + 1)
+    front, rear = anchor_segments(n_joints, forward, int(stages["front_anchor"]["merge"]), int(gait.slide_c_to))
 
     def stat(a, b, segs):
         d = b[segs] - a[segs]
@@ -120,6 +114,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
         step_idx = [-1]           # -1 = the initial anchor
         driver.stage_listeners.append(watch_stage)
         tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
+        odo = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
         t0 = time.time()
         init = initial_anchor(driver, plan[:1] != "b", gait)
         rd.timing("initial_anchor", time.time() - t0)
@@ -161,10 +156,15 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             stage_truth.clear()
             step_idx[0] = i
             rec0 = driver.refs.recoveries
+            prev_phi, prev_body = driver.phi.copy(), driver.body_estimate()
+            if odo:
+                odo.begin()
             res = concertina_step(driver, forward, gait)
             dt = time.time() - t1
+            refs_body = driver.body_estimate()          # the per-tick references' end pose
+            body = odo.finish(res) if odo else refs_body
             step_times.append(dt)
-            motion = tracker.rest(driver.body_estimate(), driver.phi)
+            motion = tracker.rest(body, driver.phi)
             true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
             true_motion = relative(true_prev, true_now)
             true_prev = true_now
@@ -177,6 +177,9 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                              "reference_spread": res.stages.get("reference_spread"),
                              # every reference lost at once and re-derived from the last best one (4.3.2)
                              "reference_recoveries": int(driver.refs.recoveries - rec0),
+                             # the references' step motion, for comparison with the anchor odometry
+                             "motion_refs": np.round(step_transform(prev_body, prev_phi, refs_body, driver.phi,
+                                                                    cfg.robot, cfg.gpac), 4).tolist(),
                              "true_anchor_slide": anchor_slide(stage_truth, res.stages, forward, driver.n, gait),
                              "stages": res.stages})
             log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
