@@ -6,6 +6,7 @@ import pytest
 import pybullet  # noqa: F401  (a missing body is a failure, not a skip)
 
 from mhmap.control.driver import Driver
+from mhmap.control.odometry import AnchorOdometry
 from mhmap.control.params import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
 from mhmap.geometry.gpac import gpac_frame
@@ -23,17 +24,23 @@ def test_one_concertina_step_advances_and_estimate_agrees():
         d = Driver(probe)
         cfg = GaitConfig()
         assert initial_anchor(d, True, cfg).status == "ok"
-        tr = MotionTracker()
+        tr, tr_odo = MotionTracker(), MotionTracker()
         tr.rest(d.body_estimate(), d.phi)
+        tr_odo.rest(d.body_estimate(), d.phi)
+        odo = AnchorOdometry(d, cfg)
         t0 = gpac_frame(d.phi, root_pose=probe.true_body_pose())
+        odo.begin()
         res = concertina_step(d, True, cfg)
-        est = tr.rest(d.body_estimate(), d.phi)
+        est = tr.rest(d.body_estimate(), d.phi)            # the per-tick references
+        est_odo = tr_odo.rest(odo.finish(res), d.phi)      # the anchors' hand-over
         true = relative(t0, gpac_frame(d.phi, root_pose=probe.true_body_pose()))
     finally:
         probe.close()
     assert res.stages["front_anchor"]["status"] == "ok"
     assert true[0] > 0.2                                   # advanced along the pipe
     assert abs(est[0] - true[0]) < 0.5 * true[0] + 0.05    # estimate within tolerance of the truth
+    # the anchor odometry (the default motion estimate of the Bullet sources) is tighter
+    assert np.abs(est_odo - true).max() < 0.05
 
 
 @pytest.mark.bullet
