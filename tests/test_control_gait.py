@@ -565,3 +565,82 @@ def test_short_extension_rest_rule_is_a_partial_step_of_a_bent_front():
             assert msg in str(e)
         else:
             raise AssertionError("short_accepted accepted a bad configuration")
+
+
+def _corner_phi(centre_from_tip: int, turn: float = np.pi / 2) -> np.ndarray:
+    """A forward body (39 joints, tip = joint 38) with a corner of ``turn`` spread over 6 joints
+    centred ``centre_from_tip`` joints from the tip."""
+    phi = np.zeros(39)
+    j = 38 - centre_from_tip
+    phi[j - 3:j + 3] = turn / 6
+    return phi
+
+
+def test_corner_runs_keep_only_runs_of_three():
+    from mhmap.control.gait import corner_runs
+    side = Side(39, True)
+    f = np.zeros(39, bool)
+    f[[5, 6]] = True            # a 2-joint crest
+    f[20:25] = True             # a corner's run
+    f[30] = True
+    got = corner_runs(f, side)
+    assert np.array_equal(np.nonzero(got)[0], np.arange(20, 25))
+    assert not corner_runs(np.zeros(39, bool), side).any()
+
+
+def test_corner_centre_finds_the_corner_from_the_angles():
+    from mhmap.control.gait import corner_centre
+    side = Side(39, True)
+    for c in (12, 17, 20):
+        got = corner_centre(_corner_phi(c), side, 8, 0.7, 8, 30)
+        assert got is not None and abs(got - c) <= 1.5, (c, got)
+    assert corner_centre(np.zeros(39), side, 8, 0.7, 8, 30) is None
+    # beyond hi: None; a corner before lo (the head's own curl) is skipped
+    assert corner_centre(_corner_phi(20), side, 8, 0.7, 8, 15) is None
+    assert corner_centre(_corner_phi(6), side, 8, 0.7, 10, 30) is None
+    # the same corner seen from the other end of the body (backward gait)
+    back = Side(39, False)
+    got = corner_centre(_corner_phi(38 - 17), back, 8, 0.7, 8, 30)
+    assert got is not None and abs(got - 17) <= 1.5
+    try:
+        corner_centre(np.zeros(39), side, 8, 0.7, 5, 2)
+    except ValueError as e:
+        assert "lo" in str(e)
+    else:
+        raise AssertionError("corner_centre accepted hi < lo")
+
+
+def test_corner_reach_stops_the_slide_before_the_corner():
+    from mhmap.control.step import corner_reach
+    side = Side(39, True)
+    cfg = GaitConfig(extend_corner_turn=0.7)
+    assert corner_reach(_corner_phi(17), side, GaitConfig()) is None          # off by default
+    r = corner_reach(_corner_phi(17), side, cfg)
+    assert r is not None and 13.0 <= r <= 16.0
+    assert corner_reach(np.zeros(39), side, cfg) is None                       # straight pipe
+    assert corner_reach(_corner_phi(30), side, cfg) is None                    # corner far behind
+    # a corner whose run begins before extend_corner_min is skipped like the head's own curl
+    assert corner_reach(_corner_phi(12), side, cfg) is None
+    r = corner_reach(_corner_phi(15), side, cfg)
+    assert r is not None and r >= float(cfg.extend_corner_min)
+
+
+def test_back_extend_keeps_the_corner_with_back_bend_turn():
+    """back_bend_turn: Back-Extend keeps the measured corner angles behind the merge joint and
+    straightens the other back joints; off by default (everything behind the merge to 0)."""
+    from mhmap.control.gait import BackExtend
+    phi = _corner_phi(20)
+    phi[2:8] = 0.25                          # a wave-ish bend near the tail end, not a corner run
+    for cfg, kept in ((GaitConfig(back_bend_turn=0.7), True), (GaitConfig(), False)):
+        probe = FakeProbe(wall=2.0)
+        probe.phi[:] = probe.alpha[:] = phi
+        d = Driver(probe)
+        be = BackExtend(d, Side(39, True), cfg, merge=9, front_angle=0.0)
+        d.run(be, 20000)
+        if kept:
+            assert be.flags["back_kept"] > 0
+            np.testing.assert_allclose(probe.phi[17:20], phi[17:20], atol=0.03)
+            assert np.max(np.abs(probe.phi[:4])) < 0.03          # the tail end straightened
+        else:
+            assert "back_kept" not in be.flags and not be.kept.any()
+            assert np.max(np.abs(probe.phi[:28])) < 0.03

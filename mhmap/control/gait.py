@@ -111,6 +111,54 @@ def bend_joints(phi, window: int, min_turn: float) -> np.ndarray:
     return out
 
 
+def corner_runs(flags, side: Side, min_len: int = 3) -> np.ndarray:
+    """The ``bend_joints`` flags (absolute joint index) kept only in runs of at least ``min_len``
+    neighbouring joints: a corner flags a run, an anchor wave's crest 1-2 joints."""
+    f = np.asarray(flags, bool)
+    order = side.joints(0, side.n - 1)
+    b = f[order]
+    out = np.zeros_like(b)
+    t = 0
+    while t < b.size:
+        if not b[t]:
+            t += 1
+            continue
+        e = t
+        while e + 1 < b.size and b[e + 1]:
+            e += 1
+        if e - t + 1 >= min_len:
+            out[t:e + 1] = True
+        t = e + 1
+    res = np.zeros_like(f)
+    res[order] = out
+    return res
+
+
+def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: int) -> float | None:
+    """Where the body lies round a corner, from joint angles only (5.9): the centre (joints from
+    the front tip, mean of the run's ends) of the first run (>= 3 joints) of ``bend_joints`` that starts at or
+    beyond ``lo`` joints from the tip, when that centre is at most ``hi``; otherwise None."""
+    if lo < 0 or hi < lo:
+        raise ValueError(f"corner_centre: need 0 <= lo <= hi, got lo={lo}, hi={hi}")
+    b = bend_joints(phi, window, min_turn)[side.joints(0, side.n - 1)]     # ordered from the tip
+    t = int(lo)
+    while t < b.size and b[t] and t > 0 and b[t - 1]:
+        t += 1                          # a run that began before lo (the head's curl) is skipped
+    while True:
+        while t < b.size and not b[t]:
+            t += 1
+        if t >= b.size:
+            return None
+        e = t
+        while e + 1 < b.size and b[e + 1]:
+            e += 1
+        if e - t + 1 >= 3:              # a corner flags a run; 1-2 joints are a wave's crest
+            break
+        t = e + 1
+    c = 0.5 * (t + e)
+    return c if c <= hi else None
+
+
 def smoothed_front_target(phi, side: Side, seg_length: float, window: int, upto: int) -> np.ndarray:
     """Smoothed Front-Extend target (5.9, 5.11.1): instead of a straight front, the front joints
     0..``upto`` go onto the body's own centreline — the joint positions averaged over ``window``
@@ -600,6 +648,17 @@ class BackExtend(Stage):
         self.owned[back] = True
         target = self.cmd.copy()
         target[back] = 0.0
+        # corner-keeping back half (GaitConfig.back_bend_turn): joints lying in a bend keep their
+        # measured angle (the walls' shape, 5.9) instead of being straightened against them
+        self.kept = np.zeros(side.n)
+        if cfg.back_bend_turn is not None and self.phi is not None:
+            keep = corner_runs(bend_joints(self.phi, cfg.extend_bend_window, cfg.back_bend_turn), side)
+            ifr = side.index_from_front
+            # not the merge's neighbours nor the tail's last half window (too few segments behind)
+            keep &= (ifr >= self.merge + 2) & (ifr <= side.n - 1 - cfg.extend_bend_window // 2)
+            self.kept[keep] = self.phi[keep]
+            target[keep] = self.phi[keep]
+            self.flags["back_kept"] = int(np.sum(keep))
         target[side.joint(self.merge)] = self.front_angle
         torque = np.full(side.n, cfg.torque_high)
         torque[back] = cfg.torque_compliant
@@ -613,11 +672,13 @@ class BackAnchor(Stage):
     added until the back segments run out. No jerk test."""
     name = "back_anchor"
 
-    def __init__(self, driver, side, cfg, merge: int, front_angle: float):
+    def __init__(self, driver, side, cfg, merge: int, front_angle: float, kept=None):
         super().__init__(driver, side, cfg)
         self.merge = merge
         self.front_angle = front_angle
         self.amps: list[float] = []
+        # per joint (absolute index): corner angles Back-Extend kept, added to the curve (5.8)
+        self.kept = None if kept is None else np.asarray(kept, float).copy()
 
     def _make(self, amps_prefix):
         cfg, side, l, k = self.cfg, self.side, self.d.robot.seg_length, self.merge
@@ -631,6 +692,9 @@ class BackAnchor(Stage):
             # the tail behind the curve: straight, or as Back-Extend left it (back_keep_tail)
             p[back] = self.tail[back] if cfg.back_keep_tail else 0.0
             side.apply_chain(p, k, ang, False)
+            if self.kept is not None and len(ang) > 1:
+                on = side.joints(k + 1, min(side.n - 1, k + len(ang) - 1))
+                p[on] += self.kept[on]               # the corner stays in the curve (splice)
             p[side.joint(k)] += self.front_angle     # splice merge (5.8)
             self._used = m
             if cfg.back_keep_tail:
@@ -671,7 +735,8 @@ class BackAnchor(Stage):
                 lo = min(side.n - 1, k + max(0, used_prev - 1))
                 return side.joints(lo, min(side.n - 1, k + self._used))
 
-            result, amp = yield from self.amplitude_search(make, joints_of, start_amp=0.0)
+            result, amp = yield from self.amplitude_search(make, joints_of, start_amp=0.0,
+                                                           relative=cfg.back_rel_error)
             if result == "short" and amp <= 0.0:
                 break
             self.amps.append(amp)

@@ -88,6 +88,32 @@ class GaitConfig:
     # ``extend_bend_torque`` (None = torque_extend_lead) instead of being straightened (Bullet,
     # L_left: straightening the corner joints pressed the front into the branch's outer wall);
     # None = off. Not applied to a shape-following extension.
+    # corner-limited extension (opt-in): when the body lies round a corner (a run of
+    # ``bend_joints`` with window ``extend_bend_window`` and this turn [rad]) whose centre is
+    # ``extend_corner_min``..slide_c_to + 4 joints from the tip, every Front-Extend of the step
+    # straightens only the joints up to ``extend_corner_margin`` before that centre (the corner
+    # itself is left as the walls shaped it). Bullet, L_left steps 11-15: the corner was at
+    # joints 16-23 from the tip, the slide (c to 20) straightened it and bowed the front against
+    # the branch's outer wall. None = off.
+    # bend memory dropped (opt-in): the followed shape (extend_follow) is not used when the Rest
+    # posture lies round a corner (corner_centre, turn ``extend_corner_turn`` or 0.7) whose centre
+    # is at least this many joints from the tip: the front then lies in the straight pipe past
+    # the corner and the remembered shape is only the head's curl. None = always follow
+    follow_drop_corner: int | None = None
+    # longer front anchor past a corner (opt-in): when the Rest posture lies round a corner
+    # (corner_centre, turn extend_corner_turn or 0.7) at least this merge + 4 joints from the
+    # tip, the front anchor's merge joint is this one (more anchor segments in the straight pipe
+    # past the corner, to hold against the pull of the body round the corner). None = front_merge
+    corner_front_merge: int | None = None
+    extend_corner_turn: float | None = None
+    extend_corner_min: int = 10
+    extend_corner_margin: int = 2
+    # corner-keeping back half (opt-in): Back-Extend keeps the measured angle of the back joints
+    # lying in a bend (``bend_joints``, window extend_bend_window, this turn [rad]) instead of
+    # straightening them, and Back-Anchor adds those angles to its curve (splice, 5.8). Bullet,
+    # L_left steps 11-12: straightening the corner in Back-Extend pushed the tail back 0.3-0.5 m,
+    # Back-Anchor pulled it forward by as much. None = off.
+    back_bend_turn: float | None = None
     extend_bend_turn: float | None = None
     extend_bend_window: int = 8
     extend_bend_torque: float | None = None
@@ -207,6 +233,11 @@ class GaitConfig:
     # back_keep_tail: a front that did not fit straight (a joint held off by the wall) flagged
     # "contact" at the first amplitude, gave 0.0-0.02 m "anchors" and the front slid 0.6-1.0 m
     anchor_rel_error: bool = True
+    # back anchors (opt-in): the same relative contact flag for each Back-Anchor period. Bullet,
+    # L_left steps 3-12 at the defaults: the first back periods behind the front anchor (in the
+    # branch, next to the corner) flagged "contact" at 0.0-0.04 m, so the branch behind the front
+    # anchor held no wave and the next Front-Extend had nothing to straighten (stall)
+    back_rel_error: bool = False
     # front anchor at the smallest amplitude of the search that flagged contact (5.4: "a snug
     # fit that is just over the error threshold") instead of the largest that did not
     anchor_over_threshold: bool = False

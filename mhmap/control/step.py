@@ -8,12 +8,13 @@ makes the first Rest-State from the straight start posture.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..motion.reference import largest_contiguous_run, pose_from
-from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side, follow_target
+from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side, corner_centre, follow_target
 from .params import GaitConfig
 
 
@@ -60,6 +61,22 @@ def followed_shape(driver, forward: bool, cfg: GaitConfig):
     if not np.any(np.abs(shape[near]) > cfg.extend_follow_min):
         return None
     return shape
+
+
+def corner_reach(phi, side: Side, cfg: GaitConfig) -> float | None:
+    """Reach of the step's Front-Extend slides with ``GaitConfig.extend_corner_turn``: the
+    joints up to ``extend_corner_margin`` before the centre of the corner the body lies round
+    (gait.corner_centre, from the Rest angles), when that centre is ``extend_corner_min`` to
+    slide_c_to + 4 joints from the tip; None = the default reach (slide_c_to)."""
+    if cfg.extend_corner_turn is None or phi is None:
+        return None
+    c = corner_centre(phi, side, cfg.extend_bend_window, cfg.extend_corner_turn,
+                      int(cfg.extend_corner_min), int(cfg.slide_c_to) + 4)
+    if c is None:
+        return None
+    r = float(math.floor(c)) - float(cfg.extend_corner_margin)
+    r = max(float(cfg.extend_corner_min), r)
+    return r if r < float(cfg.slide_c_to) else None
 
 
 def front_turn(phi, side: Side, upto: int) -> float:
@@ -155,8 +172,23 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     rest_cmd = driver.alpha.copy()
     follow = followed_shape(driver, forward, cfg)
+    if follow is not None and cfg.follow_drop_corner is not None:
+        turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
+        c = corner_centre(driver.phi, side, cfg.extend_bend_window, turn, int(cfg.follow_drop_corner),
+                          side.n - 1 - cfg.extend_bend_window)
+        if c is not None:
+            log["follow_dropped"] = c
+            follow = None
     follow0 = follow
-    st = _run_stage(driver, FrontExtend(driver, side, cfg, follow=follow), left(), log)
+    reach = corner_reach(driver.phi, side, cfg)
+    corner_at = None
+    if cfg.corner_front_merge is not None:
+        turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
+        corner_at = corner_centre(driver.phi, side, cfg.extend_bend_window, turn,
+                                  int(cfg.corner_front_merge) + 4, int(cfg.slide_c_to) + 6)
+    if reach is not None:
+        log["corner_reach"] = reach
+    st = _run_stage(driver, FrontExtend(driver, side, cfg, follow=follow, reach=reach), left(), log)
     log["front_extend"]["follow"] = follow is not None
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
     # wall rather than a dead end; retry the extension with the head curled by progressively
@@ -169,7 +201,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         # the followed bend may be behind the body already (a straight pipe after the junction):
         # first retry = the plain straight extension; if it gets through, the follow is dropped
         retries = log.setdefault("front_extend_retries", {})
-        st = _run_stage(driver, FrontExtend(driver, side, cfg), left(), retries)
+        st = _run_stage(driver, FrontExtend(driver, side, cfg, reach=reach), left(), retries)
         retries["straight"] = retries.pop("front_extend")
         if st == "ok":
             follow = None
@@ -199,7 +231,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
             biases = [b for b in biases if b * side_sign > 0]
         for b in biases:
             fol = follow if cfg.extend_retry_on_follow else None
-            st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b, follow=fol), left(), retries)
+            st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=b, follow=fol, reach=reach), left(), retries)
             r = retries[f"bias_{b:+.2f}"] = retries.pop("front_extend")
             if st == "ok" and not retry_accepted(r, e_stop, cfg):
                 st = r["status"] = "stalled"
@@ -241,7 +273,11 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     log["turn_bias"] = accepted_bias
     bent = (bool(accepted_bias) or partial or short or (follow is not None and st == "ok" and "front_extend_retries" not in log)) \
         and cfg.anchor_keep_bent_front
-    fa = FrontAnchor(driver, side, cfg, keep_shape=bent, skip=cfg.anchor_bent_skip)
+    merge = None
+    if corner_at is not None:
+        merge = int(cfg.corner_front_merge)
+        log["corner_front_merge"] = merge
+    fa = FrontAnchor(driver, side, cfg, merge=merge, keep_shape=bent, skip=cfg.anchor_bent_skip)
     st = _run_stage(driver, fa, left(), log)
     # the wall-given front shape the next extension follows (GaitConfig.extend_follow)
     driver.front_shape = (forward, fa.base.copy()) if bent else None
@@ -255,8 +291,10 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     # the anchor's own joints: the merge joint itself is re-commanded by the back stages (splice)
     anchor_j = side.joints(0, max(0, fa.merge - 1))
     anchor_phi = driver.phi[anchor_j].copy()
-    _run_stage(driver, BackExtend(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
-    st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle), left(), log)
+    be = BackExtend(driver, side, cfg, fa.merge, fa.front_angle)
+    _run_stage(driver, be, left(), log)
+    kept = be.kept if cfg.back_bend_turn is not None else None
+    st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle, kept=kept), left(), log)
     if st not in ("ok",) and status == "ok":
         status = "stalled" if st == "stalled" else status
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
