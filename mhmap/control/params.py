@@ -225,7 +225,7 @@ class GaitConfig:
     # pressed ``scale`` times deeper; None = never. Contact amplitudes: 0.29 m at 0.6 m,
     # 0.18-0.22 m in the 0.4 m worlds (untouched by a 0.26 threshold). Default since the
     # 2026-12-13 session-4 round: 0.6 m pipe 3 ok / 2 slipped, true 1.77 m -> 5 ok, true 3.51 m
-    # (est -6.3 %, front slides 0.02-0.04 m per step); 0.3 / 0.4 m identical
+    # (est -6.3 %, front slides 0.02-0.10 m per step); 0.3 / 0.4 m identical
     anchor_wide_scale: tuple | None = (0.26, 1.2)
     # front anchor: Algorithm 5 contact flag on the joint error in excess of the one each joint
     # already had when the search started (True) instead of the raw error (False; the back
