@@ -140,21 +140,18 @@ def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: in
     beyond ``lo`` joints from the tip, when that centre is at most ``hi``; otherwise None."""
     if lo < 0 or hi < lo:
         raise ValueError(f"corner_centre: need 0 <= lo <= hi, got lo={lo}, hi={hi}")
-    b = bend_joints(phi, window, min_turn)[side.joints(0, side.n - 1)]     # ordered from the tip
+    # runs of >= 3 flagged joints (corner_runs), ordered from the tip
+    b = corner_runs(bend_joints(phi, window, min_turn), side)[side.joints(0, side.n - 1)]
     t = int(lo)
     while t < b.size and b[t] and t > 0 and b[t - 1]:
         t += 1                          # a run that began before lo (the head's curl) is skipped
-    while True:
-        while t < b.size and not b[t]:
-            t += 1
-        if t >= b.size:
-            return None
-        e = t
-        while e + 1 < b.size and b[e + 1]:
-            e += 1
-        if e - t + 1 >= 3:              # a corner flags a run; 1-2 joints are a wave's crest
-            break
-        t = e + 1
+    while t < b.size and not b[t]:
+        t += 1
+    if t >= b.size:
+        return None
+    e = t
+    while e + 1 < b.size and b[e + 1]:
+        e += 1
     c = 0.5 * (t + e)
     return c if c <= hi else None
 

@@ -172,9 +172,10 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     rest_cmd = driver.alpha.copy()
     follow = followed_shape(driver, forward, cfg)
+    # the corner-finding turn of follow_drop_corner / corner_front_merge (0.7 rad if unset)
+    corner_turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
     if follow is not None and cfg.follow_drop_corner is not None:
-        turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
-        c = corner_centre(driver.phi, side, cfg.extend_bend_window, turn, int(cfg.follow_drop_corner),
+        c = corner_centre(driver.phi, side, cfg.extend_bend_window, corner_turn, int(cfg.follow_drop_corner),
                           side.n - 1 - cfg.extend_bend_window)
         if c is not None:
             log["follow_dropped"] = c
@@ -183,8 +184,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     reach = corner_reach(driver.phi, side, cfg)
     corner_at = None
     if cfg.corner_front_merge is not None:
-        turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
-        corner_at = corner_centre(driver.phi, side, cfg.extend_bend_window, turn,
+        corner_at = corner_centre(driver.phi, side, cfg.extend_bend_window, corner_turn,
                                   int(cfg.corner_front_merge) + 4, int(cfg.slide_c_to) + 6)
     if reach is not None:
         log["corner_reach"] = reach
