@@ -27,15 +27,14 @@ import numpy as np
 from mhmap.config import MhmapConfig
 from mhmap.control.driver import Driver
 from mhmap.control.gait import Side
-from mhmap.control.odometry import AnchorOdometry
+from mhmap.control.odometry import WalkOdometer
 from mhmap.control.params import GaitConfig
-from mhmap.control.step import concertina_step, initial_anchor
 from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.control.stability import segment_prescriptive_stable
-from mhmap.motion.estimate import MotionTracker, node_record, reseed_after_sweep, still_half_pose
+from mhmap.motion.estimate import node_record, reseed_after_sweep, still_half_pose
 
 log = logging.getLogger(__name__)
 
@@ -68,29 +67,22 @@ class BulletSource:
         nodes, step_log = [], []
         try:
             driver = Driver(probe, cfg.robot, gait, cfg.stability)
-            tracker = MotionTracker(cfg.robot, cfg.gpac, origin=self.world.start)
-            odo = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
+            odom = WalkOdometer(driver, cfg, gait, origin=self.world.start)
             forward0 = plan[:1] != "b"
-            init = initial_anchor(driver, forward0, gait)
+            init = odom.start(forward0)
             if init.status != "ok":
                 log.warning("initial anchor: %s", init.status)
-            motion = tracker.rest(driver.body_estimate(), driver.phi)
-            if cfg.motion.start_on_axis:
-                tracker.assume_start_axis()
             # the known start pose is the straight body's midpoint (DESIGN.md); the mappers take
             # meta 'start' as node 0's GPAC frame, which the initial anchor has moved (0.6 m in
             # the 0.4 m pipes): the brain's own estimate of it, from joint angles alone
-            start_gpac = tracker.world_pose()
-            sweep_pair(driver, probe, cfg, gait, nodes, "0", motion, forward0, init.status)
+            start_gpac = odom.world_pose()
+            sweep_pair(driver, probe, cfg, gait, nodes, "0", np.zeros(3), forward0, init.status)
             if progress:
                 progress(len(nodes), time.time() - t_start)
             for i, action in enumerate(plan):
                 forward = action == "f"
                 t1 = time.time()
-                if odo:
-                    odo.begin()
-                res = concertina_step(driver, forward, gait)
-                motion = tracker.rest(odo.finish(res) if odo else driver.body_estimate(), driver.phi)
+                res, motion = odom.step(forward)
                 step_log.append({"index": i, "action": action, "status": res.status, "ticks": res.ticks,
                                  "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
                 log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)

@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import RobotConfig
-from ..motion.estimate import still_half_pose
+from ..config import MhmapConfig, RobotConfig
+from ..geometry.gpac import step_transform
+from ..motion.estimate import MotionTracker, still_half_pose
 from .gait import Side
 from .params import GaitConfig
+from .step import StepResult, concertina_step, initial_anchor
 
 
 def anchor_segments(n_joints: int, forward: bool, merge: int, c_to: int) -> tuple[np.ndarray, np.ndarray]:
@@ -83,3 +85,47 @@ class AnchorOdometry:
         self.d.refs.initialize(phi1, body_pose=body1)
         self._start = None
         return body1
+
+
+class WalkOdometer:
+    """The robot's own motion estimate over a walk, one object per walk (chapter 4): the initial
+    anchor's rest frame (kept on the known start axis with ``MhmapConfig.motion.start_on_axis``),
+    then each concertina step's GPAC motion (4.4.3) from :class:`AnchorOdometry`, or from the
+    per-tick references without ``motion.anchor_odometry``. Used by the Bullet experience source
+    and ``mhmap walk``."""
+
+    def __init__(self, driver, cfg: MhmapConfig, gait: GaitConfig, origin):
+        self.d, self.cfg, self.gait = driver, cfg, gait
+        self.tracker = MotionTracker(cfg.robot, cfg.gpac, origin=origin)
+        self.anchors = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
+        self._refs = None
+
+    def start(self, forward: bool) -> StepResult:
+        """The initial anchor (``initial_anchor``) and node 0's rest frame."""
+        init = initial_anchor(self.d, forward, self.gait)
+        self.tracker.rest(self.d.body_estimate(), self.d.phi)
+        if self.cfg.motion.start_on_axis:
+            self.tracker.assume_start_axis()
+        return init
+
+    def step(self, forward: bool) -> tuple[StepResult, np.ndarray]:
+        """One concertina step; returns its result and its estimated GPAC motion."""
+        prev = (np.asarray(self.d.phi, float).copy(), self.d.body_estimate())
+        if self.anchors:
+            self.anchors.begin()
+        res = concertina_step(self.d, forward, self.gait)
+        refs_body = self.d.body_estimate()
+        self._refs = (prev, refs_body, np.asarray(self.d.phi, float).copy())
+        body = self.anchors.finish(res) if self.anchors else refs_body
+        return res, self.tracker.rest(body, self.d.phi)
+
+    def refs_motion(self) -> np.ndarray:
+        """The last step's GPAC motion as the per-tick references saw it (for comparison)."""
+        if self._refs is None:
+            raise ValueError("WalkOdometer.refs_motion: no step yet")
+        (phi0, body0), body1, phi1 = self._refs
+        return step_transform(body0, phi0, body1, phi1, self.cfg.robot, self.cfg.gpac)
+
+    def world_pose(self) -> np.ndarray:
+        """The last rest posture's GPAC frame in the world (the known start composed in)."""
+        return self.tracker.world_pose()

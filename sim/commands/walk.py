@@ -14,14 +14,12 @@ import numpy as np
 
 from mhmap.config import MhmapConfig, to_dict
 from mhmap.control.driver import Driver
-from mhmap.control.odometry import AnchorOdometry, anchor_segments
+from mhmap.control.odometry import WalkOdometer, anchor_segments
 from mhmap.control.params import GaitConfig
-from mhmap.control.step import concertina_step, initial_anchor
-from mhmap.geometry.gpac import gpac_frame, step_transform
+from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
-from mhmap.motion.estimate import MotionTracker
 from sim.bullet_source import sweep_pair
 
 log = logging.getLogger(__name__)
@@ -113,24 +111,21 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
 
         step_idx = [-1]           # -1 = the initial anchor
         driver.stage_listeners.append(watch_stage)
-        tracker = MotionTracker(cfg.robot, cfg.gpac, origin=world.start)
-        odo = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
+        odom = WalkOdometer(driver, cfg, gait, origin=world.start)
         t0 = time.time()
-        init = initial_anchor(driver, plan[:1] != "b", gait)
+        init = odom.start(plan[:1] != "b")
         rd.timing("initial_anchor", time.time() - t0)
 
         def record(act, sweep_name="front", motion=None):
             phi = driver.phi
-            est = tracker.world_pose()
+            est = odom.world_pose()
             tru = gpac_frame(phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
             rows.append(dict(node=len(rows), action=act, sweep=sweep_name, est_x=est[0], est_y=est[1], est_theta=est[2],
                              true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
             return tru
 
-        motion = tracker.rest(driver.body_estimate(), driver.phi)
-        if cfg.motion.start_on_axis:
-            tracker.assume_start_axis()
-        start_gpac = tracker.world_pose()     # node 0's GPAC frame as the brain estimates it (bullet_source)
+        motion = np.zeros(3)
+        start_gpac = odom.world_pose()        # node 0's GPAC frame as the brain estimates it (bullet_source)
         true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
         step_times, sweep_times = [], []
 
@@ -138,7 +133,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             # the sweeps of the Bullet experience source; the rows' truth is the node frame's
             # (the rest posture before each sweep), as in the recorded experience
             sweep_times.extend(sweep_pair(driver, probe, cfg, gait, nodes, act, motion, forward, step_status))
-            est = tracker.world_pose()
+            est = odom.world_pose()
             for rec in nodes[-2:]:
                 tru = rec.truth_gpac_pose
                 rows.append(dict(node=len(rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
@@ -156,15 +151,9 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             stage_truth.clear()
             step_idx[0] = i
             rec0 = driver.refs.recoveries
-            prev_phi, prev_body = driver.phi.copy(), driver.body_estimate()
-            if odo:
-                odo.begin()
-            res = concertina_step(driver, forward, gait)
+            res, motion = odom.step(forward)
             dt = time.time() - t1
-            refs_body = driver.body_estimate()          # the per-tick references' end pose
-            body = odo.finish(res) if odo else refs_body
             step_times.append(dt)
-            motion = tracker.rest(body, driver.phi)
             true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
             true_motion = relative(true_prev, true_now)
             true_prev = true_now
@@ -178,8 +167,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
                              # every reference lost at once and re-derived from the last best one (4.3.2)
                              "reference_recoveries": int(driver.refs.recoveries - rec0),
                              # the references' step motion, for comparison with the anchor odometry
-                             "motion_refs": np.round(step_transform(prev_body, prev_phi, refs_body, driver.phi,
-                                                                    cfg.robot, cfg.gpac), 4).tolist(),
+                             "motion_refs": np.round(odom.refs_motion(), 4).tolist(),
                              "true_anchor_slide": anchor_slide(stage_truth, res.stages, forward, driver.n, gait),
                              "stages": res.stages})
             log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
