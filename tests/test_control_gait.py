@@ -644,3 +644,32 @@ def test_back_extend_keeps_the_corner_with_back_bend_turn():
         else:
             assert "back_kept" not in be.flags and not be.kept.any()
             assert np.max(np.abs(probe.phi[:28])) < 0.03
+
+
+def test_weak_contact_ratio_compares_front_and_back_amplitudes():
+    from mhmap.control.step import weak_contact_ratio
+    assert weak_contact_ratio({"amplitude": 0.05}, [0.2, 0.1]) == 0.25
+    assert weak_contact_ratio({"amplitude": 0.2}, [0.2, 0.19]) == 1.0
+    # undefined: a hook anchor's amplitude is a curl in rad; no back period with an amplitude
+    assert weak_contact_ratio({"amplitude": 0.05, "hook": True}, [0.2]) is None
+    assert weak_contact_ratio({"amplitude": 0.05}, [0.0, 0.0]) is None
+    assert weak_contact_ratio({"amplitude": 0.05}, None) is None
+    assert weak_contact_ratio({}, [0.2]) is None
+
+
+def test_weak_front_anchor_flags_the_step_slipped():
+    """The same kinematic step is "ok" at the default ratio (front and back anchors meet the
+    same walls) and "slipped" when the threshold lies above the ratio it logged."""
+    results = []
+    for ratio in (GaitConfig().slip_weak_anchor, 5.0):
+        probe = FakeProbe(wall=0.6)
+        d = Driver(probe)
+        cfg = GaitConfig(slip_weak_anchor=ratio)
+        assert initial_anchor(d, True, cfg).status == "ok"
+        results.append(concertina_step(d, True, cfg))
+    ok, flagged = results
+    r = ok.stages["front_anchor_weak_ratio"]
+    assert r is not None and r >= GaitConfig().slip_weak_anchor
+    assert ok.status == "ok"
+    assert flagged.stages["front_anchor_weak_ratio"] == r and r < 5.0
+    assert flagged.status == "slipped"

@@ -3,7 +3,8 @@
 ``concertina_step`` runs Front-Extend → Front-Anchor → Back-Extend → Back-Anchor → Rest on a
 ``Driver`` and returns a ``StepResult`` whose status is one of "ok", "stalled" (tip obstruction
 during Front-Extend, or a stage ran out of ticks), "anchor_failed" (the front anchor failed
-after its retries) or "slipped" (the active references disagree, section 2.5). ``initial_anchor``
+after its retries) or "slipped" (a weak front anchor, section 4.2, or the active references
+disagree, section 2.5). ``initial_anchor``
 makes the first Rest-State from the straight start posture.
 """
 from __future__ import annotations
@@ -44,6 +45,18 @@ def reference_spread(driver) -> float:
     l = driver.robot.seg_length
     est = np.array([pose_from(driver.phi, int(k), driver.refs.poses[k], driver.refs.body, l)[:2] for k in run])
     return float(np.max(np.linalg.norm(est - est.mean(axis=0), axis=1)))
+
+
+def weak_contact_ratio(front_flags: dict, back_amps) -> float | None:
+    """The front anchor's amplitude over the largest Back-Anchor amplitude of the same step
+    (``GaitConfig.slip_weak_anchor``, the weak contact of section 4.2), or None when it is not
+    defined: a hook anchor (its amplitude is a curl in rad), no amplitude, or no back period
+    with a positive amplitude."""
+    amp = front_flags.get("amplitude")
+    back = [float(a) for a in (back_amps or ())]
+    if front_flags.get("hook") or amp is None or not back or max(back) <= 0.0:
+        return None
+    return float(amp) / max(back)
 
 
 def followed_shape(driver, forward: bool, cfg: GaitConfig):
@@ -304,6 +317,10 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     log["front_anchor_deform"] = round(float(np.max(np.abs(change))), 4)
     log["front_anchor_deform_joints"] = [round(float(c), 3) for c in change]     # from the tip
     if status == "ok" and cfg.slip_deform is not None and log["front_anchor_deform"] > cfg.slip_deform:
+        status = "slipped"
+    ratio = weak_contact_ratio(log.get("front_anchor", {}), log.get("back_anchor", {}).get("amplitudes_back"))
+    log["front_anchor_weak_ratio"] = None if ratio is None else round(ratio, 4)
+    if status == "ok" and ratio is not None and cfg.slip_weak_anchor is not None and ratio < cfg.slip_weak_anchor:
         status = "slipped"
     spread = reference_spread(driver)
     log["reference_spread"] = round(spread, 4)
