@@ -259,10 +259,11 @@ class GaitConfig:
     # measure from joint errors) below this fraction of the largest Back-Anchor amplitude of the
     # same step (the same walls measured behind it) -> "slipped". Not for hook anchors (their
     # amplitude is a curl in rad). None = logged only ("front_anchor_weak_ratio").
-    # Measured on 1086 recorded non-hook Bullet steps with ground truth (runs of sessions 3-4,
-    # straight/widths/T_side/L/60/dead end): front-anchor slides > 0.2 m caught 30 of 50, false
-    # flags 15 of 1036 (0.3: 12 of 50 and 1; 0.5: 31 and 46). Rigid slides of a full-amplitude
-    # anchor (most slides in the 0.6 m pipe) are not observable from the joints.
+    # Measured (experiments/slip_flags.py over 1097 recorded non-hook Bullet steps with ground
+    # truth, runs of sessions 3-4: straight/widths/T_side/L/60/dead end): front-anchor slides
+    # > 0.2 m caught 32 of 52, false flags 16 of 1045 (0.3: 13 and 1; 0.5: 33 and 48; the
+    # reference spread > 0.5 catches 1 with 6 false). Rigid slides of a full-amplitude anchor
+    # (most slides in the 0.6 m pipe) are not observable from the joints.
     slip_weak_anchor: float | None = 0.4
     # sweeps (section 5.13)
     curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
