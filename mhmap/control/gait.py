@@ -663,17 +663,33 @@ class BackExtend(Stage):
         return "ok"
 
 
+def period_start_amp(first_joint: int, min_amp: float, before: float | None) -> float:
+    """Start amplitude [m] of a Back-Anchor period's search (Algorithm 5): ``min_amp`` when its
+    first joint (from the front tip) lies before ``before`` (the corner a tail catch-up pulls the
+    body round: the body lies along a wall there and flags contact at once), else 0."""
+    if min_amp < 0:
+        raise ValueError(f"period_start_amp: min_amp must be >= 0 m, got {min_amp}")
+    if before is None or first_joint >= before:
+        return 0.0
+    return float(min_amp)
+
+
 class BackAnchor(Stage):
     """Back-Anchor (5.11.4): 2-point anchors, one sine period each with its own amplitude
     (eq. 5.5), rooted at the merge joint and spliced to the front anchor (α_k = α_front + α_back),
     added until the back segments run out. No jerk test."""
     name = "back_anchor"
 
-    def __init__(self, driver, side, cfg, merge: int, front_angle: float, kept=None):
+    def __init__(self, driver, side, cfg, merge: int, front_angle: float, kept=None,
+                 min_amp: float = 0.0, min_amp_before: float | None = None):
         super().__init__(driver, side, cfg)
         self.merge = merge
         self.front_angle = front_angle
         self.amps: list[float] = []
+        # periods whose first joint lies before ``min_amp_before`` joints from the front tip
+        # (a corner, tail catch-up) start their amplitude search at ``min_amp`` [m]
+        self.min_amp = float(min_amp)
+        self.min_amp_before = min_amp_before
         # per joint (absolute index): corner angles Back-Extend kept, added to the curve (5.8)
         self.kept = None if kept is None else np.asarray(kept, float).copy()
 
@@ -732,7 +748,8 @@ class BackAnchor(Stage):
                 lo = min(side.n - 1, k + max(0, used_prev - 1))
                 return side.joints(lo, min(side.n - 1, k + self._used))
 
-            result, amp = yield from self.amplitude_search(make, joints_of, start_amp=0.0,
+            start_amp = period_start_amp(k + max(0, used_prev - 1), self.min_amp, self.min_amp_before)
+            result, amp = yield from self.amplitude_search(make, joints_of, start_amp=start_amp,
                                                            relative=cfg.back_rel_error)
             if result == "short" and amp <= 0.0:
                 break

@@ -160,6 +160,25 @@ class GaitConfig:
     # ... judged first only in a step that follows a remembered bend (progress along a known
     # bend is real; the curls are for an obstruction met in unexplored pipe)
     partial_first_on_follow: bool = False
+    # tail catch-up (opt-in): when the Front-Extend and all its recoveries are obstructed while
+    # the Rest posture lies round a corner (gait.corner_centre, window extend_bend_window, turn
+    # ``catch_up_turn`` [rad], centred beyond the front anchor's merge joint and at least half a
+    # window from the rear end), the step does not retract and end: it runs the back half of a
+    # step instead (Retract to the anchored posture, Front-Anchor where the head is, Back-Extend,
+    # Back-Anchor, Rest), so that the back periods put slack into the body between the front
+    # anchor and the corner and pull the tail round it. The step log gets stages["catch_up"];
+    # the step is "ok" when the rear tip got ``catch_up_gain`` [m] closer to the front anchor's
+    # merge joint (kinematics), else "stalled". A straight body at an end wall has no corner:
+    # a stall as before. False = off.
+    catch_up: bool = False
+    catch_up_turn: float = 0.7
+    catch_up_gain: float = 0.05
+    # ... the Back-Anchor periods of a catch-up whose first joint lies before the corner centre
+    # start their amplitude search at this amplitude [m] (0 = as every back period)
+    catch_up_min_amp: float = 0.0
+    # ... the catch-up first retracts to the anchored posture the step started from (True) or
+    # anchors the front in the posture the obstructed extension left (False)
+    catch_up_retract: bool = True
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

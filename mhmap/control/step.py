@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.kinematics import joint_points
 from ..motion.reference import largest_contiguous_run, pose_from
 from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side, corner_centre, follow_target
 from .params import GaitConfig
@@ -144,6 +145,66 @@ def retry_accepted(r: dict, e_stop: float, cfg: GaitConfig) -> bool:
     return r.get("tip_moved", 0.0) >= cfg.extend_retry_move and r.get("lead_err_max", 1e9) <= cfg.extend_retry_shape_err
 
 
+def catch_up_corner(phi, side: Side, cfg: GaitConfig) -> float | None:
+    """Where (joints from the front tip) the Rest posture lies round a corner for a tail
+    catch-up (``GaitConfig.catch_up``): gait.corner_centre with window extend_bend_window and
+    turn ``catch_up_turn``, a run starting beyond the front anchor's merge joint and centred at
+    least half a window before the rear end; None = no corner (a straight body, e.g. pushed
+    against an end wall: the stall stands)."""
+    if phi is None:
+        return None
+    w = int(cfg.extend_bend_window)
+    lo = min(side.n - 1, int(cfg.front_merge) + 1)
+    hi = max(lo, side.n - 1 - w // 2)
+    return corner_centre(phi, side, w, cfg.catch_up_turn, lo, hi)
+
+
+def rear_to_front(phi, side: Side, merge: int, seg_length: float) -> float:
+    """Distance [m] from the rear tip to joint ``merge`` (from the front tip), from the joint
+    angles alone: a tail catch-up that pulled the tail forward behind a fixed front anchor
+    shortens it."""
+    phi = np.asarray(phi, float)
+    if phi.shape != (side.n,):
+        raise ValueError(f"rear_to_front: {phi.shape[0] if phi.ndim else 0} joint angles for a {side.n}-joint side")
+    if not 0 <= int(merge) < side.n:
+        raise ValueError(f"rear_to_front: merge joint {merge} outside 0..{side.n - 1}")
+    pts = joint_points(phi, seg_length, root=0)          # N + 1 points: tail tip, joints, head tip
+    j = side.joint(int(merge))
+    rear = pts[0] if side.forward else pts[-1]
+    return float(np.linalg.norm(pts[j + 1] - rear))
+
+
+def _catch_up(driver, side: Side, cfg: GaitConfig, rest_cmd, corner: float, log: dict, left):
+    """The back half of a step after an obstructed Front-Extend in a bend (GaitConfig.catch_up):
+    [Retract,] Front-Anchor, Back-Extend, Back-Anchor (the periods before the corner start at
+    catch_up_min_amp), Rest. Returns the step status: "ok" when the rear tip got catch_up_gain
+    closer to the front anchor (kinematics), "stalled" otherwise, or the anchor's failure."""
+    cu = {"corner": round(float(corner), 2)}
+    log["catch_up"] = cu
+    if cfg.catch_up_retract:
+        _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
+    fa = FrontAnchor(driver, side, cfg)
+    st = _run_stage(driver, fa, left(), log)
+    driver.front_shape = None
+    if st != "ok":
+        _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+        return "anchor_failed" if st == "anchor_failed" else "stalled"
+    l = driver.robot.seg_length
+    d0 = rear_to_front(driver.phi, side, fa.merge, l)
+    be = BackExtend(driver, side, cfg, fa.merge, fa.front_angle)
+    _run_stage(driver, be, left(), log)
+    kept = be.kept if cfg.back_bend_turn is not None else None
+    ba = BackAnchor(driver, side, cfg, fa.merge, fa.front_angle, kept=kept,
+                    min_amp=cfg.catch_up_min_amp, min_amp_before=corner)
+    st = _run_stage(driver, ba, left(), log)
+    _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
+    d1 = rear_to_front(driver.phi, side, fa.merge, l)
+    cu["rear_to_front"] = [round(d0, 3), round(d1, 3)]
+    if st != "ok":
+        return "stalled"
+    return "ok" if d0 - d1 >= cfg.catch_up_gain else "stalled"
+
+
 def initial_anchor(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()) -> StepResult:
     """From the straight start posture: Front-Anchor, Back-Anchor, Rest."""
     side = Side(driver.n, forward)
@@ -171,6 +232,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
 
     st = _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     rest_cmd = driver.alpha.copy()
+    rest_phi = None if driver.phi is None else np.asarray(driver.phi, float).copy()
     follow = followed_shape(driver, forward, cfg)
     # the corner-finding turn of follow_drop_corner / corner_front_merge (0.7 rad if unset)
     corner_turn = cfg.extend_corner_turn if cfg.extend_corner_turn is not None else 0.7
@@ -265,6 +327,14 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         short = short_step()            # after the partial step was refused
     log["short"] = short
     log["partial"] = partial
+    if st == "stalled" and cfg.catch_up:
+        corner = catch_up_corner(rest_phi, side, cfg)
+        if corner is not None:
+            # tail catch-up: the front half lies straight past a corner; move slack round it
+            status = _catch_up(driver, side, cfg, rest_cmd, corner, log, left)
+            if driver.ticks - t0 >= budget and status == "ok":
+                status = "stalled"
+            return StepResult(status, forward, driver.ticks - t0, log)
     if st == "stalled":
         # a stall ends the step (5.11.1): back to the anchored posture the step started from
         _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
