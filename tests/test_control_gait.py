@@ -644,3 +644,106 @@ def test_back_extend_keeps_the_corner_with_back_bend_turn():
         else:
             assert "back_kept" not in be.flags and not be.kept.any()
             assert np.max(np.abs(probe.phi[:28])) < 0.03
+
+
+def test_period_start_amp_only_before_the_corner():
+    from mhmap.control.gait import period_start_amp
+    assert period_start_amp(9, 0.1, 20.5) == 0.1          # first joint in front of the corner
+    assert period_start_amp(21, 0.1, 20.5) == 0.0         # behind it
+    assert period_start_amp(9, 0.1, None) == 0.0          # no corner given
+    assert period_start_amp(9, 0.0, 20.5) == 0.0
+    try:
+        period_start_amp(9, -0.1, 20.5)
+    except ValueError as e:
+        assert "min_amp" in str(e)
+    else:
+        raise AssertionError("period_start_amp accepted a negative amplitude")
+
+
+def test_back_anchor_min_amp_forces_the_periods_before_the_corner():
+    """A BackAnchor period whose search flags contact at once (a joint the walls hold) keeps 0 m;
+    with min_amp it starts there, and only the periods before ``min_amp_before``."""
+    from mhmap.control.gait import BackAnchor
+    out = {}
+    for m, before in ((0.0, 14), (0.12, 14), (0.12, 9)):
+        probe = HeldJointProbe(joint=27, held=0.45, wall=0.5)     # 11 joints from the tip
+        d = Driver(probe)
+        ba = BackAnchor(d, Side(39, True), GaitConfig(), merge=9, front_angle=0.0, min_amp=m, min_amp_before=before)
+        assert d.run(ba, 60000) == "ok"
+        out[(m, before)] = ba.amps
+    assert out[(0.0, 14)][0] == 0.0 and out[(0.12, 14)][0] >= 0.12
+    # the first period starts at the merge joint (9): not before 9, so not forced
+    assert out[(0.12, 9)] == out[(0.0, 14)]
+
+
+def test_catch_up_corner_needs_a_corner_behind_the_front_anchor():
+    from mhmap.control.step import catch_up_corner
+    side = Side(39, True)
+    cfg = GaitConfig()
+    got = catch_up_corner(_corner_phi(20), side, cfg)
+    assert got is not None and abs(got - 20) <= 1.5
+    assert catch_up_corner(np.zeros(39), side, cfg) is None          # straight at an end wall
+    assert catch_up_corner(_corner_phi(5), side, cfg) is None        # the head's own curl
+    assert catch_up_corner(None, side, cfg) is None
+    back = Side(39, False)
+    got = catch_up_corner(_corner_phi(38 - 20), back, cfg)
+    assert got is not None and abs(got - 20) <= 1.5
+
+
+def test_rear_to_front_from_the_angles():
+    from mhmap.control.step import rear_to_front
+    for forward in (True, False):
+        side = Side(39, forward)
+        assert abs(rear_to_front(np.zeros(39), side, 9, 0.15) - 30 * 0.15) < 1e-9
+        # a corner behind the merge joint brings the rear tip closer
+        phi = _corner_phi(20) if forward else _corner_phi(38 - 20)
+        assert rear_to_front(phi, side, 9, 0.15) < 30 * 0.15 - 0.5
+    try:
+        rear_to_front(np.zeros(38), Side(39, True), 9, 0.15)
+    except ValueError as e:
+        assert "38 joint angles" in str(e)
+    else:
+        raise AssertionError("rear_to_front accepted the wrong number of angles")
+
+
+class CornerBlockingProbe(BlockingProbe):
+    """BlockingProbe whose joints ``corner`` the walls hold at ``angle`` each (a body round a
+    corner), or none."""
+
+    def __init__(self, corner, angle, **k):
+        super().__init__(**k)
+        self.corner, self.angle = np.asarray(corner, int), angle
+        self.phi[self.corner] = angle
+
+    def step(self, n=1):
+        for _ in range(n):
+            super().step(1)
+            self.phi[self.corner] = self.angle
+
+
+def _caught_up(cfg, corner):
+    probe = CornerBlockingProbe(corner, np.pi / 12, wall=1.0)
+    d = Driver(probe)
+    assert initial_anchor(d, True, cfg).status == "ok"
+    _block_front_extend(probe, d, 1)
+    return concertina_step(d, True, cfg)
+
+
+def test_catch_up_runs_the_back_half_only_round_a_corner():
+    """catch_up: an obstructed extension with the body round a corner (joints 15..20, 18..23
+    from the tip) runs Front-Anchor, Back-Extend, Back-Anchor instead of retracting and ending;
+    a straight body (an end wall) still only stalls; off by default."""
+    base = dict(extend_retry_bias=0.0, partial_gain=None, extend_short_reach=None)
+    corner = np.arange(15, 21)
+    off = _caught_up(GaitConfig(**base), corner)
+    assert off.status == "stalled" and "catch_up" not in off.stages and "back_anchor" not in off.stages
+    on = _caught_up(GaitConfig(catch_up=True, **base), corner)
+    cu = on.stages["catch_up"]
+    assert abs(cu["corner"] - 20.5) <= 1.5
+    for s in ("retract", "front_anchor", "back_extend", "back_anchor"):
+        assert s in on.stages, s
+    d0, d1 = cu["rear_to_front"]
+    assert on.status == ("ok" if d0 - d1 >= GaitConfig().catch_up_gain else "stalled")
+    straight = _caught_up(GaitConfig(catch_up=True, **base), np.array([], int))
+    assert straight.status == "stalled" and "catch_up" not in straight.stages
+    assert "back_anchor" not in straight.stages
