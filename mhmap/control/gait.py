@@ -630,6 +630,24 @@ class FrontAnchor(Stage):
         return worst <= cfg.jerk_tol
 
 
+class HoldAnchor(Stage):
+    """The front anchor kept as the last step left it (tail catch-up, GaitConfig.catch_up_keep_anchor):
+    the current command held at torque_high until the anchor joints settle; logged as the step's
+    front anchor (merge joint and the front curve's angle there, for the splice of 5.8)."""
+    name = "front_anchor"
+
+    def __init__(self, driver, side, cfg, merge: int, front_angle: float):
+        super().__init__(driver, side, cfg)
+        self.merge = int(merge)
+        self.front_angle = float(front_angle)
+
+    def run(self):
+        self.trq = np.full(self.side.n, self.cfg.torque_high)
+        yield from self.settle(self.side.joints(0, self.merge))
+        self.flags.update(merge=self.merge, amplitude=None, kept=True, attempts=0)
+        return "ok"
+
+
 class BackExtend(Stage):
     """Back-Extend (5.11.3): every joint behind the merge joint goes to 0, compliant."""
     name = "back_extend"

@@ -179,6 +179,15 @@ class GaitConfig:
     # ... the catch-up first retracts to the anchored posture the step started from (True) or
     # anchors the front in the posture the obstructed extension left (False)
     catch_up_retract: bool = True
+    # ... when the Rest posture's corner is centred at least this many joints from the tip (the
+    # front half lies straight past it), the catch-up runs right after the first obstructed
+    # extension (no curled retries, partial or short step), unless the previous step was a
+    # catch-up itself (then the recoveries first, so that the head is tried again); None = never
+    catch_up_first_from: int | None = None
+    # ... the catch-up keeps the front anchor the last step left (its merge joint and angle; a
+    # hold at torque_high, no new amplitude search) instead of forming a new one (False: a new
+    # Front-Anchor, which re-straightens the head and pulled it back 0.1-0.25 m in Bullet)
+    catch_up_keep_anchor: bool = False
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
