@@ -156,6 +156,18 @@ def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: in
     return c if c <= hi else None
 
 
+def back_corner_joints(phi, side: Side, merge: int, window: int, min_turn: float) -> np.ndarray:
+    """The back-half joints lying in a corner (``corner_runs`` of ``bend_joints``, 5.9: the
+    shape the walls give the body), for the back anchor to keep (``GaitConfig.back_corner_turn``):
+    from merge + 2 joints from the tip (not the merge's neighbours) to the last half window before
+    the rear tip (too few segments behind to judge). Bool per joint (absolute index)."""
+    if not 0 <= merge < side.n:
+        raise ValueError(f"back_corner_joints: merge joint {merge} outside 0..{side.n - 1}")
+    c = corner_runs(bend_joints(phi, window, min_turn), side)
+    ifr = side.index_from_front
+    return c & (ifr >= merge + 2) & (ifr <= side.n - 1 - window // 2)
+
+
 def smoothed_front_target(phi, side: Side, seg_length: float, window: int, upto: int) -> np.ndarray:
     """Smoothed Front-Extend target (5.9, 5.11.1): instead of a straight front, the front joints
     0..``upto`` go onto the body's own centreline — the joint positions averaged over ``window``
@@ -271,11 +283,13 @@ class Stage(GenBehaviour):
             e = e - np.asarray(base, float)[j]
         return float(np.max(e))
 
-    def amplitude_search(self, make, joints_of, start_amp: float = 0.0, relative: bool = False):
+    def amplitude_search(self, make, joints_of, start_amp: float = 0.0, relative: bool = False, log=None):
         """Algorithm 5. ``make(A)`` → (posture, complete); ``joints_of(A)`` → joints of the anchor
         curve. Returns (result, A) with result "ok", "short" (not enough segments for A) or
         "too_wide" (no contact below the amplitude limit). ``relative``: contact is flagged on
-        the joint error in excess of the one each joint had when the search started."""
+        the joint error in excess of the one each joint had when the search started. ``log`` (a
+        list, diagnosis only): one entry per amplitude tried, [A, contact, worst joint from the
+        tip, its error, joints from the tip over the threshold]."""
         a_cfg = self.d_anchor
         a_hat, a_min, a_max, da = start_amp, start_amp, math.inf, a_cfg.amp_step
         result = "ok"
@@ -293,6 +307,15 @@ class Stage(GenBehaviour):
             js = joints_of(a_hat)
             yield from self.move(posture, steps=self.steps_for(posture, self.cfg.amp_transition_steps), settle_joints=js)
             flag = self.joint_error(js, e0) > a_cfg.contact_error
+            if log is not None:
+                # diagnosis: which joints (counted from the front tip) carry the error
+                jj = np.asarray(js, int)
+                err = np.abs(self.phi[jj] - self.cmd[jj]) - (0.0 if e0 is None else e0[jj])
+                ifr = self.side.index_from_front[jj]
+                over = [int(t) for t, x in zip(ifr, err) if x > a_cfg.contact_error]
+                w = int(np.argmax(err)) if err.size else 0
+                log.append([round(a_hat, 4), bool(flag), int(ifr[w]) if err.size else -1,
+                            round(float(err[w]), 3) if err.size else 0.0, over])
             if not flag:
                 a_min = a_hat
             else:
@@ -716,6 +739,18 @@ class BackAnchor(Stage):
         self.trq = np.full(side.n, cfg.torque_high)
         self.owned[side.joints(k, side.n - 1)] = True
         self.tail = np.asarray(self.phi if self.phi is not None else self.cmd, float).copy()
+        # diagnosis: the joints (from the tip) lying in a corner as Back-Extend left the body
+        cr = corner_runs(bend_joints(self.tail, cfg.extend_bend_window, 0.7), side)
+        self.flags["corner_t"] = sorted(int(t) for t in side.index_from_front[cr])
+        corner = np.zeros(side.n, bool)
+        if cfg.back_corner_turn is not None:
+            # the corner as Back-Extend left it (GaitConfig.back_corner_turn): spliced into the
+            # curve, and optionally not tested for contact
+            corner = back_corner_joints(self.tail, side, k, cfg.extend_bend_window, cfg.back_corner_turn)
+            if self.kept is None:
+                self.kept = np.zeros(side.n)
+            self.kept[corner] = self.tail[corner]
+            self.flags["back_corner"] = sorted(int(t) for t in side.index_from_front[corner])
         start_amp = 0.0
         while True:
             make = self._make(self.amps)
@@ -727,13 +762,37 @@ class BackAnchor(Stage):
             make(0.0)
             used_prev = self._used_prev = self._count_prefix()
 
-            def joints_of(a, used_prev=used_prev):
+            def joints_of(a, used_prev=used_prev, make=make):
                 make(a)
                 lo = min(side.n - 1, k + max(0, used_prev - 1))
-                return side.joints(lo, min(side.n - 1, k + self._used))
+                js = side.joints(lo, min(side.n - 1, k + self._used))
+                if cfg.back_corner_exclude:
+                    keep = js[~corner[js]]
+                    js = keep if keep.size else js
+                return js
 
+            slog = []
             result, amp = yield from self.amplitude_search(make, joints_of, start_amp=0.0,
-                                                           relative=cfg.back_rel_error)
+                                                           relative=cfg.back_rel_error, log=slog)
+            self.flags.setdefault("search_log", []).append(slog)
+            if cfg.back_mirror_below is not None and amp < cfg.back_mirror_below and result != "short":
+                # the other lobe first (negative amplitude); keep the larger of the two
+                def make_m(a, make=make):
+                    return make(-a)
+
+                def joints_m(a, joints_of=joints_of):
+                    return joints_of(-a)
+                mlog = []
+                r_m, amp_m = yield from self.amplitude_search(make_m, joints_m, start_amp=0.0,
+                                                              relative=cfg.back_rel_error, log=mlog)
+                self.flags.setdefault("mirror_log", []).append([len(self.amps), round(amp_m, 4), mlog])
+                if amp_m > amp and r_m != "short":
+                    result, amp = r_m, -amp_m
+                else:
+                    # back to the first search's posture
+                    yield from self.move(make(amp)[0], settle_joints=joints_of(amp))
+            jp = side.index_from_front[joints_of(amp)]
+            self.flags.setdefault("period_joints", []).append([int(jp.min()), int(jp.max())])
             if result == "short" and amp <= 0.0:
                 break
             self.amps.append(amp)

@@ -238,6 +238,23 @@ class GaitConfig:
     # branch, next to the corner) flagged "contact" at 0.0-0.04 m, so the branch behind the front
     # anchor held no wave and the next Front-Extend had nothing to straighten (stall)
     back_rel_error: bool = False
+    # corner in the back anchor (opt-in): the joints lying in a corner (corner_runs of
+    # bend_joints, window extend_bend_window, this turn [rad]) of the posture Back-Extend left
+    # (measured at the start of Back-Anchor) keep their measured angle added to the curve
+    # (splice, 5.8) instead of being commanded onto the straight-axis curve. Bullet, L_left steps
+    # 5-12 at the defaults: the back period holding the corner flagged contact at its first
+    # amplitude (0.04 m) on a corner joint with a 0.3-1.3 rad error (the wall keeps the corner
+    # bent against a near-straight command): amplitude 0.0-0.01. None = off.
+    back_corner_turn: float | None = None
+    # ... and those joints are left out of the periods' contact test (a period lying wholly in
+    # the corner keeps them)
+    back_corner_exclude: bool = False
+    # mirrored back period (opt-in): a period whose search ended below this amplitude [m] is
+    # searched again with the other lobe first (negative amplitude); the larger one is kept.
+    # Bullet, L_left step 12: the branch part behind the front anchor lay against the outer wall
+    # and the first period flagged at 0.04 m on its second joint (one lobe into that wall).
+    # None = off.
+    back_mirror_below: float | None = None
     # front anchor at the smallest amplitude of the search that flagged contact (5.4: "a snug
     # fit that is just over the error threshold") instead of the largest that did not
     anchor_over_threshold: bool = False
