@@ -644,3 +644,66 @@ def test_back_extend_keeps_the_corner_with_back_bend_turn():
         else:
             assert "back_kept" not in be.flags and not be.kept.any()
             assert np.max(np.abs(probe.phi[:28])) < 0.03
+
+
+def test_back_corner_joints_finds_the_corner_behind_the_merge():
+    from mhmap.control.gait import back_corner_joints
+    side = Side(39, True)
+    got = back_corner_joints(_corner_phi(20), side, 9, 8, 0.7)
+    t = set(int(x) for x in side.index_from_front[got])
+    assert t and {18, 19, 20, 21} <= t and min(t) >= 11 and max(t) <= 38 - 4
+    # none in a straight body; a corner next to the merge joint is not kept there
+    assert not back_corner_joints(np.zeros(39), side, 9, 8, 0.7).any()
+    near = back_corner_joints(_corner_phi(10), side, 9, 8, 0.7)
+    assert near.any() and side.index_from_front[near].min() >= 11
+    # the same corner seen from the other end (backward gait)
+    back = Side(39, False)
+    got_b = back_corner_joints(_corner_phi(38 - 20), back, 9, 8, 0.7)
+    assert {18, 19, 20, 21} <= set(int(x) for x in back.index_from_front[got_b])
+    try:
+        back_corner_joints(np.zeros(39), side, 39, 8, 0.7)
+    except ValueError as e:
+        assert "merge" in str(e)
+    else:
+        raise AssertionError("back_corner_joints accepted a merge joint outside the body")
+
+
+class HeldJointsProbe(FakeProbe):
+    """Joints the walls hold at fixed angles (a corner the body lies round)."""
+
+    def __init__(self, held: dict, **k):
+        super().__init__(**k)
+        self.held = dict(held)
+        for j, a in self.held.items():
+            self.phi[j] = a
+
+    def step(self, n=1):
+        super().step(n)
+        for j, a in self.held.items():
+            self.phi[j] = a
+
+
+def test_back_anchor_corner_splice_adds_the_measured_corner_to_the_curve():
+    """back_corner_turn: the corner the walls hold (3 joints at 0.5 rad, 20-22 from the tip, as
+    Back-Extend left it) is added to the back curve (splice, 5.8) on the corner joints only; off
+    by default (the curve alone, straight through the corner)."""
+    from mhmap.control.gait import BackAnchor
+    side = Side(39, True)
+    held = {38 - t: 0.5 for t in (20, 21, 22)}
+    made = {}
+    for turn in (None, 0.7):
+        probe = HeldJointsProbe(held, wall=0.55)
+        probe.alpha = probe.phi.copy()
+        d = Driver(probe)
+        ba = BackAnchor(d, side, GaitConfig(back_corner_turn=turn), merge=9, front_angle=0.0)
+        for _ in range(5):                 # run() has read the posture Back-Extend left
+            d.tick(ba)
+        ba.amps = [0.09, 0.11]             # two periods formed; the third lies over the corner
+        made[turn] = (ba._make(ba.amps)(0.04)[0], ba)
+    diff = made[0.7][0] - made[None][0]
+    corner = [38 - t for t in (20, 21, 22)]
+    np.testing.assert_allclose(diff[corner], 0.5, atol=1e-9)
+    rest = np.setdiff1d(np.arange(39), corner)
+    np.testing.assert_allclose(diff[rest], 0.0, atol=1e-9)
+    assert set(made[0.7][1].flags["back_corner"]) >= {20, 21, 22}
+    assert "back_corner" not in made[None][1].flags
