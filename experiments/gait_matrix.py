@@ -51,6 +51,17 @@ def _progress(step):
 
 
 GAIT = None       # GaitConfig overrides from --gait (None = the defaults)
+START_SHIFT = 0.0  # --start-shift: the junction worlds' start moved this far along its heading [m]
+
+
+def shifted_start(w, dx: float):
+    """The world with its start pose moved ``dx`` metres along the start heading (a robustness
+    variant of the same walls: the gait is chaotic in bends, one start is one sample)."""
+    if dx == 0.0:
+        return w
+    import dataclasses
+    x, y, th = (float(v) for v in w.start)
+    return dataclasses.replace(w, start=np.array([x + dx * math.cos(th), y + dx * math.sin(th), th]))
 
 
 def case_straight(out, n):
@@ -99,7 +110,7 @@ def dead_end_stall(step, dead_ends, width, margin=0.1) -> bool:
 
 
 def case_junction(out, name, n):
-    w = load_world(name)
+    w = shifted_start(load_world(name), START_SHIFT)
     t = truth_of(w)
     start = Point(*w.start[:2])
     if len(t.junctions):
@@ -221,9 +232,12 @@ def main(argv=None):
     ap.add_argument("--md", default=None, help="also write the table as markdown to this file")
     ap.add_argument("--gait", default=None,
                     help='GaitConfig overrides as JSON, e.g. \'{"extend_retry_biases": [0.2], "extend_retry_move": Infinity}\'')
+    ap.add_argument("--start-shift", type=float, default=0.0,
+                    help="move the junction worlds' start this far along its heading [m]")
     ap.add_argument("--label", default="", help="suffix of the case names in the table (e.g. the variant)")
     a = ap.parse_args(argv)
-    global GAIT
+    global GAIT, START_SHIFT
+    START_SHIFT = float(a.start_shift)
     if a.gait:
         from mhmap.control.params import GaitConfig
         over = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(a.gait).items()}
