@@ -865,3 +865,18 @@ def test_back_anchor_corner_splice_adds_the_measured_corner_to_the_curve():
     np.testing.assert_allclose(diff[rest], 0.0, atol=1e-9)
     assert set(made[0.7][1].flags["back_corner"]) >= {20, 21, 22}
     assert "back_corner" not in made[None][1].flags
+
+
+def test_corner_centre_centred_counts_a_corner_reaching_into_the_front_anchor():
+    from mhmap.control.gait import corner_centre
+    side = Side(39, True)
+    phi = np.zeros(39)
+    for k in range(7, 15):               # a corner on joints 7..14 from the front tip
+        phi[side.joint(k)] = 0.2
+    # the run begins before lo = 10: skipped by default, found by its centre with centred=True
+    assert corner_centre(phi, side, 8, 0.7, 10, 35) is None
+    c = corner_centre(phi, side, 8, 0.7, 10, 35, centred=True)
+    assert c is not None and 10 <= c <= 14
+    assert corner_centre(phi, side, 8, 0.7, 10, int(np.ceil(c)) - 1, centred=True) is None   # beyond hi
+    # a straight body has no corner either way
+    assert corner_centre(np.zeros(39), side, 8, 0.7, 10, 35, centred=True) is None

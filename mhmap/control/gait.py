@@ -134,14 +134,29 @@ def corner_runs(flags, side: Side, min_len: int = 3) -> np.ndarray:
     return res
 
 
-def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: int) -> float | None:
+def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: int,
+                  centred: bool = False) -> float | None:
     """Where the body lies round a corner, from joint angles only (5.9): the centre (joints from
     the front tip, mean of the run's ends) of the first run (>= 3 joints) of ``bend_joints`` that starts at or
-    beyond ``lo`` joints from the tip, when that centre is at most ``hi``; otherwise None."""
+    beyond ``lo`` joints from the tip (``centred``: whose centre is at or beyond ``lo``, so a
+    corner reaching into the front anchor counts), when that centre is at most ``hi``; otherwise None."""
     if lo < 0 or hi < lo:
         raise ValueError(f"corner_centre: need 0 <= lo <= hi, got lo={lo}, hi={hi}")
     # runs of >= 3 flagged joints (corner_runs), ordered from the tip
     b = corner_runs(bend_joints(phi, window, min_turn), side)[side.joints(0, side.n - 1)]
+    if centred:
+        t = 0
+        while t < b.size:
+            while t < b.size and not b[t]:
+                t += 1
+            e = t
+            while e + 1 < b.size and b[e + 1]:
+                e += 1
+            if t < b.size and 0.5 * (t + e) >= lo:
+                c = 0.5 * (t + e)
+                return c if c <= hi else None
+            t = e + 1
+        return None
     t = int(lo)
     while t < b.size and b[t] and t > 0 and b[t - 1]:
         t += 1                          # a run that began before lo (the head's curl) is skipped

@@ -188,6 +188,10 @@ class GaitConfig:
     # hold at torque_high, no new amplitude search) instead of forming a new one (False: a new
     # Front-Anchor, which re-straightens the head and pulled it back 0.1-0.25 m in Bullet)
     catch_up_keep_anchor: bool = False
+    # ... a corner run that begins inside the front anchor (before its merge joint) counts when
+    # its centre lies beyond the merge joint (a head only ~1.5 m into the branch); False = the
+    # run must start beyond the merge joint
+    catch_up_overlap: bool = False
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search

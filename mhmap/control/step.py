@@ -169,7 +169,7 @@ def catch_up_corner(phi, side: Side, cfg: GaitConfig) -> float | None:
     w = int(cfg.extend_bend_window)
     lo = min(side.n - 1, int(cfg.front_merge) + 1)
     hi = max(lo, side.n - 1 - w // 2)
-    return corner_centre(phi, side, w, cfg.catch_up_turn, lo, hi)
+    return corner_centre(phi, side, w, cfg.catch_up_turn, lo, hi, centred=cfg.catch_up_overlap)
 
 
 def rear_to_front(phi, side: Side, merge: int, seg_length: float) -> float:
