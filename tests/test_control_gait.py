@@ -778,32 +778,6 @@ def test_catch_up_runs_the_back_half_only_round_a_corner():
     assert "back_anchor" not in straight.stages
 
 
-def test_catch_up_keeps_the_last_front_anchor_when_asked():
-    """catch_up_keep_anchor: the catch-up holds the front anchor the last step left (no new
-    amplitude search: the front joints keep their command) and splices on at its merge joint."""
-    base = dict(extend_retry_bias=0.0, partial_gain=None, extend_short_reach=None, catch_up=True)
-    corner = np.arange(15, 21)
-    probe = CornerBlockingProbe(corner, np.pi / 12, wall=1.0)
-    d = Driver(probe)
-    cfg = GaitConfig(catch_up_keep_anchor=True, **base)
-    assert initial_anchor(d, True, cfg).status == "ok"
-    merge, angle = d.front_anchor_kept[1], d.front_anchor_kept[2]
-    front = d.alpha[Side(39, True).joints(0, merge - 1)].copy()
-    _block_front_extend(probe, d, 1)
-    r = concertina_step(d, True, cfg)
-    fa = r.stages["front_anchor"]
-    assert "catch_up" in r.stages and fa["kept"] and fa["merge"] == merge and "amplitudes" not in fa
-    np.testing.assert_allclose(d.alpha[Side(39, True).joints(0, merge - 1)], front)
-    assert "back_anchor" in r.stages
-    # without the option a new front anchor is searched
-    probe = CornerBlockingProbe(corner, np.pi / 12, wall=1.0)
-    d = Driver(probe)
-    assert initial_anchor(d, True, GaitConfig(**base)).status == "ok"
-    _block_front_extend(probe, d, 1)
-    r = concertina_step(d, True, GaitConfig(**base))
-    assert "amplitudes" in r.stages["front_anchor"] and not r.stages["front_anchor"].get("kept")
-
-
 def test_back_corner_joints_finds_the_corner_behind_the_merge():
     from mhmap.control.gait import back_corner_joints
     side = Side(39, True)

@@ -668,24 +668,6 @@ class FrontAnchor(Stage):
         return worst <= cfg.jerk_tol
 
 
-class HoldAnchor(Stage):
-    """The front anchor kept as the last step left it (tail catch-up, GaitConfig.catch_up_keep_anchor):
-    the current command held at torque_high until the anchor joints settle; logged as the step's
-    front anchor (merge joint and the front curve's angle there, for the splice of 5.8)."""
-    name = "front_anchor"
-
-    def __init__(self, driver, side, cfg, merge: int, front_angle: float):
-        super().__init__(driver, side, cfg)
-        self.merge = int(merge)
-        self.front_angle = float(front_angle)
-
-    def run(self):
-        self.trq = np.full(self.side.n, self.cfg.torque_high)
-        yield from self.settle(self.side.joints(0, self.merge))
-        self.flags.update(merge=self.merge, amplitude=None, kept=True, attempts=0)
-        return "ok"
-
-
 class BackExtend(Stage):
     """Back-Extend (5.11.3): every joint behind the merge joint goes to 0, compliant."""
     name = "back_extend"
@@ -814,33 +796,13 @@ class BackAnchor(Stage):
             def joints_of(a, used_prev=used_prev, make=make):
                 make(a)
                 lo = min(side.n - 1, k + max(0, used_prev - 1))
-                js = side.joints(lo, min(side.n - 1, k + self._used))
-                if cfg.back_corner_exclude:
-                    keep = js[~corner[js]]
-                    js = keep if keep.size else js
-                return js
+                return side.joints(lo, min(side.n - 1, k + self._used))
 
             slog = []
             start_amp = period_start_amp(k + max(0, used_prev - 1), self.min_amp, self.min_amp_before)
             result, amp = yield from self.amplitude_search(make, joints_of, start_amp=start_amp,
                                                            relative=cfg.back_rel_error, log=slog)
             self.flags.setdefault("search_log", []).append(slog)
-            if cfg.back_mirror_below is not None and amp < cfg.back_mirror_below and result != "short":
-                # the other lobe first (negative amplitude); keep the larger of the two
-                def make_m(a, make=make):
-                    return make(-a)
-
-                def joints_m(a, joints_of=joints_of):
-                    return joints_of(-a)
-                mlog = []
-                r_m, amp_m = yield from self.amplitude_search(make_m, joints_m, start_amp=0.0,
-                                                              relative=cfg.back_rel_error, log=mlog)
-                self.flags.setdefault("mirror_log", []).append([len(self.amps), round(amp_m, 4), mlog])
-                if amp_m > amp and r_m != "short":
-                    result, amp = r_m, -amp_m
-                else:
-                    # back to the first search's posture
-                    yield from self.move(make(amp)[0], settle_joints=joints_of(amp))
             jp = side.index_from_front[joints_of(amp)]
             self.flags.setdefault("period_joints", []).append([int(jp.min()), int(jp.max())])
             if result == "short" and amp <= 0.0:

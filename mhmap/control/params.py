@@ -179,15 +179,6 @@ class GaitConfig:
     # ... the catch-up first retracts to the anchored posture the step started from (True) or
     # anchors the front in the posture the obstructed extension left (False)
     catch_up_retract: bool = True
-    # ... when the Rest posture's corner is centred at least this many joints from the tip (the
-    # front half lies straight past it), the catch-up runs right after the first obstructed
-    # extension (no curled retries, partial or short step), unless the previous step was a
-    # catch-up itself (then the recoveries first, so that the head is tried again); None = never
-    catch_up_first_from: int | None = None
-    # ... the catch-up keeps the front anchor the last step left (its merge joint and angle; a
-    # hold at torque_high, no new amplitude search) instead of forming a new one (False: a new
-    # Front-Anchor, which re-straightens the head and pulled it back 0.1-0.25 m in Bullet)
-    catch_up_keep_anchor: bool = False
     # ... a corner run that begins inside the front anchor (before its merge joint) counts when
     # its centre lies beyond the merge joint (a head only ~1.5 m into the branch); False = the
     # run must start beyond the merge joint
@@ -278,15 +269,6 @@ class GaitConfig:
     # amplitude (0.04 m) on a corner joint with a 0.3-1.3 rad error (the wall keeps the corner
     # bent against a near-straight command): amplitude 0.0-0.01. None = off.
     back_corner_turn: float | None = None
-    # ... and those joints are left out of the periods' contact test (a period lying wholly in
-    # the corner keeps them)
-    back_corner_exclude: bool = False
-    # mirrored back period (opt-in): a period whose search ended below this amplitude [m] is
-    # searched again with the other lobe first (negative amplitude); the larger one is kept.
-    # Bullet, L_left step 12: the branch part behind the front anchor lay against the outer wall
-    # and the first period flagged at 0.04 m on its second joint (one lobe into that wall).
-    # None = off.
-    back_mirror_below: float | None = None
     # front anchor at the smallest amplitude of the search that flagged contact (5.4: "a snug
     # fit that is just over the error threshold") instead of the largest that did not
     anchor_over_threshold: bool = False

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..geometry.kinematics import joint_points
 from ..motion.reference import largest_contiguous_run, pose_from
-from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, HoldAnchor, Rest, Retract, Side, corner_centre, follow_target
+from .gait import BackAnchor, BackExtend, FrontAnchor, FrontExtend, Rest, Retract, Side, corner_centre, follow_target
 from .params import GaitConfig
 
 
@@ -196,15 +196,9 @@ def _catch_up(driver, side: Side, cfg: GaitConfig, rest_cmd, corner: float, log:
     log["catch_up"] = cu
     if cfg.catch_up_retract:
         _run_stage(driver, Retract(driver, side, cfg, rest_cmd), left(), log)
-    kept = getattr(driver, "front_anchor_kept", None)
-    if cfg.catch_up_keep_anchor and cfg.catch_up_retract and kept is not None and kept[0] == side.forward:
-        fa = HoldAnchor(driver, side, cfg, kept[1], kept[2])
-    else:
-        fa = FrontAnchor(driver, side, cfg)
+    fa = FrontAnchor(driver, side, cfg)
     st = _run_stage(driver, fa, left(), log)
     driver.front_shape = None
-    if st == "ok":
-        driver.front_anchor_kept = (side.forward, fa.merge, fa.front_angle)
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return "anchor_failed" if st == "anchor_failed" else "stalled"
@@ -233,7 +227,6 @@ def initial_anchor(driver, forward: bool = True, cfg: GaitConfig = GaitConfig())
     st = _run_stage(driver, fa, cfg.step_max_ticks // 2, log)
     if st != "ok":
         return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
-    driver.front_anchor_kept = (forward, fa.merge, fa.front_angle)
     ba = BackAnchor(driver, side, cfg, fa.merge, fa.front_angle)
     _run_stage(driver, ba, cfg.step_max_ticks // 2, log)
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
@@ -278,18 +271,6 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     # joints to, then towards the other. Only when every attempt fails is the step a stall.
     fe = log["front_extend"]
     e_stop = fe["extension"][1]
-    prev_catch_up = getattr(driver, "last_catch_up", None) == forward
-    driver.last_catch_up = None
-    if st == "stalled" and cfg.catch_up and cfg.catch_up_first_from is not None and not prev_catch_up:
-        corner = catch_up_corner(rest_phi, side, cfg)
-        if corner is not None and corner >= cfg.catch_up_first_from:
-            # the front half lies straight past a corner: move slack round it at once
-            log["catch_up_first"] = True
-            driver.last_catch_up = forward
-            status = _catch_up(driver, side, cfg, rest_cmd, corner, log, left)
-            if driver.ticks - t0 >= budget and status == "ok":
-                status = "stalled"
-            return StepResult(status, forward, driver.ticks - t0, log)
     accepted_bias = 0.0
     if st == "stalled" and follow is not None:
         # the followed bend may be behind the body already (a straight pipe after the junction):
@@ -363,7 +344,6 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         corner = catch_up_corner(rest_phi, side, cfg)
         if corner is not None:
             # tail catch-up: the front half lies straight past a corner; move slack round it
-            driver.last_catch_up = forward
             status = _catch_up(driver, side, cfg, rest_cmd, corner, log, left)
             if driver.ticks - t0 >= budget and status == "ok":
                 status = "stalled"
@@ -391,7 +371,6 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     if st != "ok":
         _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
         return StepResult("anchor_failed" if st == "anchor_failed" else "stalled", forward, driver.ticks - t0, log)
-    driver.front_anchor_kept = (forward, fa.merge, fa.front_angle)
     # the anchor's own joints: the merge joint itself is re-commanded by the back stages (splice)
     anchor_j = side.joints(0, max(0, fa.merge - 1))
     anchor_phi = driver.phi[anchor_j].copy()
