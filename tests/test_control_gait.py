@@ -118,7 +118,8 @@ def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
     probe = StuckFrontProbe(stuck_from=17, wall=0.5)
     probe.phi[17:] = probe.alpha[17:] = 0.3          # a curled front held by an obstacle
     d = Driver(probe)
-    cfg = GaitConfig(extend_short_reach=None)
+    # (the curled front is a corner to the tail catch-up, tested on its own below: off here)
+    cfg = GaitConfig(extend_short_reach=None, catch_up=False)
     res = concertina_step(d, True, cfg)
     retries = res.stages.get("front_extend_retries", {})
     # progressively larger curls on one side, then on the other (all fail against the obstacle)
@@ -127,7 +128,7 @@ def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
     # default: the front lies curled (a bend), so a short extension is tried last; it fails too
     probe = StuckFrontProbe(stuck_from=17, wall=0.5)
     probe.phi[17:] = probe.alpha[17:] = 0.3
-    res = concertina_step(Driver(probe), True, GaitConfig())
+    res = concertina_step(Driver(probe), True, GaitConfig(catch_up=False))
     assert "short" in res.stages["front_extend_retries"] and not res.stages["short"]
     assert res.status == "stalled"
 
@@ -761,10 +762,10 @@ def _caught_up(cfg, corner):
 def test_catch_up_runs_the_back_half_only_round_a_corner():
     """catch_up: an obstructed extension with the body round a corner (joints 15..20, 18..23
     from the tip) runs Front-Anchor, Back-Extend, Back-Anchor instead of retracting and ending;
-    a straight body (an end wall) still only stalls; off by default."""
+    a straight body (an end wall) still only stalls; with catch_up off, a plain stall."""
     base = dict(extend_retry_bias=0.0, partial_gain=None, extend_short_reach=None)
     corner = np.arange(15, 21)
-    off = _caught_up(GaitConfig(**base), corner)
+    off = _caught_up(GaitConfig(catch_up=False, **base), corner)
     assert off.status == "stalled" and "catch_up" not in off.stages and "back_anchor" not in off.stages
     on = _caught_up(GaitConfig(catch_up=True, **base), corner)
     cu = on.stages["catch_up"]

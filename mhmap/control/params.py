@@ -160,7 +160,7 @@ class GaitConfig:
     # ... judged first only in a step that follows a remembered bend (progress along a known
     # bend is real; the curls are for an obstruction met in unexplored pipe)
     partial_first_on_follow: bool = False
-    # tail catch-up (opt-in): when the Front-Extend and all its recoveries are obstructed while
+    # tail catch-up (default on): when the Front-Extend and all its recoveries are obstructed while
     # the Rest posture lies round a corner (gait.corner_centre, window extend_bend_window, turn
     # ``catch_up_turn`` [rad], centred beyond the front anchor's merge joint and at least half a
     # window from the rear end), the step does not retract and end: it runs the back half of a
@@ -170,19 +170,25 @@ class GaitConfig:
     # the step is "ok" when the rear tip got ``catch_up_gain`` [m] closer to the front anchor's
     # merge joint (kinematics), else "stalled". A straight body at an end wall has no corner:
     # a stall as before. False = off.
-    catch_up: bool = False
+    # Bullet, 20 steps forward, seed 0, the start moved dx m along the pipe (gait_matrix
+    # --start-shift), catch_up_min_amp 0.1, catch_up_overlap: 60_left passes (beyond the vertex,
+    # no unrecovered failure) at dx 0 / 0.1 / 0.2 / 0.45, L_left at dx 0 and 0.45; at dx 0.1 and
+    # 0.2 the head jams in the L's outer corner in step 2 (a straight body: no catch-up, a stall
+    # like a dead end). Without the catch-up: L_left 0 of dx 0 / 0.2 / 0.45, 60_left 1 of 3
+    # (experiments/results/gait_matrix.md, "bend4").
+    catch_up: bool = True
     catch_up_turn: float = 0.7
     catch_up_gain: float = 0.05
     # ... the Back-Anchor periods of a catch-up whose first joint lies before the corner centre
     # start their amplitude search at this amplitude [m] (0 = as every back period)
-    catch_up_min_amp: float = 0.0
+    catch_up_min_amp: float = 0.1
     # ... the catch-up first retracts to the anchored posture the step started from (True) or
     # anchors the front in the posture the obstructed extension left (False)
     catch_up_retract: bool = True
     # ... a corner run that begins inside the front anchor (before its merge joint) counts when
     # its centre lies beyond the merge joint (a head only ~1.5 m into the branch); False = the
     # run must start beyond the merge joint
-    catch_up_overlap: bool = False
+    catch_up_overlap: bool = True
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
