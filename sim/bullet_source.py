@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from mhmap.config import MhmapConfig
+from mhmap.control.backoff import StallBackoff
 from mhmap.control.driver import Driver
 from mhmap.control.gait import Side
 from mhmap.control.odometry import WalkOdometer
@@ -79,11 +80,14 @@ class BulletSource:
             sweep_pair(driver, probe, cfg, gait, nodes, "0", np.zeros(3), forward0, init.status)
             if progress:
                 progress(len(nodes), time.time() - t_start)
-            for i, action in enumerate(plan):
+            backoff = StallBackoff(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+            for i, planned in enumerate(plan):
+                action = backoff.action(planned)
                 forward = action == "f"
                 t1 = time.time()
                 res, motion = odom.step(forward)
-                step_log.append({"index": i, "action": action, "status": res.status, "ticks": res.ticks,
+                backoff.record(planned, action, res.status, res.stages, odom.world_pose())
+                step_log.append({"index": i, "action": action, "planned": planned, "status": res.status, "ticks": res.ticks,
                                  "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
                 log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)
                 sweep_pair(driver, probe, cfg, gait, nodes, action, motion, forward, res.status)

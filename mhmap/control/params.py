@@ -189,6 +189,13 @@ class GaitConfig:
     # its centre lies beyond the merge joint (a head only ~1.5 m into the branch); False = the
     # run must start beyond the merge joint
     catch_up_overlap: bool = True
+    # back off before calling a dead end (control.backoff.StallBackoff): after this many
+    # consecutive stalled steps in the planned direction (not catch-ups), one step the other way,
+    # at most ``stall_backoff_max`` times until the estimated pose moved ``stall_backoff_reset``
+    # m; None = off (the plan as given)
+    stall_backoff: int | None = None
+    stall_backoff_max: int = 2
+    stall_backoff_reset: float = 1.0
     # smooth motion (section 5.7)
     transition_steps: int = 100          # HoldTransition default
     amp_transition_steps: int = 30       # one amplitude change in the anchor search
@@ -282,11 +289,13 @@ class GaitConfig:
     # with S_v = 0.001 rad² over 20 ticks a joint still turning at 0.5 rad/s passes as stable, and
     # references created on such segments carry their motion into the estimate
     ref_var_threshold: float = 1e-4      # rad²
-    # slip flag: spread of the body-frame estimates of the active references [m]
-    # Measured (straight, after the reference fixes): good steps 0.02–0.40 m, the two real slips
-    # 0.02 and 0.06 m, so the spread does NOT discriminate slip; the threshold sits above every
-    # good step seen so it only flags gross reference disagreement (see the issue-3 report).
-    slip_spread: float = 0.5
+    # slip flag: spread of the body-frame estimates of the active references [m]; None = logged
+    # only ("reference_spread"). Measured (straight, after the reference fixes): good steps
+    # 0.02–0.40 m, the two real slips 0.02 and 0.06 m; over 1097 recorded Bullet steps
+    # (experiments/slip_flags.py) a 0.5 m threshold flagged 7 steps of which 1 slid > 0.2 m, and
+    # on the session-5 final runs its one flag was a 0.06 m slide: it does NOT discriminate slip,
+    # so it no longer sets the status (the weak-contact flag below does).
+    slip_spread: float | None = None
     # slip flag from buckling of the front anchor: max change [rad] of its joint angles between
     # its placement and the Rest-State; None = logged only (step log "front_anchor_deform")
     slip_deform: float | None = None

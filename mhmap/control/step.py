@@ -3,9 +3,9 @@
 ``concertina_step`` runs Front-Extend → Front-Anchor → Back-Extend → Back-Anchor → Rest on a
 ``Driver`` and returns a ``StepResult`` whose status is one of "ok", "stalled" (tip obstruction
 during Front-Extend, or a stage ran out of ticks), "anchor_failed" (the front anchor failed
-after its retries) or "slipped" (a weak front anchor, section 4.2, or the active references
-disagree, section 2.5). ``initial_anchor``
-makes the first Rest-State from the straight start posture.
+after its retries) or "slipped" (a weak front anchor, section 4.2; optionally also when the
+active references disagree, ``GaitConfig.slip_spread``). ``initial_anchor`` makes the first
+Rest-State from the straight start posture.
 """
 from __future__ import annotations
 
@@ -394,7 +394,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
         status = "slipped"
     spread = reference_spread(driver)
     log["reference_spread"] = round(spread, 4)
-    if status == "ok" and spread > cfg.slip_spread:
+    if status == "ok" and cfg.slip_spread is not None and spread > cfg.slip_spread:
         status = "slipped"
     if driver.ticks - t0 >= budget and status == "ok":
         status = "stalled"

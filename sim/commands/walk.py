@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from mhmap.config import MhmapConfig, to_dict
+from mhmap.control.backoff import StallBackoff
 from mhmap.control.driver import Driver
 from mhmap.control.odometry import WalkOdometer, anchor_segments
 from mhmap.control.params import GaitConfig
@@ -143,7 +144,9 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             do_sweeps("0", motion, plan[:1] != "b", init.status)
         else:
             record("0")
-        for i, action in enumerate(plan):
+        backoff = StallBackoff(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+        for i, planned in enumerate(plan):
+            action = backoff.action(planned)       # a back-off before calling a dead end
             forward = action == "f"
             t1 = time.time()
             tip_range[:] = [np.inf, -np.inf]
@@ -152,13 +155,14 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             step_idx[0] = i
             rec0 = driver.refs.recoveries
             res, motion = odom.step(forward)
+            backoff.record(planned, action, res.status, res.stages, odom.world_pose())
             dt = time.time() - t1
             step_times.append(dt)
             true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
             true_motion = relative(true_prev, true_now)
             true_prev = true_now
             head, tail = true_tips()
-            step_log.append({"index": i, "action": action, "status": res.status, "travel_est": float(motion[0]),
+            step_log.append({"index": i, "action": action, "planned": planned, "status": res.status, "travel_est": float(motion[0]),
                              "travel_true": float(true_motion[0]), "motion_est": motion.tolist(),
                              "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
                              "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
