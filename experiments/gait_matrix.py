@@ -12,8 +12,9 @@ can be re-printed from the saved results with ``--table-only``). Figures:
 * T_side / L_left / 60_left: 20 forward steps; "passed" = the true GPAC frame's arc-length
   position along the centreline is beyond the junction or bend vertex (+ half the pipe width);
   "unrecovered" = the run ends in a non-ok step or the last 3 steps made < 0.1 m of true progress,
-  unless the last step is a stall with the true head tip at a dead end of the truth graph (the
-  correct outcome; ``dead_end_stall``).
+  unless one of the last 4 steps is a stall with the true head tip at a dead end of the truth
+  graph (the correct outcome, or the back-off cycle that verifies it; ``dead_end_stall``).
+* ``--start-shift DX``: the junction worlds' start moved DX m along its heading.
 * widths 0.3/0.4/0.6 m (builder.straight_pipe): a few forward steps with the default GaitConfig.
 * dead_end: a pipe ending 1.2 m ahead of the head; first step whose true head tip is within
   5 cm of the end wall vs the first step reported "stalled".
@@ -132,8 +133,10 @@ def case_junction(out, name, n):
     steps = s["steps"]
     last3 = sum(st["travel_true"] for st in steps[-3:])
     at_end = [dead_end_stall(st, t.dead_ends, w.pipe_width) for st in steps]
-    # a stall with the true head tip at a dead end is the correct outcome, not a failure
-    unrec = not at_end[-1] and (steps[-1]["status"] != "ok" or last3 < 0.1)
+    # a stall with the true head tip at a dead end is the correct outcome, not a failure; with the
+    # back-off before a dead end (GaitConfig.stall_backoff) the run may end inside the back-off
+    # cycle at it (stall, stall, back, approach): a dead-end stall within the last 4 steps
+    unrec = not any(at_end[-4:]) and (steps[-1]["status"] != "ok" or last3 < 0.1)
     return {"case": name, "steps": f"{n}f", "passed": bool(passed), "where": where,
             "statuses": _statuses(steps), "last3_true_m": float(last3), "unrecovered": bool(unrec),
             "dead_end_stalls": [i for i, a in enumerate(at_end) if a],

@@ -192,8 +192,12 @@ class GaitConfig:
     # back off before calling a dead end (control.backoff.StallBackoff): after this many
     # consecutive stalled steps in the planned direction (not catch-ups), one step the other way,
     # at most ``stall_backoff_max`` times until the estimated pose moved ``stall_backoff_reset``
-    # m; None = off (the plan as given)
-    stall_backoff: int | None = None
+    # m; None = off (the plan as given). Bullet, 20 steps, seed 0, start shifts dx 0/0.1/0.2/0.45
+    # (gait_matrix --start-shift): L_left passes at 3 of 4 (dx 0.1 still jams: the head stalls at
+    # once after each back-off), 60_left at 4 of 4 (but only +0.45 m past the vertex at dx 0,
+    # +3.16 without), T_side unchanged at dx 0; without it L_left 2 of 4 (the L's outer corner
+    # jam at dx 0.1 and 0.2 was final)
+    stall_backoff: int | None = 2
     stall_backoff_max: int = 2
     stall_backoff_reset: float = 1.0
     # smooth motion (section 5.7)
