@@ -22,6 +22,7 @@ can be re-printed from the saved results with ``--table-only``). Figures:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -60,7 +61,6 @@ def shifted_start(w, dx: float):
     variant of the same walls: the gait is chaotic in bends, one start is one sample)."""
     if dx == 0.0:
         return w
-    import dataclasses
     x, y, th = (float(v) for v in w.start)
     return dataclasses.replace(w, start=np.array([x + dx * math.cos(th), y + dx * math.sin(th), th]))
 

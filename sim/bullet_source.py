@@ -80,7 +80,7 @@ class BulletSource:
             sweep_pair(driver, probe, cfg, gait, nodes, "0", np.zeros(3), forward0, init.status)
             if progress:
                 progress(len(nodes), time.time() - t_start)
-            backoff = StallBackoff(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+            backoff = StallBackoff.from_gait(gait)
             for i, planned in enumerate(plan):
                 action = backoff.action(planned)
                 forward = action == "f"

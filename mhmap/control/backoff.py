@@ -30,6 +30,11 @@ class StallBackoff:
         self.where = None          # estimated (x, y) where this place's first back-off started
         self.pending = False
 
+    @classmethod
+    def from_gait(cls, gait) -> "StallBackoff":
+        """The policy ``GaitConfig.stall_backoff`` / ``_max`` / ``_reset`` describe."""
+        return cls(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+
     def action(self, planned: str) -> str:
         """The action to take for the planned one ('f' or 'b')."""
         if planned not in ("f", "b"):

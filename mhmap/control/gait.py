@@ -111,24 +111,22 @@ def bend_joints(phi, window: int, min_turn: float) -> np.ndarray:
     return out
 
 
+def _runs(b) -> list[tuple[int, int]]:
+    """(first, last) indices of the runs of True in the bool sequence ``b``."""
+    b = np.concatenate(([False], np.asarray(b, bool), [False])).astype(np.int8)
+    d = np.diff(b)
+    return list(zip(np.nonzero(d == 1)[0].tolist(), (np.nonzero(d == -1)[0] - 1).tolist()))
+
+
 def corner_runs(flags, side: Side, min_len: int = 3) -> np.ndarray:
     """The ``bend_joints`` flags (absolute joint index) kept only in runs of at least ``min_len``
     neighbouring joints: a corner flags a run, an anchor wave's crest 1-2 joints."""
     f = np.asarray(flags, bool)
     order = side.joints(0, side.n - 1)
-    b = f[order]
-    out = np.zeros_like(b)
-    t = 0
-    while t < b.size:
-        if not b[t]:
-            t += 1
-            continue
-        e = t
-        while e + 1 < b.size and b[e + 1]:
-            e += 1
+    out = np.zeros(f.size, bool)
+    for t, e in _runs(f[order]):
         if e - t + 1 >= min_len:
             out[t:e + 1] = True
-        t = e + 1
     res = np.zeros_like(f)
     res[order] = out
     return res
@@ -142,33 +140,14 @@ def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: in
     corner reaching into the front anchor counts), when that centre is at most ``hi``; otherwise None."""
     if lo < 0 or hi < lo:
         raise ValueError(f"corner_centre: need 0 <= lo <= hi, got lo={lo}, hi={hi}")
-    # runs of >= 3 flagged joints (corner_runs), ordered from the tip
+    # runs of >= 3 flagged joints (corner_runs), ordered from the tip; a run that began before
+    # lo (the head's curl) is skipped unless ``centred`` and its centre lies at or beyond lo
     b = corner_runs(bend_joints(phi, window, min_turn), side)[side.joints(0, side.n - 1)]
-    if centred:
-        t = 0
-        while t < b.size:
-            while t < b.size and not b[t]:
-                t += 1
-            e = t
-            while e + 1 < b.size and b[e + 1]:
-                e += 1
-            if t < b.size and 0.5 * (t + e) >= lo:
-                c = 0.5 * (t + e)
-                return c if c <= hi else None
-            t = e + 1
-        return None
-    t = int(lo)
-    while t < b.size and b[t] and t > 0 and b[t - 1]:
-        t += 1                          # a run that began before lo (the head's curl) is skipped
-    while t < b.size and not b[t]:
-        t += 1
-    if t >= b.size:
-        return None
-    e = t
-    while e + 1 < b.size and b[e + 1]:
-        e += 1
-    c = 0.5 * (t + e)
-    return c if c <= hi else None
+    for t, e in _runs(b):
+        c = 0.5 * (t + e)
+        if (c if centred else t) >= lo:
+            return c if c <= hi else None
+    return None
 
 
 def back_corner_joints(phi, side: Side, merge: int, window: int, min_turn: float) -> np.ndarray:
@@ -687,10 +666,7 @@ class BackExtend(Stage):
         # measured angle (the walls' shape, 5.9) instead of being straightened against them
         self.kept = np.zeros(side.n)
         if cfg.back_bend_turn is not None and self.phi is not None:
-            keep = corner_runs(bend_joints(self.phi, cfg.extend_bend_window, cfg.back_bend_turn), side)
-            ifr = side.index_from_front
-            # not the merge's neighbours nor the tail's last half window (too few segments behind)
-            keep &= (ifr >= self.merge + 2) & (ifr <= side.n - 1 - cfg.extend_bend_window // 2)
+            keep = back_corner_joints(self.phi, side, self.merge, cfg.extend_bend_window, cfg.back_bend_turn)
             self.kept[keep] = self.phi[keep]
             target[keep] = self.phi[keep]
             self.flags["back_kept"] = int(np.sum(keep))
@@ -770,13 +746,8 @@ class BackAnchor(Stage):
         self.trq = np.full(side.n, cfg.torque_high)
         self.owned[side.joints(k, side.n - 1)] = True
         self.tail = np.asarray(self.phi if self.phi is not None else self.cmd, float).copy()
-        # diagnosis: the joints (from the tip) lying in a corner as Back-Extend left the body
-        cr = corner_runs(bend_joints(self.tail, cfg.extend_bend_window, 0.7), side)
-        self.flags["corner_t"] = sorted(int(t) for t in side.index_from_front[cr])
-        corner = np.zeros(side.n, bool)
         if cfg.back_corner_turn is not None:
-            # the corner as Back-Extend left it (GaitConfig.back_corner_turn): spliced into the
-            # curve, and optionally not tested for contact
+            # the corner as Back-Extend left it (GaitConfig.back_corner_turn): spliced into the curve
             corner = back_corner_joints(self.tail, side, k, cfg.extend_bend_window, cfg.back_corner_turn)
             if self.kept is None:
                 self.kept = np.zeros(side.n)

@@ -187,6 +187,18 @@ def rear_to_front(phi, side: Side, merge: int, seg_length: float) -> float:
     return float(np.linalg.norm(pts[j + 1] - rear))
 
 
+def _back_half(driver, side: Side, cfg: GaitConfig, fa, log: dict, left, min_amp: float = 0.0,
+               min_amp_before: float | None = None) -> str:
+    """Back-Extend then Back-Anchor behind the front anchor ``fa`` (5.11.3-4; the corner
+    Back-Extend kept with ``back_bend_turn``); returns the Back-Anchor's status."""
+    be = BackExtend(driver, side, cfg, fa.merge, fa.front_angle)
+    _run_stage(driver, be, left(), log)
+    kept = be.kept if cfg.back_bend_turn is not None else None
+    ba = BackAnchor(driver, side, cfg, fa.merge, fa.front_angle, kept=kept,
+                    min_amp=min_amp, min_amp_before=min_amp_before)
+    return _run_stage(driver, ba, left(), log)
+
+
 def _catch_up(driver, side: Side, cfg: GaitConfig, rest_cmd, corner: float, log: dict, left):
     """The back half of a step after an obstructed Front-Extend in a bend (GaitConfig.catch_up):
     [Retract,] Front-Anchor, Back-Extend, Back-Anchor (the periods before the corner start at
@@ -204,12 +216,7 @@ def _catch_up(driver, side: Side, cfg: GaitConfig, rest_cmd, corner: float, log:
         return "anchor_failed" if st == "anchor_failed" else "stalled"
     l = driver.robot.seg_length
     d0 = rear_to_front(driver.phi, side, fa.merge, l)
-    be = BackExtend(driver, side, cfg, fa.merge, fa.front_angle)
-    _run_stage(driver, be, left(), log)
-    kept = be.kept if cfg.back_bend_turn is not None else None
-    ba = BackAnchor(driver, side, cfg, fa.merge, fa.front_angle, kept=kept,
-                    min_amp=cfg.catch_up_min_amp, min_amp_before=corner)
-    st = _run_stage(driver, ba, left(), log)
+    st = _back_half(driver, side, cfg, fa, log, left, cfg.catch_up_min_amp, corner)
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)
     d1 = rear_to_front(driver.phi, side, fa.merge, l)
     cu["rear_to_front"] = [round(d0, 3), round(d1, 3)]
@@ -374,10 +381,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
     # the anchor's own joints: the merge joint itself is re-commanded by the back stages (splice)
     anchor_j = side.joints(0, max(0, fa.merge - 1))
     anchor_phi = driver.phi[anchor_j].copy()
-    be = BackExtend(driver, side, cfg, fa.merge, fa.front_angle)
-    _run_stage(driver, be, left(), log)
-    kept = be.kept if cfg.back_bend_turn is not None else None
-    st = _run_stage(driver, BackAnchor(driver, side, cfg, fa.merge, fa.front_angle, kept=kept), left(), log)
+    st = _back_half(driver, side, cfg, fa, log, left)
     if st not in ("ok",) and status == "ok":
         status = "stalled" if st == "stalled" else status
     _run_stage(driver, Rest(driver, side, cfg), cfg.rest_max + 10, log)

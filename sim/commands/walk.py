@@ -144,7 +144,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             do_sweeps("0", motion, plan[:1] != "b", init.status)
         else:
             record("0")
-        backoff = StallBackoff(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+        backoff = StallBackoff.from_gait(gait)
         for i, planned in enumerate(plan):
             action = backoff.action(planned)       # a back-off before calling a dead end
             forward = action == "f"
