@@ -16,6 +16,7 @@ COMMANDS = {
     "worlds": "sim.commands.worlds:run_worlds",
     "check-world": "sim.commands.worlds:run_check_world",
     "explore": "sim.commands.explore:run",
+    "navigate": "sim.commands.navigate:run",
     "bench": "sim.commands.bench:run",
     "walk": "sim.commands.walk:run",
     "sense": "sim.commands.sense:run",
@@ -41,17 +42,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("world", metavar="PATH_OR_NAME")
     p.add_argument("--json", action="store_true")
 
-    p = sub.add_parser("explore", help="run the robot in a world and write a run directory")
+    p = sub.add_parser("explore", help="the robot explores a world on its own; writes a run directory")
     _add_world(p)
+    p.add_argument("--body", choices=["kinematic", "bullet"], default="kinematic",
+                   help="kinematic: the command-driven synthetic body (fast); bullet: the pybullet snake")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory to write")
-    p.add_argument("--seconds", type=float, default=3.0, help="with --steps 0: simulated seconds to hold the start posture")
-    p.add_argument("--steps", type=int, default=0,
-                   help="concertina steps forward in Bullet, with a front and a back sweep after each, then mapped")
-    p.add_argument("--mapper", choices=["pf", "junction", "axis", "naive"], default="pf")
+    p.add_argument("--max-steps", type=int, default=None, help="budget: concertina steps (moves)")
+    p.add_argument("--max-minutes", type=float, default=None, help="budget: wall minutes of this invocation")
+    p.add_argument("--mapper", choices=["pf", "junction"], default="pf")
     p.add_argument("--particles", type=int, default=None)
     p.add_argument("--n-jobs", type=int, default=None)
-    p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    p.add_argument("--joint-noise", type=float, default=None, help="kinematic body: σ of joint-angle noise [rad]")
+    p.add_argument("--motion-noise-scale", type=float, default=None, help="kinematic body: motion-noise multiplier")
+    p.add_argument("--hold", type=float, default=None, metavar="SECONDS",
+                   help="instead: the Bullet robot holds its start posture this many simulated seconds")
+    p.add_argument("--gui", action="store_true", help="open the pybullet GUI (with --hold)")
+
+    p = sub.add_parser("navigate", help="drive an explored robot to a place on its map")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a finished `mhmap explore` run directory")
+    p.add_argument("--to", nargs=2, type=float, metavar=("X", "Y"), help="target in the map (world) frame [m]")
+    p.add_argument("--to-terminal", type=int, default=None, metavar="ID",
+                   help="target: terminal ID of the map's terminal list (printed by --list-terminals)")
+    p.add_argument("--list-terminals", action="store_true", help="print the map's terminals and exit")
+    p.add_argument("--max-steps", type=int, default=60)
+    p.add_argument("--out", help="navigation run directory to write")
 
     p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")
     p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait"])

@@ -252,6 +252,32 @@ class LocalizeParams:
 
 
 @dataclass(frozen=True)
+class ExploreConfig:
+    """Frontier exploration and navigation on the map (sections 1.3, 9; ``mhmap.explore``).
+    Not in the dissertation as numbers: its exploration follows every tunnel to a dead end."""
+    min_weight: float = 0.1        # frontiers of hypotheses with less summed weight share are ignored
+    explained: float = 0.8         # [m] a terminal this close to a felt dead end / blocked place is closed
+    same: float = 0.6              # [m] terminals of different hypotheses this close are one frontier
+    dispute_bonus: float = 1.0     # [m] route-length credit of a frontier only some hypotheses have
+    switch_margin: float = 1.0     # [m] keep the current target unless another is this much nearer
+    give_up_moves: int = 8         # a target kept this many moves ...
+    give_up_travel: float = 0.5    # [m] ... while the body's net travel stays below this is given up
+    follow_tol: float = 0.35       # [m] a route within this of the body still runs along it
+    steer_angle: float = 0.35      # [rad] route turn at the leading tip that asks for left / right
+    turn_clearance: float = -0.15  # [m] a turn must start this far beyond the tip to be steered into
+                                   # (the smoothed route rounds a junction's corner ~W/2 before it)
+    tip_chord: int = 6             # segments over which the leading tip's direction is taken
+    align_tol: float = 0.8         # [rad] the tip must point along the route within this to lead
+    tip_zone: float = 0.6          # [m] a target on the body this close to a tip is that tip's frontier
+    look_back: float = 0.8         # [m] route before the tip giving the incoming direction
+    look_from: float = 0.5         # [m] route beyond the tip giving the outgoing direction ...
+    look_to: float = 1.5           # [m] ... up to here
+    arrive_tol: float = 0.3        # [m] navigation: the leading tip this close (along the route) has arrived
+    backoff_after: int = 2         # consecutive stalls before one step back (5.11.1, control.backoff)
+    backoff_max: int = 2           # back-offs per place before a stall is a dead end
+
+
+@dataclass(frozen=True)
 class MhmapConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     pid: PIDConfig = field(default_factory=PIDConfig)
@@ -266,6 +292,7 @@ class MhmapConfig:
     filter: FilterConfig = field(default_factory=FilterConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     localize: LocalizeParams = field(default_factory=LocalizeParams)
+    explore: ExploreConfig = field(default_factory=ExploreConfig)
 
 
 def to_dict(cfg: Any) -> dict:

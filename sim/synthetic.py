@@ -354,6 +354,9 @@ class SyntheticSource:
             rec_snaps = self._noisy(snaps)
             rec_snaps[0] = rest
             node = len(state["nodes"])
+            if "next_node" in state:          # a command-driven body hands out its nodes per move
+                node = state["next_node"]
+                state["next_node"] += 1
             state["nodes"].append(NodeRecord(
                 node=node, sweep=side, action=action if k == 0 else "0", rest_phi=rest,
                 snapshots=rec_snaps, snapshot_poses=np.zeros((len(snaps), 3)),

@@ -108,12 +108,13 @@ class WalkOdometer:
             self.tracker.assume_start_axis()
         return init
 
-    def step(self, forward: bool) -> tuple[StepResult, np.ndarray]:
-        """One concertina step; returns its result and its estimated GPAC motion."""
+    def step(self, forward: bool, steer_bias: float = 0.0) -> tuple[StepResult, np.ndarray]:
+        """One concertina step (``steer_bias``: see ``concertina_step``); returns its result and
+        its estimated GPAC motion."""
         prev = (np.asarray(self.d.phi, float).copy(), self.d.body_estimate())
         if self.anchors:
             self.anchors.begin()
-        res = concertina_step(self.d, forward, self.gait)
+        res = concertina_step(self.d, forward, self.gait, steer_bias)
         refs_body = self.d.body_estimate()
         self._refs = (prev, refs_body, np.asarray(self.d.phi, float).copy())
         body = self.anchors.finish(res) if self.anchors else refs_body

@@ -240,7 +240,10 @@ def initial_anchor(driver, forward: bool = True, cfg: GaitConfig = GaitConfig())
     return StepResult("ok", forward, driver.ticks - t0, log)
 
 
-def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()) -> StepResult:
+def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig(), steer_bias: float = 0.0) -> StepResult:
+    """One adaptive concertina step (5.11). ``steer_bias`` [rad per lead joint] curls the head
+    during the first Front-Extend (the explorer's steer, sign in the joint convention of eq. 4.12);
+    the recoveries after an obstruction use their own curls."""
     side = Side(driver.n, forward)
     log: dict = {}
     t0 = driver.ticks
@@ -270,7 +273,7 @@ def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig()
                                   int(cfg.corner_front_merge) + 4, int(cfg.slide_c_to) + 6)
     if reach is not None:
         log["corner_reach"] = reach
-    st = _run_stage(driver, FrontExtend(driver, side, cfg, follow=follow, reach=reach), left(), log)
+    st = _run_stage(driver, FrontExtend(driver, side, cfg, bias=steer_bias, follow=follow, reach=reach), left(), log)
     log["front_extend"]["follow"] = follow is not None
     # recovery (5.11.1, compliant turning): an obstructed tip may be a bend or a junction's far
     # wall rather than a dead end; retry the extension with the head curled by progressively

@@ -1,16 +1,13 @@
-"""``mhmap explore``: run the robot in a world and write the run directory.
+"""``mhmap explore``: the robot explores a world on its own and writes the run directory.
 
-* ``--steps K`` (K > 0): the end-to-end job in Bullet — the initial anchor, then K adaptive
-  concertina steps forward (chapter 5) with a front and a back PokeWalls sweep after each
-  (``sim.bullet_source``: the brain's control stack, its reference-pose motion estimates and its
-  snapshot poses, joint angles only), saved as ``experience.npz`` first, then mapped by the chosen
-  mapper (``mhmap.mapping.pipeline``, default the particle filter) and pictured over the true walls
-  (``map_over_walls.png``). A run killed while mapping resumes from the saved experience and the
-  pipeline's checkpoint when run again with the same arguments; a run killed inside Bullet starts
-  the physics again.
-* ``--steps 0`` (default): the robot holds its straight start posture for ``--seconds`` simulated
-  seconds; the run directory holds one map node, the rest posture, with its GPAC frame (section
-  4.4) estimated from the known start pose (``est_*``) and from ground truth (``true_*``).
+* default: the brain's :class:`mhmap.explore.Explorer` drives the body (``--body kinematic``, the
+  command-driven synthetic model, or ``--body bullet``, the pybullet snake) from frontier to
+  frontier on its own map hypotheses until nothing is left (``complete``), it cannot go on
+  (``stuck``) or ``--max-steps`` / ``--max-minutes`` are spent (``budget``); see
+  :mod:`sim.exploration`. Killed, it resumes when run again with the same arguments.
+* ``--hold SECONDS``: the Bullet robot holds its straight start posture; the run directory holds
+  one map node, the rest posture, with its GPAC frame (section 4.4) estimated from the known start
+  pose (``est_*``) and from ground truth (``true_*``).
 """
 from __future__ import annotations
 
@@ -19,7 +16,7 @@ import time
 
 import numpy as np
 
-from mhmap.cli import UserError
+from mhmap.errors import UserError
 from mhmap.config import MhmapConfig, to_dict
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.kinematics import segment_rectangles
@@ -75,64 +72,30 @@ def save_robot_png(path, world, segment_poses, est_frame=None, true_frame=None, 
     plt.close(fig)
 
 
-def explore_mapped(args, world, steps: int) -> int:
-    """``--steps K``: K concertina steps with sweeps in Bullet, then mapping (see module doc)."""
-    from pathlib import Path
+def run(args) -> int:
+    if getattr(args, "hold", None) is not None:
+        return hold(args)
     from mhmap.commands.replay import apply_overrides
-    from mhmap.mapping.factory import MapperError, make_mapper
-    from mhmap.mapping.pipeline import MappingPipeline, PipelineError
-    from sim.bullet_source import BulletSource
-    from sim.commands.synth import save_map_over_walls
-
-    seed = int(getattr(args, "seed", 0))
-    mapper = getattr(args, "mapper", "pf") or "pf"
+    from sim.exploration import explore_world
     cfg = apply_overrides(MhmapConfig(), getattr(args, "particles", None), getattr(args, "n_jobs", None))
-    try:
-        make_mapper(mapper, cfg, np.random.default_rng(seed))     # refuse a bad mapper before the physics
-    except MapperError as exc:
-        raise UserError(str(exc)) from None
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    ep = out / "experience.npz"
-    plan = "f" * steps
-    exp = None
-    if ep.exists():     # resume: the physics of this run finished before it was killed
-        old = Experience.load(ep)
-        if (old.meta.get("world"), old.meta.get("seed"), old.meta.get("plan")) == (world.name, seed, plan):
-            exp = old
-            log.info("explore: reusing the Bullet experience in %s", ep)
-    if exp is None:
-        t0 = time.perf_counter()
-        exp = BulletSource(world, seed=seed, cfg=cfg).run(
-            plan=plan, progress=lambda n, s: log.info("explore: %d sweep nodes after %.0f s", n, s))
-        log.info("explore: Bullet %.0f s wall for %d steps", time.perf_counter() - t0, steps)
-        tmp = out / "experience.tmp.npz"
-        exp.save(tmp)
-        tmp.replace(ep)
-    try:
-        m = MappingPipeline(cfg, mapper, seed, command="explore").run(exp, out)
-    except PipelineError as exc:
-        raise UserError(str(exc)) from None
-    save_map_over_walls(out, m, world, f"{world.name} seed {seed}: {steps} Bullet steps, {mapper} mapper over the true walls")
-    statuses = [st.get("status") for st in exp.meta.get("steps", [])]
-    counts = {k: statuses.count(k) for k in dict.fromkeys(statuses)}
-    print(f"explore: {world.name}: {steps} concertina steps in Bullet ({counts}), {len(exp)} sweep nodes; "
-          f"{mapper} map with {len(m['skeletons'])} skeletons, {len(m['junctions'])} junctions -> {out}")
+    t0 = time.perf_counter()
+    s = explore_world(args.world, int(args.seed), args.out, body=args.body, mapper=args.mapper, cfg=cfg,
+                      joint_noise=float(args.joint_noise or 0.0),
+                      motion_noise_scale=1.0 if args.motion_noise_scale is None else float(args.motion_noise_scale),
+                      max_steps=args.max_steps, max_minutes=args.max_minutes, progress=True)
+    print(f"explore: {args.world} ({args.body} body): {s['exit_reason']} after {s['moves']} moves ({s['statuses']}), "
+          f"{s['nodes']} sweep nodes, {s['distance_est']:.1f} m travelled, {time.perf_counter() - t0:.0f} s -> {args.out}")
     return 0
 
 
-def run(args) -> int:
+def hold(args) -> int:
+    """``--hold SECONDS``: the Bullet robot holds its straight start posture (no mapping)."""
     from sim.bullet_probe import BulletProbe
     from sim.worlds import load_world
 
-    steps = int(getattr(args, "steps", 0) or 0)
-    if steps < 0:
-        raise UserError(f"--steps must be >= 0, got {steps}")
-    if steps > 0:
-        return explore_mapped(args, load_world(args.world), steps)
-    seconds = float(getattr(args, "seconds", 3.0))
+    seconds = float(args.hold)
     if not np.isfinite(seconds) or seconds < 0:
-        raise UserError(f"--seconds must be a finite number >= 0, got {seconds}")
+        raise UserError(f"--hold must be a finite number of seconds >= 0, got {seconds}")
     seed = int(getattr(args, "seed", 0))
     world = load_world(args.world)
     cfg = MhmapConfig()

@@ -1,0 +1,278 @@
+"""The Explorer: the robot loop, owned by the brain (sections 1.3 and 9; DESIGN.md).
+
+``Explorer.step()`` is one turn of the loop: read the hypotheses' frontier, choose the target and
+the move towards it, act, sense the sweep pair and add it to the map, then judge what the move
+told (a dead end, a blocked place, a target that cannot be reached). It is run online: the map
+that decides the next move already holds every node felt so far.
+
+The explorer never reads ground truth: its inputs are the body's :class:`~mhmap.body.Felt`
+(statuses, sweeps, own motion estimates) and the mapper's hypotheses.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..body import Felt, Move
+from ..config import MhmapConfig
+from ..control.backoff import StallBackoff
+from ..geometry.poses import inverse, transform_points
+from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses
+from .planner import Plan, RoutePlanner
+
+log = logging.getLogger(__name__)
+
+EXIT_REASONS = ("complete", "budget", "stuck")
+
+
+@dataclass
+class Choice:
+    """The chosen target frontier, its route cost and the plan towards it."""
+    frontier: Frontier
+    cost: float
+    plan: Plan
+
+
+class Explorer:
+    """Frontier exploration of a pipe network with one body and one (multi-hypothesis) mapper.
+
+    ``begin()`` anchors and takes the first sweep pair; each ``step()`` makes one move and
+    returns its record (None once ``exit_reason`` is set); ``run()`` steps until done or out of
+    budget. ``nodes`` holds every NodeRecord felt (the experience), ``steps`` the per-move log."""
+
+    def __init__(self, body, mapper, sensor, cfg: MhmapConfig | None = None):
+        self.cfg = cfg or MhmapConfig()
+        self.ecfg = self.cfg.explore
+        self.attach(body, sensor)
+        self.mapper = mapper
+        self.nodes: list = []
+        self.steps: list[dict] = []
+        self.landmarks: list[Landmark] = []
+        self.target: tuple | None = None
+        self.target_since: int = 0
+        self.clearing: str | None = None         # the clearing move chosen for the current target
+        self.track: list[np.ndarray] = []        # believed midpoint after every move
+        self.backoff = self._new_backoff()
+        self.exit_reason: str | None = None
+        self.timings = {"body": 0.0, "sensing": 0.0, "mapping": 0.0, "deciding": 0.0}
+
+    # ------------------------------------------------------------------ plumbing
+    def attach(self, body, sensor) -> None:
+        """(Re-)attach the body and sensor (they are not part of a checkpoint)."""
+        self.body, self.sensor = body, sensor
+
+    def __getstate__(self):
+        st = dict(self.__dict__)
+        st["body"] = st["sensor"] = None
+        return st
+
+    def _new_backoff(self) -> StallBackoff:
+        return StallBackoff(self.ecfg.backoff_after, self.ecfg.backoff_max)
+
+    @property
+    def last(self):
+        return self.nodes[-1]
+
+    def begin(self) -> Felt:
+        """Anchor at the start and feel the first sweep pair."""
+        if self.nodes:
+            raise RuntimeError("Explorer.begin: already begun")
+        t0 = time.perf_counter()
+        felt = self.body.start()
+        self.timings["body"] += time.perf_counter() - t0
+        if not felt.nodes:
+            raise RuntimeError("Explorer.begin: the body took no sweeps at the start")
+        self.mapper.set_origin(np.asarray(self.body.meta()["start"], float))
+        self.absorb(felt)
+        return felt
+
+    def absorb(self, felt: Felt) -> None:
+        """Sense every node of a move and add it to the map, in order."""
+        for rec in felt.nodes:
+            t0 = time.perf_counter()
+            sensed = self.sensor.process(rec)
+            t1 = time.perf_counter()
+            self.mapper.add_node(rec, sensed)
+            self.timings["sensing"] += t1 - t0
+            self.timings["mapping"] += time.perf_counter() - t1
+            self.nodes.append(rec)
+        self.track.append(np.asarray(self.mapper.poses[-1], float))
+
+    # ------------------------------------------------------------------ the loop
+    def step(self) -> dict | None:
+        """One move of the exploration (see the module docstring)."""
+        if self.exit_reason is not None:
+            return None
+        t0 = time.perf_counter()
+        views = hypotheses(self.mapper)
+        choice = self.choose(views)
+        self.timings["deciding"] += time.perf_counter() - t0
+        if choice is None:
+            self.exit_reason = "stuck" if any(m.kind != "dead" for m in self.landmarks) else "complete"
+            return None
+        move = self._backed_off(choice.plan.move)
+        t1 = time.perf_counter()
+        felt = self.body.move(move)
+        self.timings["body"] += time.perf_counter() - t1
+        self.absorb(felt)
+        event = self.judge(move, felt, choice)
+        return self._record(choice, move, felt, event)
+
+    def run(self, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
+        """Step until the exploration ends or the budget is spent; returns the exit reason.
+        ``on_step(explorer, record)`` is called after every move (progress, checkpoints)."""
+        t0 = time.perf_counter()
+        while self.exit_reason is None:
+            if max_steps is not None and len(self.steps) >= max_steps:
+                self.exit_reason = "budget"
+                break
+            if max_minutes is not None and (time.perf_counter() - t0) / 60.0 >= max_minutes:
+                self.exit_reason = "budget"
+                break
+            rec = self.step()
+            if rec is not None and on_step is not None:
+                on_step(self, rec)
+        return self.exit_reason
+
+    # ------------------------------------------------------------------ deciding
+    def body_local(self) -> np.ndarray:
+        return body_points(self.last.rest_phi, self.cfg.robot, self.cfg.gpac)
+
+    def open_frontiers(self, views=None) -> list[Frontier]:
+        e = self.ecfg
+        views = hypotheses(self.mapper) if views is None else views
+        return frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
+
+    def choose(self, views) -> Choice | None:
+        """The nearest frontier by route length on its owner hypothesis' skeleton graph (a
+        disputed one credited ``dispute_bonus``), keeping the current target unless another is
+        ``switch_margin`` nearer; and the plan towards it. Frontiers that cannot be reached the
+        way the plan needs (a direction already ended in a dead end for this target) are given up."""
+        for _ in range(8):
+            fronts = self.open_frontiers(views)
+            if not fronts:
+                return None
+            planners = {}
+            body = self.body_local()
+            scored = []
+            for f in fronts:
+                if f.owner not in planners:
+                    view = next(v for v in views if v.id == f.owner)
+                    planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg)
+                rt = planners[f.owner].route(f.xy)
+                scored.append((rt.length - (self.ecfg.dispute_bonus if f.disputed else 0.0), f))
+            best_cost, best = min(scored, key=lambda c: c[0])
+            if self.target is not None:
+                near = [(c, f) for c, f in scored if np.hypot(*(np.asarray(f.xy) - self.target)) <= 1.0]
+                if near:
+                    cur_cost, cur = min(near, key=lambda c: c[0])
+                    if cur_cost <= best_cost + self.ecfg.switch_margin:
+                        best_cost, best = cur_cost, cur
+            self._retarget(best)
+            plan = planners[best.owner].plan(best.xy)
+            plan = self._avoiding(plan, self.blocked_directions(views))
+            if plan is not None:
+                return Choice(best, float(best_cost), plan)
+            self._give_up(best, views)
+        return None
+
+    def _retarget(self, f: Frontier) -> None:
+        xy = np.asarray(f.xy, float)
+        if self.target is None or np.hypot(*(xy - self.target)) > 1.0:
+            self.target_since = len(self.steps)
+            self.clearing = None
+        self.target = xy
+
+    def blocked_directions(self, views=None) -> set:
+        """Directions whose leading tip stands at a felt dead end or blocked place (in the most
+        probable hypothesis): moving that way would only stall again."""
+        views = hypotheses(self.mapper) if views is None else views
+        marks = [m.world(views[0]) for m in self.landmarks if m.kind in ("dead", "blocked")]
+        marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
+        if not len(marks):
+            return set()
+        body = transform_points(views[0].map.node_pose(self.last.node), self.body_local())
+        out = set()
+        for direction, tip in (("f", body[-1]), ("b", body[0])):
+            if np.min(np.hypot(*(marks - tip).T)) <= self.ecfg.explained:
+                out.add(direction)
+        return out
+
+    def _avoiding(self, plan: Plan, blocked: set) -> Plan | None:
+        """The plan, or its other clearing move when this one's leading tip stands at a dead
+        end; None when no way is left."""
+        if plan.kind.startswith("clear"):
+            # keep clearing the way first chosen for this target (the exit point can sit near
+            # mid-body, where the planner's choice would flip from move to move)
+            order = [plan.move.direction, "f" if plan.move.direction == "b" else "b"]
+            if self.clearing in order:
+                order.remove(self.clearing)
+                order.insert(0, self.clearing)
+            for d in order:
+                if d not in blocked:
+                    self.clearing = d
+                    return Plan(Move(d, "straight"), "clear-tail" if d == "f" else "clear-head", plan.route, plan.remaining)
+            return None
+        return plan if plan.move.direction not in blocked else None
+
+    def _give_up(self, f: Frontier, views) -> None:
+        view = next(v for v in views if v.id == f.owner)
+        local = transform_points(inverse(view.map.node_pose(self.last.node)), np.asarray(f.xy, float))[0]
+        self.landmarks.append(Landmark("gave_up", int(self.last.node), (float(local[0]), float(local[1]))))
+        log.info("explore: gave up the frontier at (%.2f, %.2f)", *f.xy)
+        self.target = None
+
+    def _backed_off(self, move: Move) -> Move:
+        taken = self.backoff.action(move.direction)
+        return move if taken == move.direction else Move(taken, "straight")
+
+    # ------------------------------------------------------------------ judging
+    def judge(self, move: Move, felt: Felt, choice: Choice) -> str | None:
+        """Dead ends from stalls that survived the back-off; targets without progress."""
+        planned = choice.plan.move.direction
+        pose = self.mapper.poses[-1]
+        self.backoff.record(planned, move.direction, felt.status, felt.info.get("stages", {}), pose)
+        b = self.backoff
+        event = None
+        if felt.status == "stalled" and move.direction == planned and b.after is not None \
+                and b.stalls >= b.after and b.backoffs >= b.max_here and not b.pending:
+            event = self._landmark_at_tip(move.direction)
+            self.backoff = self._new_backoff()
+        kept = len(self.steps) + 1 - self.target_since
+        recent_steps = self.steps[-(self.ecfg.give_up_moves - 1):] if self.ecfg.give_up_moves > 1 else []
+        calm = felt.status != "stalled" and all(r["status"] != "stalled" for r in recent_steps)
+        if event is None and calm and kept >= self.ecfg.give_up_moves:
+            recent = self.track[-self.ecfg.give_up_moves - 1:]
+            travel = max(np.hypot(*(p[:2] - recent[0][:2])) for p in recent)
+            if travel < self.ecfg.give_up_travel:
+                self._give_up(choice.frontier, hypotheses(self.mapper))
+                event = "gave_up"
+        return event
+
+    def _landmark_at_tip(self, direction: str) -> str:
+        body = self.body_local()
+        tip = body[-1] if direction == "f" else body[0]
+        view = hypotheses(self.mapper)[0]
+        from .frontier import terminals
+        world = transform_points(view.map.node_pose(self.last.node), tip)[0]
+        t = terminals(view)
+        kind = "dead" if len(t) and np.min(np.hypot(*(t - world).T)) <= self.ecfg.explained else "blocked"
+        self.landmarks.append(Landmark(kind, int(self.last.node), (float(tip[0]), float(tip[1]))))
+        log.info("explore: %s at (%.2f, %.2f) after a stall (%s)", kind, world[0], world[1], direction)
+        return kind
+
+    def _record(self, choice: Choice, move: Move, felt: Felt, event) -> dict:
+        views = hypotheses(self.mapper)
+        rec = {"step": len(self.steps), "target": [round(float(v), 3) for v in choice.frontier.xy],
+               "target_weight": round(choice.frontier.weight, 4), "target_cost": round(choice.cost, 3),
+               "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,
+               "status": felt.status, "nodes": len(self.nodes),
+               "live_hypotheses": sum(1 for v in views if v.share > 0.0),
+               "frontiers": len(self.open_frontiers(views))}
+        if event:
+            rec["event"] = event
+        self.steps.append(rec)
+        return rec

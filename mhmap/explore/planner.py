@@ -1,0 +1,177 @@
+"""Routes on a map hypothesis' skeleton graph, turned into the next concertina move.
+
+The robot is a 6 m body lying along the pipe. A route from its midpoint (the GPAC frame of the
+latest node) to a target runs along the skeleton graph of the map (the merged graph of 7.2.3,
+networkx shortest path). Where the route leaves the body decides the move:
+
+* past the head: the target is ahead — step forward, steering at the next junction the way the
+  route turns there (``left`` / ``right`` / ``straight``, seen in the direction of travel);
+* past the tail: the target is behind — step backward, steering the tail the same way;
+* from under the body (the target's arm branches off between the tips, e.g. a side arm the head
+  has already passed): first move the nearer tip back over the branch (``clear-head``: step
+  backward until the head is behind the junction; ``clear-tail``: forward), then it is ahead.
+
+A turn that starts closer than ``turn_clearance`` beyond the leading tip still counts as under
+the body: the head must be behind the mouth of the arm to be able to turn into it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..body import Move
+from ..geometry.poses import transform_points
+from ..mapping.skeleton import SkeletonError
+
+
+@dataclass(frozen=True)
+class Route:
+    """A route on one hypothesis' graph from the body midpoint to ``target``."""
+    points: np.ndarray          # (n, 2) world polyline, midpoint end first, target last
+    length: float               # [m] along the graph (plus the straight gaps at both ends)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The next move towards a target: ``kind`` is 'ahead', 'behind', 'clear-head' or
+    'clear-tail'; ``remaining`` the route length from the leading tip to the target (ahead /
+    behind only); ``route`` the route it was read from."""
+    move: Move
+    kind: str
+    route: Route
+    remaining: float
+    turn: float = 0.0
+
+
+class RoutePlanner:
+    """Shortest routes on one hypothesis' skeleton graph from a fixed body posture (one per
+    hypothesis and node: the graph search runs once, every target reuses it)."""
+
+    def __init__(self, view, node: int, body_local: np.ndarray, cfg):
+        self.cfg = cfg
+        self.pose = np.asarray(view.map.node_pose(node), float)
+        self.body = transform_points(self.pose, body_local)          # (N+1, 2) world, tail → head
+        seg = np.linalg.norm(np.diff(self.body, axis=0), axis=1)
+        self.body_arc = np.concatenate([[0.0], np.cumsum(seg)])
+        try:
+            g, P = view.map.merged_graph()
+        except SkeletonError:
+            g, P = nx.Graph(), np.zeros((0, 2))
+        self.graph, self.P = g, np.asarray(P, float).reshape(-1, 2)
+        self.dist, self.paths, self.src = {}, {}, None
+        if len(self.P):
+            tree = cKDTree(self.P)
+            self.tree = tree
+            self.src = int(tree.query(self.pose[:2])[1])
+            if self.src in g:
+                self.dist, self.paths = nx.single_source_dijkstra(g, self.src, weight="weight")
+            else:
+                self.dist, self.paths = {self.src: 0.0}, {self.src: [self.src]}
+
+    # ------------------------------------------------------------------ routes
+    def route(self, target) -> Route:
+        """The graph route to ``target``: to the reachable graph point nearest the target, then
+        straight to it (the graph of a partly merged map may not connect every skeleton)."""
+        t = np.asarray(target, float)[:2]
+        mid = self.pose[:2]
+        if not self.dist:
+            pts = np.array([mid, t])
+            return Route(pts, float(np.hypot(*(t - mid))))
+        reach = np.fromiter(self.dist.keys(), int)
+        gap = np.hypot(*(self.P[reach] - t).T)
+        j = int(reach[int(np.argmin(gap))])
+        pts = np.vstack([mid, self.P[self.paths[j]], t])
+        length = float(np.hypot(*(self.P[self.src] - mid)) + self.dist[j] + np.min(gap))
+        return Route(pts, length)
+
+    # ------------------------------------------------------------------ body geometry
+    def _project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance of each point to the body polyline and its arc position along the body."""
+        a, b = self.body[:-1], self.body[1:]
+        ab = b - a
+        L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+        t = np.clip(np.einsum("pij,ij->pi", pts[:, None, :] - a[None], ab) / L2, 0.0, 1.0)
+        foot = a[None] + t[..., None] * ab[None]
+        d = np.linalg.norm(pts[:, None, :] - foot, axis=2)
+        i = np.argmin(d, axis=1)
+        r = np.arange(len(pts))
+        return d[r, i], self.body_arc[i] + t[r, i] * np.sqrt(L2[i])
+
+    def plan(self, target) -> Plan:
+        """The next move towards ``target`` (see the module docstring)."""
+        cfg = self.cfg
+        rt = self.route(target)
+        q = _resample(rt.points, 0.05)
+        d, b = self._project(q)
+        L = self.body_arc[-1]
+        off = np.nonzero(d > cfg.follow_tol)[0]
+        i_exit = (int(off[0]) - 1) if len(off) else len(q) - 1
+        b_exit = b[max(i_exit, 0)]
+        if i_exit == len(q) - 1:
+            # the target lies on the body: at a tip it is that tip's frontier (push on), else
+            # it is passed (under the body)
+            if b_exit >= L - cfg.tip_zone:
+                b_exit = L
+            elif b_exit <= cfg.tip_zone:
+                b_exit = 0.0
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+        for end, kind, direction in (("head", "ahead", "f"), ("tail", "behind", "b")):
+            at_end = b_exit >= L - 1e-3 if end == "head" else b_exit <= 1e-3
+            if not at_end:
+                continue
+            tip = self.body[-1] if end == "head" else self.body[0]
+            chord = tip - (self.body[-1 - cfg.tip_chord] if end == "head" else self.body[cfg.tip_chord])
+            k = int(np.argmin(np.hypot(*(q[: i_exit + 1] - tip).T)))
+            turn, turn_at, inc = _turn(q, s, s[k], cfg)
+            steer = "left" if turn > cfg.steer_angle else "right" if turn < -cfg.steer_angle else "straight"
+            # the tip must point along the route (a head that backed down a side arm to the
+            # junction points up that arm, not along the pipe the route follows)
+            aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
+            if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
+                return Plan(Move(direction, steer), kind, rt, float(s[-1] - s[k]), turn)
+            b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
+        if b_exit >= 0.5 * L:
+            return Plan(Move("b", "straight"), "clear-head", rt, float("nan"))
+        return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"))
+
+
+def _resample(p: np.ndarray, ds: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    p = p[keep]
+    if len(p) < 2:
+        return p
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    t = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / ds)) + 1, 2))
+    return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
+
+
+def _at(q, s, x):
+    x = min(max(x, 0.0), s[-1])
+    return np.array([np.interp(x, s, q[:, 0]), np.interp(x, s, q[:, 1])])
+
+
+def _angle(u, v) -> float:
+    return float(np.arctan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
+
+
+def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray]:
+    """The route's turn at the leading tip: the signed angle from its direction over the
+    ``look_back`` metres before the tip to its direction between ``look_from`` and ``look_to``
+    beyond it (positive = left); and the arc at which the route first leaves the incoming
+    direction by more than half ``steer_angle``."""
+    inc = _at(q, s, s_tip) - _at(q, s, s_tip - cfg.look_back)
+    out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + cfg.look_from)
+    if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
+        return 0.0, float("inf"), inc
+    turn = _angle(inc, out)
+    turn_at = float("inf")
+    for x in np.arange(s_tip - cfg.look_back, min(s_tip + cfg.look_to, s[-1]), 0.05):
+        v = _at(q, s, x + 0.2) - _at(q, s, x)
+        if np.hypot(*v) > 1e-6 and abs(_angle(inc, v)) > 0.5 * cfg.steer_angle:
+            turn_at = float(x)
+            break
+    return turn, turn_at, inc

@@ -1,0 +1,116 @@
+"""The Bullet body: the pybullet snake (:mod:`sim.bullet_probe`) driven by the brain's gait,
+behind :class:`mhmap.body.Body`.
+
+``start()`` runs the initial anchor and the first sweep pair; ``move(Move)`` one adaptive
+concertina step (``mhmap.control.odometry.WalkOdometer``: the gait of chapter 5 and the anchor
+odometry of chapter 4) followed by the front and back PokeWalls sweeps of section 5.13
+(:func:`sim.bullet_source.sweep_pair`). The move's steer becomes a curl bias of the head's lead
+joints during the first Front-Extend (``steer_bias`` rad per joint; left is negative forward and
+positive backward in the joint convention of eq. 4.12, θ_{j+1} = θ_j − φ_j). Whether the
+compliant head really takes the arm is measured, not assumed.
+
+Bullet's state cannot be pickled: ``state()`` is the list of moves made, and ``restore()`` makes
+them again in a fresh simulation (deterministic for the same seed and build), so a resumed
+exploration continues from the same physical state.
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from mhmap.body import Felt, Move
+from mhmap.config import MhmapConfig
+from mhmap.control.driver import Driver
+from mhmap.control.odometry import WalkOdometer
+from mhmap.control.params import GaitConfig
+
+from .bullet_source import sweep_pair
+
+log = logging.getLogger(__name__)
+
+
+class BulletBody:
+    """The physical body in Bullet (see the module docstring)."""
+
+    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None,
+                 steer_bias: float = 0.2):
+        from sim.bullet_probe import BulletProbe
+        self.world, self.seed = world, int(seed)
+        self.cfg = MhmapConfig() if cfg is None else cfg
+        self.gait = GaitConfig() if gait is None else gait
+        self.steer_bias = float(steer_bias)
+        self.probe = BulletProbe(world, self.cfg.robot, self.cfg.pid, seed=self.seed)
+        self.driver = Driver(self.probe, self.cfg.robot, self.gait, self.cfg.stability)
+        self.odom = WalkOdometer(self.driver, self.cfg, self.gait, origin=world.start)
+        self.moves: list[Move] = []
+        self.next_node = 0
+        self.start_gpac = None
+        self.physics_seconds = 0.0
+
+    def close(self) -> None:
+        self.probe.close()
+
+    # ------------------------------------------------------------------ Body protocol
+    def meta(self) -> dict:
+        if self.start_gpac is None:
+            raise RuntimeError("Bullet body: meta before start")
+        # the known start pose is the straight body's midpoint (DESIGN.md); node 0's GPAC frame
+        # after the initial anchor is the brain's own estimate of it, from joint angles alone
+        return {"world": self.world.name, "start": np.asarray(self.start_gpac).tolist(),
+                "placed_at": np.asarray(self.world.start).tolist(), "seed": self.seed, "source": "bullet"}
+
+    def start(self) -> Felt:
+        t0 = time.time()
+        init = self.odom.start(True)
+        self.start_gpac = self.odom.world_pose()
+        nodes = self._sweeps("0", np.zeros(3), True, init.status)
+        self.physics_seconds += time.time() - t0
+        status = "ok" if init.status == "ok" else "anchor_failed"
+        return Felt(status, nodes, np.zeros(3), None, info={"initial_anchor": init.status})
+
+    def bias(self, move: Move) -> float:
+        """The head-curl bias of a steer (see the module docstring)."""
+        if move.steer not in ("left", "right"):
+            return 0.0
+        sign = -1.0 if move.steer == "left" else 1.0
+        return sign * self.steer_bias * (1.0 if move.direction == "f" else -1.0)
+
+    def move(self, move: Move) -> Felt:
+        t0 = time.time()
+        forward = move.direction == "f"
+        res, motion = self.odom.step(forward, self.bias(move))
+        self.moves.append(move)
+        status = res.status if res.status in ("ok", "stalled", "anchor_failed", "slipped") else "stalled"
+        nodes = self._sweeps(move.direction, motion, forward, res.status)
+        self.physics_seconds += time.time() - t0
+        return Felt(status, nodes, motion, None, info={"stages": res.stages, "ticks": res.ticks,
+                                                         "wall_s": round(time.time() - t0, 2)})
+
+    def _sweeps(self, action, motion, forward, status) -> list:
+        nodes: list = []
+        sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status)
+        for rec in nodes:
+            rec.node = self.next_node
+            self.next_node += 1
+        return nodes
+
+    # ------------------------------------------------------------------ harness (truth)
+    def true_tips(self) -> tuple[np.ndarray, np.ndarray]:
+        """True (tail, head) tip positions — harness only."""
+        segs = self.probe.true_segment_poses()
+        l = self.cfg.robot.seg_length
+        head = segs[-1, :2] + l * np.array([np.cos(segs[-1, 2]), np.sin(segs[-1, 2])])
+        return segs[0, :2].copy(), head
+
+    # ------------------------------------------------------------------ checkpoints
+    def state(self) -> dict:
+        return {"moves": [(m.direction, m.steer) for m in self.moves]}
+
+    def restore(self, s: dict) -> None:
+        """Make the recorded moves again (their sweeps are discarded: the mapper has them)."""
+        self.start()
+        for d, steer in s["moves"]:
+            self.move(Move(d, steer))
+        log.info("Bullet body: replayed %d moves", len(s["moves"]))
