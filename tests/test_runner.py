@@ -1,0 +1,66 @@
+"""The sweep runner (issue 15): rows, reuse, error rows, and the dask backend matching joblib."""
+import json
+
+import pytest
+
+from experiments.runner import (SweepError, Task, passed, read_rows, run_sweep, save_summary_figure,
+                                summary_markdown, synth_task)
+
+TINY = [Task("straight", s, "nominal", "junction", cls="builtin", params={"max_nodes": 3}) for s in (0, 1)]
+
+
+def cheap(task, run_dir):
+    if task.seed == 13:
+        raise RuntimeError("bad luck")
+    return {"coverage": 0.9 + task.seed / 100, "topology_ok": True, "centreline_error": 0.05}
+
+
+def strip(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_rows_appended_and_reused(tmp_path):
+    table = tmp_path / "t.jsonl"
+    tasks = [Task("w", s, "c", "m", cls="k") for s in (1, 13, 2)]
+    rows = run_sweep(tasks, cheap, table, progress=False, backend="sequential")
+    assert [r["seed"] for r in rows] == [1, 13, 2]
+    assert rows[0]["status"] == "done" and rows[0]["exit_reason"] == "complete" and rows[0]["class"] == "k"
+    assert rows[1]["status"] == "error" and "RuntimeError: bad luck" in rows[1]["exit_reason"]
+    assert len(table.read_text().splitlines()) == 3
+    # reused: a function that would fail is never called for the rows already in the file
+    again = run_sweep(tasks + [Task("w", 3, "c", "m")], lambda t, d: {"coverage": 1.0} if t.seed == 3 else 1 / 0,
+                      table, progress=False, backend="sequential")
+    assert strip(again[:3]) == strip(rows) and again[3]["coverage"] == 1.0
+    assert len(read_rows(table)) == 4
+    md = summary_markdown(again)
+    assert "| c | k | m | 3 | 2/3 |" in md
+    assert save_summary_figure(again, tmp_path / "s.png").stat().st_size > 1000
+
+
+def test_bad_inputs(tmp_path):
+    with pytest.raises(SweepError, match="duplicate tasks"):
+        run_sweep([Task("w", 1), Task("w", 1)], cheap, tmp_path / "a.jsonl", progress=False)
+    (tmp_path / "b.jsonl").write_text('{"key": "x"}\nnot json\n')
+    with pytest.raises(SweepError, match=r"b.jsonl:2: not a JSON row"):
+        run_sweep([Task("w", 1)], cheap, tmp_path / "b.jsonl", progress=False)
+    with pytest.raises(SweepError, match="unknown backend 'spark'"):
+        run_sweep([Task("w", 1)], cheap, tmp_path / "c.jsonl", backend="spark", progress=False)
+
+
+def test_passed():
+    ok = {"status": "done", "topology_ok": True, "coverage": 0.95, "centreline_error": 0.08}
+    assert passed(ok)
+    assert not passed({**ok, "coverage": 0.85}) and not passed({**ok, "centreline_error": 0.12})
+    assert not passed({**ok, "topology_ok": False}) and not passed({**ok, "status": "error"})
+
+
+def test_dask_local_cluster_gives_the_joblib_rows(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = run_sweep(TINY, synth_task, tmp_path / "joblib" / "t.jsonl", n_jobs=2, progress=False)
+    assert all(r["status"] == "done" for r in local), [r.get("exit_reason") for r in local]
+    assert local[0]["nodes"] == 3 and local[0]["topology_ok"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        remote = run_sweep(TINY, synth_task, tmp_path / "dask" / "t.jsonl", backend="dask",
+                           scheduler=cl.scheduler_address, progress=False)
+    assert strip(remote) == strip(local)
+    assert json.loads((tmp_path / "dask" / "t.jsonl").read_text().splitlines()[0])["world"] == "straight"
