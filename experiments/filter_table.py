@@ -4,24 +4,26 @@ experiences — worlds straight, T_side, T_bottom, Y, X, L, 60° × seeds — no
 centreline error, ATE.
 
     python -m experiments.filter_table --out runs/filter_table [--seeds 5] [--particles 40] [--conditions nominal,noisy]
+                                       [--n-jobs 2] [--filter-jobs 1] [--backend dask --scheduler ADDRESS]
 
-Per (condition, world, seed) one experience is generated (``sim.synthetic``) and saved; each mapper
-maps it through the pipeline into its own run directory, which ``sim.evaluate`` scores. Finished
-runs are reused; results.jsonl has every run, table.md the summary.
+Per (condition, world, seed) one experience is generated (``sim.synthetic``) and saved under
+--out; each mapper maps it through the pipeline into its own run directory, which
+``sim.evaluate`` scores. Runs go through ``experiments.runner``: results.jsonl has every run
+(finished rows reused), table.md the summary. ``--n-jobs`` is the number of runs at a time,
+``--filter-jobs`` the particle filter's own workers within a run.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import logging
-import math
-import time
+import os
 from pathlib import Path
 
 import numpy as np
 
 from experiments.mapper_table import summary_cells
+from experiments.runner import Task, add_backend_args, run_sweep
 
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction",
           "L_left_junction", "60_left_junction"]
@@ -31,31 +33,34 @@ CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
 
 
 def experience(world, seed, cond, out: Path):
+    """The (condition, world, seed) experience, made once and shared by the mappers' runs
+    (written to a temporary name and renamed, so parallel runs never read half a file)."""
     from mhmap.io.experience import Experience
     from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
-    p = out / f"exp__{cond}__{world}__s{seed}.npz"
+    p = out / f"exp__{cond}__{Path(world).stem}__s{seed}.npz"
     if p.exists():
         return Experience.load(p)
     c = CONDITIONS[cond]
     exp = SyntheticSource(world, seed=seed, joint_noise=c["joint_noise"],
                           motion_noise=np.asarray(DEFAULT_MOTION_NOISE) * c["motion_scale"]).run("explore")
-    exp.save(p)
+    tmp = p.with_name(f"{p.stem}.{os.getpid()}.tmp.npz")
+    exp.save(tmp)
+    os.replace(tmp, p)
     return exp
 
 
-def one(exp, world, seed, cond, mapper, out: Path, particles: int, n_jobs: int) -> dict:
-    from mhmap.config import FilterConfig, MhmapConfig
+def map_and_score(task: Task, run_dir: Path) -> dict:
+    """The runner task: map the shared experience with the task's mapper, score the run."""
+    from mhmap.config import MhmapConfig
     from mhmap.mapping.pipeline import MappingPipeline
     from sim.evaluate import evaluate
-    d = out / f"{cond}__{world}__{mapper}__s{seed}"
-    done = d / "run.json"
-    t0 = time.perf_counter()
-    if not (done.exists() and json.loads(done.read_text()).get("status") == "done"):
-        cfg = MhmapConfig()
-        cfg = dataclasses.replace(cfg, filter=dataclasses.replace(cfg.filter, n_particles=particles, n_jobs=n_jobs))
-        MappingPipeline(cfg, mapper, seed, command="filter_table").run(exp, d, progress=False)
-    r = evaluate(d, world)
-    r.update(world=world, seed=seed, mapper=mapper, condition=cond, seconds=round(time.perf_counter() - t0, 1))
+    exp = experience(task.world, task.seed, task.condition, run_dir.parent.parent)
+    cfg = MhmapConfig()
+    cfg = dataclasses.replace(cfg, filter=dataclasses.replace(cfg.filter, n_particles=task.params["particles"],
+                                                              n_jobs=task.params["filter_jobs"]))
+    MappingPipeline(cfg, task.mapper, task.seed, command="filter_table").run(exp, run_dir, progress=False)
+    r = evaluate(run_dir, task.world)
+    r.pop("run", None)
     return r
 
 
@@ -85,36 +90,25 @@ def main(argv=None) -> int:
     ap.add_argument("--mappers", default=",".join(MAPPERS))
     ap.add_argument("--conditions", default="nominal,noisy")
     ap.add_argument("--particles", type=int, default=40)
-    ap.add_argument("--n-jobs", type=int, default=1)
+    ap.add_argument("--filter-jobs", type=int, default=1, help="the particle filter's workers within one run")
+    add_backend_args(ap)
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
     worlds, mappers, conds = a.worlds.split(","), a.mappers.split(","), a.conditions.split(",")
     for c in conds:
         if c not in CONDITIONS:
             ap.error(f"unknown condition {c!r}; expected {sorted(CONDITIONS)}")
-    results = []
-    with open(out / "results.jsonl", "a") as fh:
-        for c in conds:
-            for seed in (range(a.seeds) if not a.seed_list else [int(v) for v in a.seed_list.split(",")]):
-                for w in worlds:
-                    exp = experience(w, seed, c, out)
-                    for m in mappers:
-                        try:
-                            r = one(exp, w, seed, c, m, out, a.particles, a.n_jobs)
-                        except Exception as exc:  # one broken run must not lose the table
-                            r = {"world": w, "seed": seed, "mapper": m, "condition": c, "topology_ok": False,
-                                 "coverage": 0.0, "centreline_error": math.nan, "ate": math.nan,
-                                 "error": f"{type(exc).__name__}: {exc}"}
-                        results.append(r)
-                        fh.write(json.dumps(r, default=str) + "\n")
-                        fh.flush()
-                        print(f"{c:7s} {w:18s} {m:9s} s{seed} topo={r.get('topology_ok')} cov={r.get('coverage')} "
-                              f"cl={r.get('centreline_error')} ate={r.get('ate')} t={r.get('seconds')} {r.get('error', '')}",
-                              flush=True)
-                        (out / "table.md").write_text(table(results, worlds, mappers, conds) + "\n")
-    print(table(results, worlds, mappers, conds))
+    seeds = range(a.seeds) if not a.seed_list else [int(v) for v in a.seed_list.split(",")]
+    params = {"particles": a.particles, "filter_jobs": a.filter_jobs}
+    tasks = [Task(w, seed, c, m, cls="builtin", params=params) for c in conds for seed in seeds for w in worlds for m in mappers]
+    rows = run_sweep(tasks, map_and_score, out / "results.jsonl", a.n_jobs, a.backend, a.scheduler)
+    for r in rows:
+        print(f"{r['condition']:7s} {r['world']:18s} {r['mapper']:9s} s{r['seed']} topo={r.get('topology_ok')} "
+              f"cov={r.get('coverage')} cl={r.get('centreline_error')} ate={r.get('ate')} t={r.get('wall_s')} "
+              f"{r['exit_reason'] if r['status'] != 'done' else ''}")
+    (out / "table.md").write_text(table(rows, worlds, mappers, conds) + "\n")
+    print(table(rows, worlds, mappers, conds))
     return 0
 
 

@@ -3,42 +3,43 @@ naive / axis / junction — synth + evaluate → a markdown table (topology righ
 centreline error, ATE).
 
     python -m experiments.mapper_table --out runs/mapper_table [--seeds 5] [--mappers naive,axis,junction]
+                                       [--n-jobs 2] [--backend dask --scheduler ADDRESS]
 
-Every run directory is kept under --out; finished runs are reused (delete a directory to redo
-it); results.jsonl collects the per-run scores and table.md the summary.
+Runs go through ``experiments.runner``: every run directory is kept under --out/runs; results.jsonl
+has a row per run and finished rows are reused (delete a row to redo its run); table.md the
+summary.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 from pathlib import Path
 
 import numpy as np
 
+from experiments.runner import Task, add_backend_args, run_sweep
+
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction",
           "L_left_junction", "60_left_junction"]
 MAPPERS = ["naive", "axis", "junction"]
 
 
-def one(world: str, seed: int, mapper: str, out: Path) -> dict:
+def synth_and_score(task: Task, run_dir: Path) -> dict:
+    """The runner task: ``mhmap synth`` of the task's world, seed and mapper, scored."""
     from sim.commands.synth import synth
     from sim.evaluate import evaluate
-    d = out / f"{world}__{mapper}__s{seed}"
-    done = d / "run.json"
-    if not (done.exists() and json.loads(done.read_text()).get("status") == "done"):
-        synth(world, seed, d, mapper, progress=False)
-    r = evaluate(d, world)
-    r.update(world=world, seed=seed, mapper=mapper)
+    synth(task.world, task.seed, run_dir, task.mapper, progress=False)
+    r = evaluate(run_dir, task.world)
+    r.pop("run", None)
     return r
 
 
 def summary_cells(rs: list[dict]) -> str:
     """The 'runs | topology right | coverage | centreline error | ATE' cells of a group of runs
-    (means over the runs that have the figure)."""
+    (means over the runs that have the figure; a run that failed counts as coverage 0)."""
     def f(k):
-        v = [r.get(k) for r in rs]
+        v = [r.get(k, 0.0 if k == "coverage" else None) for r in rs]
         return np.nanmean([math.nan if x is None else x for x in v])
     topo = sum(bool(r.get("topology_ok")) for r in rs)
     return f"{len(rs)} | {topo}/{len(rs)} | {f('coverage'):.3f} | {f('centreline_error'):.3f} | {f('ate'):.3f}"
@@ -62,28 +63,19 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--worlds", default=",".join(WORLDS))
     ap.add_argument("--mappers", default=",".join(MAPPERS))
+    add_backend_args(ap)
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
     worlds, mappers = a.worlds.split(","), a.mappers.split(",")
-    results = []
-    with open(out / "results.jsonl", "w") as fh:
-        for seed in range(a.seeds):
-            for w in worlds:
-                for m in mappers:
-                    try:
-                        r = one(w, seed, m, out)
-                    except Exception as exc:  # one broken run must not lose the table
-                        r = {"world": w, "seed": seed, "mapper": m, "topology_ok": False, "coverage": 0.0,
-                             "centreline_error": math.nan, "ate": math.nan, "error": f"{type(exc).__name__}: {exc}"}
-                    results.append(r)
-                    fh.write(json.dumps(r, default=str) + "\n")
-                    fh.flush()
-                    print(f"{w:18s} {m:9s} s{seed} topo={r['topology_ok']} cov={r.get('coverage')} "
-                          f"cl={r.get('centreline_error')} ate={r.get('ate')} {r.get('error', '')}", flush=True)
-                    (out / "table.md").write_text(table(results, worlds, mappers) + "\n")
-    print(table(results, worlds, mappers))
+    tasks = [Task(w, seed, "nominal", m, cls="builtin") for seed in range(a.seeds) for w in worlds for m in mappers]
+    rows = run_sweep(tasks, synth_and_score, out / "results.jsonl", a.n_jobs, a.backend, a.scheduler)
+    for r in rows:
+        print(f"{r['world']:18s} {r['mapper']:9s} s{r['seed']} topo={r.get('topology_ok')} cov={r.get('coverage')} "
+              f"cl={r.get('centreline_error')} ate={r.get('ate')} {r['status']} "
+              f"{r['exit_reason'] if r['status'] != 'done' else ''}")
+    (out / "table.md").write_text(table(rows, worlds, mappers) + "\n")
+    print(table(rows, worlds, mappers))
     return 0
 
 

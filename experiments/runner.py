@@ -72,7 +72,8 @@ def read_rows(table) -> dict:
         except json.JSONDecodeError as exc:
             raise SweepError(f"{table}:{n}: not a JSON row ({exc.msg}); fix or delete the line") from None
         if "key" not in r:
-            raise SweepError(f"{table}:{n}: row has no 'key'")
+            raise SweepError(f"{table}:{n}: row has no 'key' (a table written before experiments.runner? "
+                             f"use a new --out or delete {table.name})")
         rows[r["key"]] = r
     return rows
 
@@ -252,12 +253,16 @@ def synth_task(task: Task, run_dir: Path) -> dict:
 
 
 def bench(runs: int = 6, max_nodes: int = 12, out=None) -> dict:
-    """Runs per minute with 1 and 2 local workers on ``runs`` small synthetic runs."""
+    """Runs per minute with 1 and 2 local workers on ``runs`` small synthetic runs (T_side,
+    junction mapper, ``max_nodes`` nodes each). With 1 worker joblib runs in this process."""
     import tempfile
     tasks = [Task("T_side_junction", s, "bench", "junction", params={"max_nodes": max_nodes}) for s in range(runs)]
     res = {}
+    warm = [Task("T_side_junction", 100 + s, "warm", "junction", params={"max_nodes": 3}) for s in range(2)]
     with tempfile.TemporaryDirectory() as tmp:
-        run_sweep(tasks[:1], synth_task, Path(tmp) / "warm.jsonl", progress=False)   # numba cache warm
+        # warm the numba cache, and start the (reused) 2-process pool, so neither figure pays for it
+        run_sweep(warm, synth_task, Path(tmp) / "warm1.jsonl", n_jobs=1, progress=False)
+        run_sweep(warm, synth_task, Path(tmp) / "warm2.jsonl", n_jobs=2, progress=False)
         for n in (1, 2):
             t0 = time.perf_counter()
             rows = run_sweep(tasks, synth_task, Path(tmp) / f"w{n}.jsonl", n_jobs=n, progress=False)
