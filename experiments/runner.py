@@ -258,7 +258,7 @@ def bench(runs: int = 6, max_nodes: int = 12, out=None) -> dict:
     import tempfile
     tasks = [Task("T_side_junction", s, "bench", "junction", params={"max_nodes": max_nodes}) for s in range(runs)]
     res = {}
-    warm = [Task("T_side_junction", 100 + s, "warm", "junction", params={"max_nodes": 3}) for s in range(2)]
+    warm = [Task("T_side_junction", 100 + s, "warm", "junction", params={"max_nodes": max_nodes}) for s in range(2)]
     with tempfile.TemporaryDirectory() as tmp:
         # warm the numba cache, and start the (reused) 2-process pool, so neither figure pays for it
         run_sweep(warm, synth_task, Path(tmp) / "warm1.jsonl", n_jobs=1, progress=False)
