@@ -5,14 +5,15 @@ junctions, bends), each a straight line, a constant-curvature arc or, in the ``c
 a smooth random curve. Classes:
 
 * ``curved`` — one smooth curved pipe of 13–25 m (curvature a seeded sum of sinusoids,
-  radius of curvature ≥ 1.1 m);
+  radius of curvature ≥ 1.1 m; the dissertation's "easy" single-path case, section 9.2);
 * ``bend`` — one path with 1–2 sharp bends of 30–120°;
 * ``junction1`` / ``junction2`` / ``junction3`` — 1, 2, 3 junctions (T, Y or X, branch angles
   30–150°, at least 30° between any two pipes meeting at a junction);
-* ``widths`` — a bend or one junction whose arms each have their own width.
+* ``widths`` — a bend or one junction whose arms each have their own width (the pipe width
+  varies within [W_min, W_max], chapter 1's definition around Figure 1.2).
 
 Arms are 2–8 m, widths 0.3–0.6 m (one per world except ``widths``), at most 40 m of pipe, no
-loops. The robot starts like in the built-in worlds (the study's worlds of section 9.1): its
+loops. The robot starts like in the built-in worlds (the study's environments, section 9.2): its
 straight body lies in the first arm, tail 0.2 m from the dead end at (-5, 0), head towards +x,
 with at least 1 m of straight pipe ahead of the head. A draw whose arms come closer than
 0.2 m wall to wall away from the node they share, whose pipe exceeds the length budget, or whose
