@@ -260,16 +260,20 @@ class ExploreConfig:
     same: float = 0.6              # [m] terminals of different hypotheses this close are one frontier
     dispute_bonus: float = 1.0     # [m] route-length credit of a frontier only some hypotheses have
     switch_margin: float = 1.0     # [m] keep the current target unless another is this much nearer
-    give_up_moves: int = 8         # a target kept this many moves ...
-    give_up_travel: float = 0.5    # [m] ... while the body's net travel stays below this is given up
+    same_target: float = 2.0       # [m] the frontier nearest the last target, this close, is its successor
+    give_up_moves: int = 6         # a target kept this many moves ...
+    give_up_travel: float = 0.5    # [m] ... while the body's net travel stays below this oscillates:
+    reclears: int = 1              # ... this many times it clears reclear_moves further, then it is given up
+    reclear_moves: int = 2
     follow_tol: float = 0.35       # [m] a route within this of the body still runs along it
     steer_angle: float = 0.35      # [rad] route turn at the leading tip that asks for left / right
-    turn_clearance: float = -0.15  # [m] a turn must start this far beyond the tip to be steered into
+    turn_clearance: float = -0.3   # [m] a turn must start this far beyond the tip to be steered into
                                    # (the smoothed route rounds a junction's corner ~W/2 before it)
+    tip_exit: float = 0.4          # [m] a route leaving the body this close to a tip leaves at that tip
     tip_chord: int = 6             # segments over which the leading tip's direction is taken
-    align_tol: float = 0.8         # [rad] the tip must point along the route within this to lead
+    align_tol: float = 1.2         # [rad] the tip must point along the route within this to lead
     tip_zone: float = 0.6          # [m] a target on the body this close to a tip is that tip's frontier
-    look_back: float = 0.8         # [m] route before the tip giving the incoming direction
+    look_back: float = 0.3         # [m] route before the tip giving the incoming direction
     look_from: float = 0.5         # [m] route beyond the tip giving the outgoing direction ...
     look_to: float = 1.5           # [m] ... up to here
     arrive_tol: float = 0.3        # [m] navigation: the leading tip this close (along the route) has arrived

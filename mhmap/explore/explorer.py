@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -54,6 +54,8 @@ class Explorer:
         self.target: tuple | None = None
         self.target_since: int = 0
         self.clearing: str | None = None         # the clearing move chosen for the current target
+        self.reclears = 0                        # extra clearings made for the current target
+        self.forced: list[str] = []              # extra clearing moves still to make
         self.track: list[np.ndarray] = []        # believed midpoint after every move
         self.backoff = self._new_backoff()
         self.exit_reason: str | None = None
@@ -113,6 +115,9 @@ class Explorer:
         if choice is None:
             self.exit_reason = "stuck" if any(m.kind != "dead" for m in self.landmarks) else "complete"
             return None
+        if self.forced:           # an extra clearing move after an oscillation (see judge)
+            choice = Choice(choice.frontier, choice.cost, replace(choice.plan, move=Move(self.forced.pop(0), "straight"),
+                                                                 kind="reclear"))
         move = self._backed_off(choice.plan.move)
         t1 = time.perf_counter()
         felt = self.body.move(move)
@@ -147,9 +152,10 @@ class Explorer:
         return frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
 
     def choose(self, views) -> Choice | None:
-        """The nearest frontier by route length on its owner hypothesis' skeleton graph (a
-        disputed one credited ``dispute_bonus``), keeping the current target unless another is
-        ``switch_margin`` nearer; and the plan towards it. Frontiers that cannot be reached the
+        """The nearest frontier by the leading tip's travel along its owner hypothesis'
+        skeleton graph (clearing moves included; a disputed frontier credited
+        ``dispute_bonus``), keeping the current target unless another is ``switch_margin``
+        nearer; and the plan towards it. Frontiers that cannot be reached the
         way the plan needs (a direction already ended in a dead end for this target) are given up."""
         for _ in range(8):
             fronts = self.open_frontiers(views)
@@ -162,17 +168,16 @@ class Explorer:
                 if f.owner not in planners:
                     view = next(v for v in views if v.id == f.owner)
                     planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg)
-                rt = planners[f.owner].route(f.xy)
-                scored.append((rt.length - (self.ecfg.dispute_bonus if f.disputed else 0.0), f))
-            best_cost, best = min(scored, key=lambda c: c[0])
+                plan = planners[f.owner].plan(f.xy)
+                scored.append((plan.travel - (self.ecfg.dispute_bonus if f.disputed else 0.0), f, plan))
+            best_cost, best, plan = min(scored, key=lambda c: c[0])
             if self.target is not None:
-                near = [(c, f) for c, f in scored if np.hypot(*(np.asarray(f.xy) - self.target)) <= 1.0]
-                if near:
-                    cur_cost, cur = min(near, key=lambda c: c[0])
-                    if cur_cost <= best_cost + self.ecfg.switch_margin:
-                        best_cost, best = cur_cost, cur
+                # the current target's successor: the frontier nearest where it was
+                d = [np.hypot(*(np.asarray(f.xy) - self.target)) for _, f, _ in scored]
+                j = int(np.argmin(d))
+                if d[j] <= self.ecfg.same_target and scored[j][0] <= best_cost + self.ecfg.switch_margin:
+                    best_cost, best, plan = scored[j]
             self._retarget(best)
-            plan = planners[best.owner].plan(best.xy)
             plan = self._avoiding(plan, self.blocked_directions(views))
             if plan is not None:
                 return Choice(best, float(best_cost), plan)
@@ -181,9 +186,10 @@ class Explorer:
 
     def _retarget(self, f: Frontier) -> None:
         xy = np.asarray(f.xy, float)
-        if self.target is None or np.hypot(*(xy - self.target)) > 1.0:
+        if self.target is None or np.hypot(*(xy - self.target)) > self.ecfg.same_target:
             self.target_since = len(self.steps)
             self.clearing = None
+            self.reclears = 0
         self.target = xy
 
     def blocked_directions(self, views=None) -> set:
@@ -241,15 +247,26 @@ class Explorer:
                 and b.stalls >= b.after and b.backoffs >= b.max_here and not b.pending:
             event = self._landmark_at_tip(move.direction)
             self.backoff = self._new_backoff()
+        e = self.ecfg
         kept = len(self.steps) + 1 - self.target_since
-        recent_steps = self.steps[-(self.ecfg.give_up_moves - 1):] if self.ecfg.give_up_moves > 1 else []
+        recent_steps = self.steps[-(e.give_up_moves - 1):] if e.give_up_moves > 1 else []
         calm = felt.status != "stalled" and all(r["status"] != "stalled" for r in recent_steps)
-        if event is None and calm and kept >= self.ecfg.give_up_moves:
-            recent = self.track[-self.ecfg.give_up_moves - 1:]
+        if event is None and calm and kept >= e.give_up_moves and not self.forced:
+            recent = self.track[-e.give_up_moves - 1:]
             travel = max(np.hypot(*(p[:2] - recent[0][:2])) for p in recent)
-            if travel < self.ecfg.give_up_travel:
-                self._give_up(choice.frontier, hypotheses(self.mapper))
-                event = "gave_up"
+            if travel < e.give_up_travel:
+                if self.reclears < e.reclears:
+                    # oscillating at a junction's mouth (a turn tried from too close): clear
+                    # further the way the tip last backed out, then try again
+                    last_clear = next((r["action"] for r in reversed(self.steps) if r["plan"].startswith("clear")),
+                                      "b" if planned == "f" else "f")
+                    self.forced = [last_clear] * e.reclear_moves
+                    self.reclears += 1
+                    self.target_since = len(self.steps) + 1
+                    event = "reclear"
+                else:
+                    self._give_up(choice.frontier, hypotheses(self.mapper))
+                    event = "gave_up"
         return event
 
     def _landmark_at_tip(self, direction: str) -> str:

@@ -38,12 +38,14 @@ class Route:
 class Plan:
     """The next move towards a target: ``kind`` is 'ahead', 'behind', 'clear-head' or
     'clear-tail'; ``remaining`` the route length from the leading tip to the target (ahead /
-    behind only); ``route`` the route it was read from."""
+    behind only); ``route`` the route it was read from; ``travel`` how far the body must move to
+    bring a tip there (clearing included)."""
     move: Move
     kind: str
     route: Route
     remaining: float
     turn: float = 0.0
+    travel: float = float("nan")    # [m] the leading tip's travel to the target (see RoutePlanner.plan)
 
 
 class RoutePlanner:
@@ -119,23 +121,31 @@ class RoutePlanner:
                 b_exit = 0.0
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
         for end, kind, direction in (("head", "ahead", "f"), ("tail", "behind", "b")):
-            at_end = b_exit >= L - 1e-3 if end == "head" else b_exit <= 1e-3
+            at_end = b_exit >= L - cfg.tip_exit if end == "head" else b_exit <= cfg.tip_exit
             if not at_end:
                 continue
             tip = self.body[-1] if end == "head" else self.body[0]
             chord = tip - (self.body[-1 - cfg.tip_chord] if end == "head" else self.body[cfg.tip_chord])
             k = int(np.argmin(np.hypot(*(q[: i_exit + 1] - tip).T)))
-            turn, turn_at, inc = _turn(q, s, s[k], cfg)
+            turn, turn_at, inc, out = _turn(q, s, s[k], cfg)
+            rem = float(s[-1] - s[k])
+            if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:
+                # the tip already points where the route goes (in the arm, or round the corner)
+                return Plan(Move(direction, "straight"), kind, rt, rem, 0.0, rem)
             steer = "left" if turn > cfg.steer_angle else "right" if turn < -cfg.steer_angle else "straight"
             # the tip must point along the route (a head that backed down a side arm to the
             # junction points up that arm, not along the pipe the route follows)
             aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
             if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
-                return Plan(Move(direction, steer), kind, rt, float(s[-1] - s[k]), turn)
+                return Plan(Move(direction, steer), kind, rt, rem, turn, rem)
             b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
+        # clearing: the tip nearer the branch backs over it, then leads from there; the route
+        # from the midpoint already runs (b_exit − L/2) along the body to the branch
         if b_exit >= 0.5 * L:
-            return Plan(Move("b", "straight"), "clear-head", rt, float("nan"))
-        return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"))
+            travel = (L - b_exit) + rt.length - (b_exit - 0.5 * L)
+            return Plan(Move("b", "straight"), "clear-head", rt, float("nan"), travel=float(travel))
+        travel = b_exit + rt.length - (0.5 * L - b_exit)
+        return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"), travel=float(travel))
 
 
 def _resample(p: np.ndarray, ds: float) -> np.ndarray:
@@ -158,7 +168,7 @@ def _angle(u, v) -> float:
     return float(np.arctan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
 
 
-def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray]:
+def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray, np.ndarray]:
     """The route's turn at the leading tip: the signed angle from its direction over the
     ``look_back`` metres before the tip to its direction between ``look_from`` and ``look_to``
     beyond it (positive = left); and the arc at which the route first leaves the incoming
@@ -166,7 +176,7 @@ def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray]:
     inc = _at(q, s, s_tip) - _at(q, s, s_tip - cfg.look_back)
     out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + cfg.look_from)
     if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
-        return 0.0, float("inf"), inc
+        return 0.0, float("inf"), inc, out
     turn = _angle(inc, out)
     turn_at = float("inf")
     for x in np.arange(s_tip - cfg.look_back, min(s_tip + cfg.look_to, s[-1]), 0.05):
@@ -174,4 +184,4 @@ def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray]:
         if np.hypot(*v) > 1e-6 and abs(_angle(inc, v)) > 0.5 * cfg.steer_angle:
             turn_at = float(x)
             break
-    return turn, turn_at, inc
+    return turn, turn_at, inc, out
