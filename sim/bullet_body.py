@@ -97,6 +97,13 @@ class BulletBody:
         return nodes
 
     # ------------------------------------------------------------------ harness (truth)
+    def true_points(self) -> np.ndarray:
+        """True joint points (N+1, 2), tail first — harness only."""
+        segs = self.probe.true_segment_poses()
+        l = self.cfg.robot.seg_length
+        head = segs[-1, :2] + l * np.array([np.cos(segs[-1, 2]), np.sin(segs[-1, 2])])
+        return np.vstack([segs[:, :2], head])
+
     def true_tips(self) -> tuple[np.ndarray, np.ndarray]:
         """True (tail, head) tip positions — harness only."""
         segs = self.probe.true_segment_poses()

@@ -90,18 +90,24 @@ class TipTrack:
     def __init__(self):
         self.tails: list = []
         self.heads: list = []
+        self.start_body: list | None = None
 
     def add(self, body) -> None:
+        if self.start_body is None:
+            self.start_body = np.asarray(body.true_points(), float).round(5).tolist()
         tail, head = body.true_tips()
         self.tails.append(np.asarray(tail, float).round(5).tolist())
         self.heads.append(np.asarray(head, float).round(5).tolist())
 
     def visited(self, world, tol: float = 0.2) -> float:
-        """Fraction of the true centreline within ``tol`` of a leading tip's path (head or tail:
-        the tail leads on backward moves), tips joined by straight chords between moves."""
+        """Fraction of the true centreline within ``tol`` of where the robot has been: the body
+        at the start, and the paths of the leading tips (head, and tail: it leads on backward
+        moves), tips joined by straight chords between moves."""
         from scipy.spatial import cKDTree
         from .truth import truth_of
         pts = [_chords(np.array(self.heads)), _chords(np.array(self.tails))]
+        if self.start_body is not None:
+            pts.append(_chords(np.array(self.start_body)))
         pts = np.vstack([p for p in pts if len(p)])
         d, _ = cKDTree(pts).query(truth_of(world).centreline_points())
         return float(np.mean(d <= tol))

@@ -135,10 +135,14 @@ class KinematicBody(SyntheticSource):
         return Felt(status, list(st["nodes"]), st["nodes"][0].motion.copy(), self.motion_noise.copy())
 
     # ------------------------------------------------------------------ harness (truth)
-    def true_tips(self) -> tuple[np.ndarray, np.ndarray]:
-        """True (tail, head) tip positions — harness only, never given to the brain."""
+    def true_points(self) -> np.ndarray:
+        """True joint points (N+1, 2), tail first — harness only, never given to the brain."""
         st = self.state_
-        jp = joint_points(st["phi"], self.robot.seg_length, root=self.robot.body_index, root_pose=st["pose"])
+        return joint_points(st["phi"], self.robot.seg_length, root=self.robot.body_index, root_pose=st["pose"])
+
+    def true_tips(self) -> tuple[np.ndarray, np.ndarray]:
+        """True (tail, head) tip positions — harness only."""
+        jp = self.true_points()
         return jp[0].copy(), jp[-1].copy()
 
     # ------------------------------------------------------------------ checkpoints

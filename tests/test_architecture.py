@@ -9,6 +9,8 @@ FORBIDDEN = ("pybullet", "sim")
 
 
 def _imports(path: Path):
+    """Static imports, and run-time loads by ``importlib.import_module("...")`` or
+    ``__import__("...")`` with a literal name (a loop over literal names included)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -16,6 +18,30 @@ def _imports(path: Path):
                 yield node.lineno, a.name
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             yield node.lineno, node.module
+        elif isinstance(node, ast.Call) and _is_loader(node.func) and node.args:
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                yield node.lineno, arg.value
+            elif isinstance(arg, ast.Name):
+                # __import__(mod) inside `for mod in ("a", "b")`: every literal of the loop
+                for loop in ast.walk(tree):
+                    if isinstance(loop, ast.For) and isinstance(loop.target, ast.Name) and loop.target.id == arg.id \
+                            and isinstance(loop.iter, (ast.Tuple, ast.List)):
+                        for el in loop.iter.elts:
+                            if isinstance(el, ast.Constant) and isinstance(el.value, str):
+                                yield node.lineno, el.value
+
+
+def _is_loader(f) -> bool:
+    return (isinstance(f, ast.Name) and f.id in ("__import__", "import_module")) or \
+        (isinstance(f, ast.Attribute) and f.attr == "import_module")
+
+
+def test_the_scan_sees_run_time_loads(tmp_path):
+    p = tmp_path / "m.py"
+    p.write_text("import importlib\nimportlib.import_module('sim.x')\n__import__('pybullet')\n"
+                 "for mod in ('numpy', 'pybullet'):\n    __import__(mod)\n")
+    assert sorted(m for _, m in _imports(p)) == ["importlib", "numpy", "pybullet", "pybullet", "sim.x"]
 
 
 def test_mhmap_does_not_import_body():

@@ -156,7 +156,7 @@ def test_explore_writes_run_directory(tmp_path):
     from mhmap.io.run_dir import read_trajectory
     from sim.commands.explore import run
     out = tmp_path / "run"
-    args = argparse.Namespace(world="T_side_junction", seed=2, out=str(out), seconds=0.2, gui=False)
+    args = argparse.Namespace(world="T_side_junction", seed=2, out=str(out), hold=0.2, gui=False)
     assert run(args) == 0
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "done" and info["world"] == "T_side_junction" and info["seed"] == 2

@@ -43,12 +43,14 @@ def write_json(path, data: Any) -> None:
 
 
 def versions() -> dict:
+    """Versions of Python and the brain's libraries (installed distributions, read from their
+    metadata: nothing is imported, so the body's simulator never loads into the brain)."""
+    from importlib import metadata
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for mod in ("mhmap", "numpy", "scipy", "numba", "pybullet", "cv2", "shapely", "networkx", "joblib"):
+    for dist in ("mhmap", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless", "shapely", "networkx", "joblib"):
         try:
-            m = __import__(mod)
-            out[mod] = getattr(m, "__version__", "unknown")
-        except Exception:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
             pass
     return out
 

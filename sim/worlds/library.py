@@ -1,4 +1,5 @@
-"""Built-in worlds, loadable by name: ``straight`` and the six worlds of the original study."""
+"""Built-in worlds, loadable by name: ``straight``, the six worlds of the original study and
+``dead_end`` (an 8 m straight pipe whose far end is 1.8 m ahead of the head: the short exploration)."""
 from __future__ import annotations
 
 from importlib import resources
@@ -8,7 +9,7 @@ from .model import World, WorldError
 from .validate import load_world_file, parse_world_text, world_from_dict
 
 BUILTIN_WORLDS = ("straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction",
-                  "L_left_junction", "60_left_junction")
+                  "L_left_junction", "60_left_junction", "dead_end")
 
 
 def builtin_world(name: str) -> World:

@@ -1,0 +1,165 @@
+"""The Explorer's decisions on hand-made map states (no body physics, no mapping): where it goes,
+which way it steers, when it stops, and which frontier it prefers when hypotheses disagree."""
+import networkx as nx
+import numpy as np
+import pytest
+
+from mhmap.config import MhmapConfig, ExploreConfig
+from mhmap.explore.explorer import Explorer
+from mhmap.explore.frontier import Landmark, frontiers, hypotheses
+from mhmap.io.experience import NodeRecord
+
+
+class FakeMap:
+    """A skeleton map of straight polylines (each sampled every 5 cm), terminals given."""
+
+    def __init__(self, polylines, terminals, node_pose=(0.0, 0.0, 0.0)):
+        pts, g = [], nx.Graph()
+        for pl in polylines:
+            pl = np.asarray(pl, float)
+            seg = []
+            for a, b in zip(pl[:-1], pl[1:]):
+                n = max(int(np.ceil(np.hypot(*(b - a)) / 0.05)), 1)
+                seg.extend(a + (b - a) * t for t in np.arange(n) / n)
+            seg.append(pl[-1])
+            base = len(pts)
+            pts.extend(seg)
+            for i in range(len(seg) - 1):
+                g.add_edge(base + i, base + i + 1, weight=float(np.hypot(*(seg[i + 1] - seg[i]))))
+        P = np.array(pts)
+        for i in range(len(P)):            # join polylines at shared points
+            for j in np.nonzero(np.hypot(*(P - P[i]).T) < 0.03)[0]:
+                if j != i:
+                    g.add_edge(i, int(j), weight=0.0)
+        self.P, self.g = P, g
+        self.terms = np.asarray(terminals, float).reshape(-1, 2)
+        self.pose = np.asarray(node_pose, float)
+
+    def merged_graph(self):
+        return self.g, self.P
+
+    def global_terminals(self):
+        return self.terms
+
+    def node_pose(self, k):
+        return self.pose
+
+
+class FakeHyp:
+    def __init__(self, m):
+        self.map = m
+
+
+class FakeMapper:
+    def __init__(self, maps_and_shares):
+        self.hyps = {i: FakeHyp(m) for i, (m, _) in enumerate(maps_and_shares)}
+        self._shares = {i: s for i, (_, s) in enumerate(maps_and_shares)}
+
+    def shares(self):
+        return dict(self._shares)
+
+    @property
+    def poses(self):
+        return np.array([self.hyps[0].map.pose])
+
+
+MAIN = [(-5.0, 0.0), (6.0, 0.0)]
+ARM = [(2.0, 0.0), (2.0, 3.0)]
+
+
+def explorer_at(mapper, cfg=MhmapConfig()):
+    ex = Explorer(body=None, mapper=mapper, sensor=None, cfg=cfg)
+    rest = np.zeros(cfg.robot.n_joints)      # a straight body: tail at x - 2.925, head at x + 2.925
+    ex.nodes.append(NodeRecord(0, "front", "0", rest, rest[None, :], np.zeros((1, 3)), np.zeros(3)))
+    ex.track.append(np.zeros(3))
+    return ex
+
+
+def dead(x, y, pose=(0.0, 0.0, 0.0)):
+    """A dead-end landmark at world (x, y), stored in node 0's frame at ``pose``."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    d = np.array([x - pose[0], y - pose[1]])
+    return Landmark("dead", 0, (float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])))
+
+
+def test_t_with_one_unexplored_arm_goes_there_backing_the_head_out_first():
+    m = FakeMap([MAIN, ARM], [(-5.0, 0.0), (6.0, 0.0), (2.0, 3.0)], node_pose=(0.0, 0.0, 0.0))
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert np.allclose(c.frontier.xy, (2.0, 3.0))
+    # the head (x = 2.925) is past the junction at x = 2: back it out first
+    assert c.plan.kind == "clear-head" and c.plan.move.direction == "b"
+    # once the head is behind the junction, the arm is ahead and to the left
+    m.pose = np.array([-1.5, 0.0, 0.0])
+    ex.landmarks = [dead(-5.0, 0.0, m.pose), dead(6.0, 0.0, m.pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.kind == "ahead" and (c.plan.move.direction, c.plan.move.steer) == ("f", "left")
+    # mirrored (arm to the right): steer right
+    m2 = FakeMap([MAIN, [(2.0, 0.0), (2.0, -3.0)]], [(-5.0, 0.0), (6.0, 0.0), (2.0, -3.0)], node_pose=(-1.5, 0.0, 0.0))
+    ex2 = explorer_at(FakeMapper([(m2, 1.0)]))
+    ex2.landmarks += [dead(-5.0, 0.0, (-1.5, 0, 0)), dead(6.0, 0.0, (-1.5, 0, 0))]
+    c = ex2.choose(hypotheses(ex2.mapper))
+    assert (c.plan.move.direction, c.plan.move.steer) == ("f", "right")
+
+
+def test_frontier_behind_the_tail_is_reached_backwards_and_straight_ahead_forwards():
+    m = FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=(0.0, 0.0, 0.0))
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks.append(dead(6.0, 0.0))
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.kind == "behind" and (c.plan.move.direction, c.plan.move.steer) == ("b", "straight")
+    assert c.plan.remaining == pytest.approx(5.0 - 2.925, abs=0.1)
+    ex.landmarks[-1] = dead(-5.0, 0.0)
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.kind == "ahead" and c.plan.move.direction == "f"
+
+
+def test_all_terminals_dead_ends_the_exploration_complete_without_moving():
+    m = FakeMap([MAIN, ARM], [(-5.0, 0.0), (6.0, 0.0), (2.0, 3.0)])
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), dead(2.0, 3.0)]
+    assert ex.step() is None            # body is None: it would raise if the explorer moved
+    assert ex.exit_reason == "complete" and ex.steps == []
+    # a place given up (not a dead end) ends it as stuck
+    ex2 = explorer_at(FakeMapper([(m, 1.0)]))
+    ex2.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), Landmark("gave_up", 0, (2.0, 3.0))]
+    assert ex2.step() is None and ex2.exit_reason == "stuck"
+
+
+def test_disputed_branch_is_preferred_by_its_dispute_bonus():
+    # hypothesis A (0.6): the main pipe only; B (0.4): also a long side arm. Both leave the main
+    # pipe's east end open. The arm is farther (5.375 m of head travel against 4.575 m), but only
+    # B has it: visiting it resolves the branch decision.
+    arm = [(2.0, 0.0), (2.0, 4.8)]
+    pose = (-1.5, 0.0, 0.0)
+    a = FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=pose)
+    b = FakeMap([MAIN, arm], [(-5.0, 0.0), (6.0, 0.0), (2.0, 4.8)], node_pose=pose)
+    mapper = FakeMapper([(a, 0.6), (b, 0.4)])
+    ex = explorer_at(mapper)
+    ex.landmarks.append(dead(-5.0, 0.0, pose))
+    fr = frontiers(hypotheses(mapper), ex.landmarks, explained=0.8, same=0.6, min_weight=0.1)
+    weights = {tuple(np.round(f.xy, 1)): round(f.weight, 3) for f in fr}
+    assert weights == {(6.0, 0.0): 1.0, (2.0, 4.8): 0.4}
+    c = ex.choose(hypotheses(mapper))
+    assert np.allclose(c.frontier.xy, (2.0, 4.8)) and c.frontier.disputed and c.frontier.owner == 1
+    assert (c.plan.move.direction, c.plan.move.steer) == ("f", "left")
+    # without the bonus the nearer, undisputed east end wins: the bonus is what decides
+    cfg = MhmapConfig(explore=ExploreConfig(dispute_bonus=0.0))
+    ex0 = explorer_at(mapper, cfg)
+    ex0.landmarks.append(dead(-5.0, 0.0, pose))
+    assert np.allclose(ex0.choose(hypotheses(mapper)).frontier.xy, (6.0, 0.0))
+    # a branch below min_weight is not a frontier at all
+    low = FakeMapper([(a, 0.95), (b, 0.05)])
+    ex1 = explorer_at(low)
+    ex1.landmarks.append(dead(-5.0, 0.0, pose))
+    assert np.allclose(ex1.choose(hypotheses(low)).frontier.xy, (6.0, 0.0))
+
+
+def test_a_tip_at_a_felt_dead_end_blocks_that_direction():
+    m = FakeMap([MAIN, ARM], [(-5.0, 0.0), (6.0, 0.0), (2.0, 3.0)], node_pose=(0.0, 0.0, 0.0))
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(2.9, 0.0), dead(-5.0, 0.0), dead(6.0, 0.0)]     # the head stalled where it is
+    assert ex.blocked_directions() == {"f"}
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.move.direction == "b"
