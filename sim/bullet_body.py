@@ -35,12 +35,14 @@ class BulletBody:
     """The physical body in Bullet (see the module docstring)."""
 
     def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None,
-                 steer_bias: float = 0.2):
+                 steer_bias: float = 0.2, first_forward: bool = True, sweeps: bool = True):
         from sim.bullet_probe import BulletProbe
         self.world, self.seed = world, int(seed)
         self.cfg = MhmapConfig() if cfg is None else cfg
         self.gait = GaitConfig() if gait is None else gait
         self.steer_bias = float(steer_bias)
+        self.first_forward = bool(first_forward)      # the initial anchor's direction
+        self.sweeps = bool(sweeps)                    # False: steps only (``mhmap walk`` without --sweep)
         self.probe = BulletProbe(world, self.cfg.robot, self.cfg.pid, seed=self.seed)
         self.driver = Driver(self.probe, self.cfg.robot, self.gait, self.cfg.stability)
         self.odom = WalkOdometer(self.driver, self.cfg, self.gait, origin=world.start)
@@ -63,9 +65,9 @@ class BulletBody:
 
     def start(self) -> Felt:
         t0 = time.time()
-        init = self.odom.start(True)
+        init = self.odom.start(self.first_forward)
         self.start_gpac = self.odom.world_pose()
-        nodes = self._sweeps("0", np.zeros(3), True, init.status)
+        nodes = self._sweeps("0", np.zeros(3), self.first_forward, init.status)
         self.physics_seconds += time.time() - t0
         status = "ok" if init.status == "ok" else "anchor_failed"
         return Felt(status, nodes, np.zeros(3), None, info={"initial_anchor": init.status})
@@ -81,14 +83,17 @@ class BulletBody:
         t0 = time.time()
         forward = move.direction == "f"
         res, motion = self.odom.step(forward, self.bias(move))
+        step_s = time.time() - t0
         self.moves.append(move)
         status = res.status if res.status in ("ok", "stalled", "anchor_failed", "slipped") else "stalled"
         nodes = self._sweeps(move.direction, motion, forward, res.status)
         self.physics_seconds += time.time() - t0
-        return Felt(status, nodes, motion, None, info={"stages": res.stages, "ticks": res.ticks,
-                                                         "wall_s": round(time.time() - t0, 2)})
+        return Felt(status, nodes, motion, None, info={"stages": res.stages, "ticks": res.ticks, "raw_status": res.status,
+                                                         "step_wall_s": round(step_s, 2), "wall_s": round(time.time() - t0, 2)})
 
     def _sweeps(self, action, motion, forward, status) -> list:
+        if not self.sweeps:
+            return []
         nodes: list = []
         sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status)
         for rec in nodes:

@@ -26,9 +26,7 @@ import numpy as np
 
 from mhmap.config import MhmapConfig
 from mhmap.control.backoff import StallBackoff
-from mhmap.control.driver import Driver
 from mhmap.control.gait import Side
-from mhmap.control.odometry import WalkOdometer
 from mhmap.control.params import GaitConfig
 from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
@@ -48,7 +46,8 @@ class BulletSource:
     """``BulletSource(world, seed).run(steps)`` → Experience of 2·(steps + 1) sweep nodes.
 
     ``plan`` may be given instead of ``steps``: a string of 'f'/'b' gait actions. The first pair
-    of sweeps is taken from the initial anchored rest posture (action '0')."""
+    of sweeps is taken from the initial anchored rest posture (action '0'). The loop is the
+    brain's :func:`mhmap.explore.plan.follow_plan` over :class:`sim.bullet_body.BulletBody`."""
 
     def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None):
         self.world = world
@@ -57,48 +56,37 @@ class BulletSource:
         self.gait = GaitConfig() if gait is None else gait
 
     def run(self, steps: int = 3, plan: str | None = None, progress=None) -> Experience:
-        from sim.bullet_probe import BulletProbe
+        from mhmap.explore.plan import follow_plan
+        from sim.bullet_body import BulletBody
 
         plan = "f" * int(steps) if plan is None else plan
         if any(c not in "fb" for c in plan):
             raise BulletSourceError(f"plan must be a string of 'f' and 'b', got {plan!r}")
-        cfg, gait = self.cfg, self.gait
         t_start = time.time()
-        probe = BulletProbe(self.world, cfg.robot, cfg.pid, seed=self.seed)
+        body = BulletBody(self.world, self.seed, self.cfg, self.gait, first_forward=plan[:1] != "b")
         nodes, step_log = [], []
         try:
-            driver = Driver(probe, cfg.robot, gait, cfg.stability)
-            odom = WalkOdometer(driver, cfg, gait, origin=self.world.start)
-            forward0 = plan[:1] != "b"
-            init = odom.start(forward0)
-            if init.status != "ok":
-                log.warning("initial anchor: %s", init.status)
-            # the known start pose is the straight body's midpoint (DESIGN.md); the mappers take
-            # meta 'start' as node 0's GPAC frame, which the initial anchor has moved (0.6 m in
-            # the 0.4 m pipes): the brain's own estimate of it, from joint angles alone
-            start_gpac = odom.world_pose()
-            sweep_pair(driver, probe, cfg, gait, nodes, "0", np.zeros(3), forward0, init.status)
+            first = body.start()
+            if first.info["initial_anchor"] != "ok":
+                log.warning("initial anchor: %s", first.info["initial_anchor"])
+            nodes.extend(first.nodes)
             if progress:
                 progress(len(nodes), time.time() - t_start)
-            backoff = StallBackoff.from_gait(gait)
-            for i, planned in enumerate(plan):
-                action = backoff.action(planned)
-                forward = action == "f"
-                t1 = time.time()
-                res, motion = odom.step(forward)
-                backoff.record(planned, action, res.status, res.stages, odom.world_pose())
-                step_log.append({"index": i, "action": action, "planned": planned, "status": res.status, "ticks": res.ticks,
-                                 "wall_s": round(time.time() - t1, 2), "motion_est": np.round(motion, 4).tolist()})
-                log.info("step %d %s: %s (%.1f s)", i, action, res.status, time.time() - t1)
-                sweep_pair(driver, probe, cfg, gait, nodes, action, motion, forward, res.status)
+
+            def on_step(i, planned, move, felt):
+                nodes.extend(felt.nodes)
+                step_log.append({"index": i, "action": move.direction, "planned": planned, "status": felt.status,
+                                 "ticks": felt.info["ticks"], "wall_s": felt.info["wall_s"],
+                                 "motion_est": np.round(felt.motion, 4).tolist()})
+                log.info("step %d %s: %s (%.1f s)", i, move.direction, felt.status, felt.info["wall_s"])
                 if progress:
                     progress(len(nodes), time.time() - t_start)
+
+            follow_plan(body, plan, StallBackoff.from_gait(self.gait), pose_of=body.odom.world_pose, on_step=on_step)
         finally:
-            probe.close()
-        meta = {"world": self.world.name, "start": np.asarray(start_gpac).tolist(),
-                "placed_at": np.asarray(self.world.start).tolist(), "seed": self.seed,
-                "source": "bullet", "plan": plan, "initial_anchor": init.status, "steps": step_log,
-                "bullet_seconds": round(time.time() - t_start, 1)}
+            body.close()
+        meta = dict(body.meta(), plan=plan, initial_anchor=first.info["initial_anchor"], steps=step_log,
+                    bullet_seconds=round(time.time() - t_start, 1))
         return Experience(nodes, meta=meta)
 
 

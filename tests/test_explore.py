@@ -46,6 +46,17 @@ def test_explores_a_dead_end_pipe_completely(dead_end_run):
     assert (out / "map_over_walls.png").stat().st_size > 1000
 
 
+def test_the_online_map_is_the_offline_replay_of_its_experience(dead_end_run, tmp_path):
+    from mhmap.config import MhmapConfig
+    from mhmap.io.experience import Experience
+    from mhmap.mapping.pipeline import MappingPipeline
+    out, _ = dead_end_run
+    exp = Experience.load(out)
+    assert exp.meta["source"] == "kinematic" and exp.meta["exit_reason"] == "complete"
+    MappingPipeline(MhmapConfig(), "pf", 0, command="replay").run(exp, tmp_path, progress=False)
+    assert (tmp_path / "map.json").read_bytes() == (out / "map.json").read_bytes()
+
+
 def test_budget_then_resume_with_a_larger_one_gives_the_same_map(dead_end_run, tmp_path):
     out, s = dead_end_run
     part = tmp_path / "part"

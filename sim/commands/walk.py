@@ -14,14 +14,12 @@ import numpy as np
 
 from mhmap.config import MhmapConfig, to_dict
 from mhmap.control.backoff import StallBackoff
-from mhmap.control.driver import Driver
-from mhmap.control.odometry import WalkOdometer, anchor_segments
+from mhmap.control.odometry import anchor_segments
 from mhmap.control.params import GaitConfig
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
-from sim.bullet_source import sweep_pair
 
 log = logging.getLogger(__name__)
 
@@ -72,31 +70,27 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
     writes the run directory ``out`` and returns the summary (also in run.json). With
     ``stop_on_stall`` the plan ends at the first "stalled" step (a dead end ahead). ``on_stage``
     (harness diagnosis, e.g. pictures): called as ``on_stage(step_index, stage_name, status,
-    true_segment_xy)`` after every gait stage."""
-    from sim.bullet_probe import BulletProbe
+    true_segment_xy)`` after every gait stage. The loop is the brain's
+    :func:`mhmap.explore.plan.follow_plan` over :class:`sim.bullet_body.BulletBody`; this
+    harness only listens (ground truth for the record)."""
+    from mhmap.explore.plan import follow_plan
+    from sim.bullet_body import BulletBody
 
     if any(c not in "fb" for c in plan):
         raise ValueError(f"walk plan must be a string of 'f' and 'b', got {plan!r}")
     cfg = MhmapConfig()
     gait = GaitConfig() if gait is None else gait
     rd = RunDir(out, "walk", world.name, seed, {"mhmap": to_dict(cfg), "gait": to_dict(gait), "plan": plan})
-    probe = BulletProbe(world, cfg.robot, cfg.pid, seed=seed)
+    body = BulletBody(world, seed, cfg, gait, first_forward=plan[:1] != "b", sweeps=sweep)
+    probe, driver, odom = body.probe, body.driver, body.odom
     rows, step_log, nodes = [], [], []
-    l = cfg.robot.seg_length
-
-    def true_tips():
-        segs = probe.true_segment_poses()
-        head = segs[-1, :2] + l * np.array([np.cos(segs[-1, 2]), np.sin(segs[-1, 2])])
-        return head, segs[0, :2]
-
     try:
-        driver = Driver(probe, cfg.robot, gait, cfg.stability)
         tip_range = [np.inf, -np.inf]
         tip_path = []
 
         def watch_tip(drv, phi, out_):      # harness only: the true head tip's x range in a step
             if drv.ticks % 10 == 0:
-                h = true_tips()[0]
+                h = body.true_tips()[1]
                 x = h[0]
                 tip_range[0], tip_range[1] = min(tip_range[0], x), max(tip_range[1], x)
                 if drv.ticks % 50 == 0:
@@ -112,78 +106,73 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
 
         step_idx = [-1]           # -1 = the initial anchor
         driver.stage_listeners.append(watch_stage)
-        odom = WalkOdometer(driver, cfg, gait, origin=world.start)
-        t0 = time.time()
-        init = odom.start(plan[:1] != "b")
-        rd.timing("initial_anchor", time.time() - t0)
 
-        def record(act, sweep_name="front", motion=None):
-            phi = driver.phi
+        def true_gpac():
+            return gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
+
+        def record(act, felt):
+            # one row per rest posture, or per sweep node (whose truth is the node frame's: the
+            # rest posture before each sweep, as in the recorded experience)
             est = odom.world_pose()
-            tru = gpac_frame(phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
-            rows.append(dict(node=len(rows), action=act, sweep=sweep_name, est_x=est[0], est_y=est[1], est_theta=est[2],
-                             true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
-            return tru
-
-        motion = np.zeros(3)
-        start_gpac = odom.world_pose()        # node 0's GPAC frame as the brain estimates it (bullet_source)
-        true_prev = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
-        step_times, sweep_times = [], []
-
-        def do_sweeps(act, motion, forward, step_status):
-            # the sweeps of the Bullet experience source; the rows' truth is the node frame's
-            # (the rest posture before each sweep), as in the recorded experience
-            sweep_times.extend(sweep_pair(driver, probe, cfg, gait, nodes, act, motion, forward, step_status))
-            est = odom.world_pose()
-            for rec in nodes[-2:]:
+            if not felt.nodes:
+                tru = true_gpac()
+                rows.append(dict(node=len(rows), action=act, sweep="front", est_x=est[0], est_y=est[1],
+                                 est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+                return tru
+            nodes.extend(felt.nodes)
+            for rec in felt.nodes:
                 tru = rec.truth_gpac_pose
                 rows.append(dict(node=len(rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
                                  est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+            return felt.nodes[0].truth_gpac_pose
 
-        if sweep:
-            do_sweeps("0", motion, plan[:1] != "b", init.status)
-        else:
-            record("0")
-        backoff = StallBackoff.from_gait(gait)
-        for i, planned in enumerate(plan):
-            action = backoff.action(planned)       # a back-off before calling a dead end
-            forward = action == "f"
-            t1 = time.time()
+        t0 = time.time()
+        first = body.start()
+        rd.timing("initial_anchor", time.time() - t0 - sum(n.extra.get("sweep_s", 0.0) for n in first.nodes))
+        start_gpac = odom.world_pose()        # node 0's GPAC frame as the brain estimates it (bullet_source)
+        true_prev = [record("0", first)]
+        step_times, sweep_times = [], [n.extra["sweep_s"] for n in first.nodes]
+        rec0 = [0]
+
+        def before(i):
             tip_range[:] = [np.inf, -np.inf]
             tip_path.clear()
             stage_truth.clear()
             step_idx[0] = i
-            rec0 = driver.refs.recoveries
-            res, motion = odom.step(forward)
-            backoff.record(planned, action, res.status, res.stages, odom.world_pose())
-            dt = time.time() - t1
+            rec0[0] = driver.refs.recoveries
+
+        def after(i, planned, move, felt):
+            forward = move.direction == "f"
+            motion = felt.motion
+            dt = felt.info["step_wall_s"]
             step_times.append(dt)
-            true_now = gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
-            true_motion = relative(true_prev, true_now)
-            true_prev = true_now
-            head, tail = true_tips()
-            step_log.append({"index": i, "action": action, "planned": planned, "status": res.status, "travel_est": float(motion[0]),
-                             "travel_true": float(true_motion[0]), "motion_est": motion.tolist(),
-                             "motion_true": true_motion.tolist(), "ticks": res.ticks, "wall_s": round(dt, 2),
+            sweep_times.extend(n.extra["sweep_s"] for n in felt.nodes)
+            true_now = felt.nodes[0].truth_gpac_pose if felt.nodes else true_gpac()
+            true_motion = relative(true_prev[0], true_now)
+            true_prev[0] = true_now
+            tail, head = body.true_tips()
+            stages = felt.info["stages"]
+            step_log.append({"index": i, "action": move.direction, "planned": planned, "status": felt.info["raw_status"],
+                             "travel_est": float(motion[0]), "travel_true": float(true_motion[0]),
+                             "motion_est": motion.tolist(), "motion_true": true_motion.tolist(),
+                             "ticks": felt.info["ticks"], "wall_s": round(dt, 2),
                              "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
                              "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(tip_path),
-                             "reference_spread": res.stages.get("reference_spread"),
+                             "reference_spread": stages.get("reference_spread"),
                              # every reference lost at once and re-derived from the last best one (4.3.2)
-                             "reference_recoveries": int(driver.refs.recoveries - rec0),
+                             "reference_recoveries": int(driver.refs.recoveries - rec0[0]),
                              # the references' step motion, for comparison with the anchor odometry
                              "motion_refs": np.round(odom.refs_motion(), 4).tolist(),
-                             "true_anchor_slide": anchor_slide(stage_truth, res.stages, forward, driver.n, gait),
-                             "stages": res.stages})
-            log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, action, res.status, motion[0], true_motion[0], dt)
+                             "true_anchor_slide": anchor_slide(stage_truth, stages, forward, driver.n, gait),
+                             "stages": stages})
+            log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, move.direction, felt.status, motion[0], true_motion[0], dt)
             if progress:
                 progress(step_log[-1])
-            if sweep:
-                do_sweeps(action, motion, forward, res.status)
-            else:
-                record(action)
+            record(move.direction, felt)
             rd.update(steps=step_log)
-            if stop_on_stall and res.status == "stalled":
-                break
+
+        follow_plan(body, plan, StallBackoff.from_gait(gait), pose_of=odom.world_pose, on_step=after, before_step=before,
+                    stop_on_stall=stop_on_stall)
         rd.write_trajectory(rows)
         if sweep:
             Experience(nodes, meta={"world": world.name, "start": np.asarray(start_gpac).tolist(),
@@ -193,12 +182,12 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
             rd.timing("per_step_mean", float(np.mean(step_times)))
         if sweep_times:
             rd.timing("per_sweep_mean", float(np.mean(sweep_times)))
-        first = np.array([rows[0]["true_x"], rows[0]["true_y"]])
+        first_xy = np.array([rows[0]["true_x"], rows[0]["true_y"]])
         last = np.array([rows[-1]["true_x"], rows[-1]["true_y"]])
         est_first = np.array([rows[0]["est_x"], rows[0]["est_y"]])
         est_last = np.array([rows[-1]["est_x"], rows[-1]["est_y"]])
-        summary = {"initial_anchor": init.status,
-                   "travel_true": float(np.linalg.norm(last - first)),
+        summary = {"initial_anchor": first.info["initial_anchor"],
+                   "travel_true": float(np.linalg.norm(last - first_xy)),
                    "travel_est": float(np.linalg.norm(est_last - est_first)),
                    "final_true_gpac": [rows[-1]["true_x"], rows[-1]["true_y"], rows[-1]["true_theta"]],
                    "final_est_gpac": [rows[-1]["est_x"], rows[-1]["est_y"], rows[-1]["est_theta"]],
@@ -214,4 +203,4 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
         rd.finish("failed", f"{type(exc).__name__}: {exc}", steps=step_log)
         raise
     finally:
-        probe.close()
+        body.close()
