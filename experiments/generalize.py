@@ -56,7 +56,8 @@ def explore_and_score(task: Task, run_dir: Path) -> dict:
         synth(world, task.seed, run_dir, task.mapper, progress=False, **noise)
         exit_reason = "complete"
     else:
-        m = _explore_world()(world, task.seed, run_dir, body="kinematic", mapper=task.mapper, **noise)
+        m = _explore_world()(world, task.seed, run_dir, body="kinematic", mapper=task.mapper, progress=False,
+                             max_steps=600, **noise)
         exit_reason = (m or {}).get("exit_reason", "complete") if isinstance(m, dict) else "complete"
     r = evaluate(run_dir, world)
     r.pop("run", None)

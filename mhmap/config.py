@@ -258,6 +258,8 @@ class ExploreConfig:
     min_weight: float = 0.1        # frontiers of hypotheses with less summed weight share are ignored
     explained: float = 0.8         # [m] a terminal this close to a felt dead end / blocked place is closed
     same: float = 0.6              # [m] terminals of different hypotheses this close are one frontier
+    memory_weight: float = 0.5     # weight of a remembered frontier no hypothesis shows any more ...
+    memory_checked: float = 0.4    # [m] ... until a leading tip has come this close to it
     dispute_bonus: float = 1.0     # [m] route-length credit of a frontier only some hypotheses have
     switch_margin: float = 1.0     # [m] keep the current target unless another is this much nearer
     same_target: float = 2.0       # [m] the frontier nearest the last target, this close, is its successor

@@ -8,7 +8,8 @@ ground-truth centreline graph (:mod:`sim.route`); the track grows at the leading
 the leading tip comes within reach of its last graph node, and then takes the branch the move's
 *steer* asks for, seen in the direction of travel: ``left``/``right`` the arm turning most to
 that side (at least 20°), ``straight`` or no such arm the straightest. Nothing else is looked up:
-the body never sees a route, the arms beyond the mouth it stands at, or where it has been.
+the body never sees a route, the arms beyond the mouth it stands at, or where it has been. A tip
+standing in a junction's mouth (within half a pipe width of its node) may still take another arm.
 
 Motion noise (σx, σy, σθ per step) and joint noise are those of the synthetic source; each
 node's record carries its motion σ in ``extra['motion_sigma']`` (the body's own uncertainty).
@@ -93,15 +94,15 @@ class KinematicBody(SyntheticSource):
         return self._felt("ok", move.direction, move.label())
 
     def _rechoose(self, direction: str, chooser) -> None:
-        """A leading tip standing in a junction's mouth (at most half a pipe width past the
-        junction node) may still take another arm: re-route the track there."""
+        """A leading tip standing in a junction's mouth (within half a pipe width of the
+        junction node, either side) may still take another arm: re-route the track there."""
         st = self.state_
         track: Track = st["track"]
         tail_s, head_s, _, _ = self._tips(track, st["phi"], st["pose"])
         mouth = 0.5 * self.world.pipe_width
         g = track.graph
         if direction == "f":
-            idx = [i for i, a in enumerate(track.node_arc) if head_s - mouth <= a <= head_s and 0 < i < len(track.nodes) - 1]
+            idx = [i for i, a in enumerate(track.node_arc) if abs(a - head_s) <= mouth and 0 < i < len(track.nodes) - 1]
             if not idx or g.degree(track.nodes[idx[-1]]) < 3:
                 return
             i = idx[-1]
@@ -113,7 +114,7 @@ class KinematicBody(SyntheticSource):
                 alt.extend_head(pick)
                 st["track"] = alt
         else:
-            idx = [i for i, a in enumerate(track.node_arc) if tail_s <= a <= tail_s + mouth and 0 < i < len(track.nodes) - 1]
+            idx = [i for i, a in enumerate(track.node_arc) if abs(a - tail_s) <= mouth and 0 < i < len(track.nodes) - 1]
             if not idx or g.degree(track.nodes[idx[0]]) < 3:
                 return
             i = idx[0]

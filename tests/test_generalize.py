@@ -25,7 +25,7 @@ def test_explore_source_missing_is_a_clear_error(monkeypatch):
 def test_explore_source_calls_the_lead_entry_point(monkeypatch, tmp_path):
     calls = []
 
-    def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale):
+    def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale, progress, max_steps):
         from mhmap.config import MhmapConfig
         from mhmap.mapping.pipeline import MappingPipeline
         from sim.synthetic import SyntheticSource

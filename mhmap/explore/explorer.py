@@ -51,6 +51,7 @@ class Explorer:
         self.nodes: list = []
         self.steps: list[dict] = []
         self.landmarks: list[Landmark] = []
+        self.memory: list[Landmark] = []         # frontiers seen, kept until a tip has been there
         self.target: tuple | None = None
         self.target_since: int = 0
         self.clearing: str | None = None         # the clearing move chosen for the current target
@@ -102,6 +103,32 @@ class Explorer:
             self.timings["mapping"] += time.perf_counter() - t1
             self.nodes.append(rec)
         self.track.append(np.asarray(self.mapper.poses[-1], float))
+        self._remember()
+
+    # ------------------------------------------------------------------ remembered frontiers
+    def _remember(self) -> None:
+        """Keep every frontier seen until a leading tip has been there or a landmark explains
+        it: a side arm's spur can flicker out of the skeleton between two nodes (seen on the
+        way out, gone on the next sweep), and must not be forgotten for that."""
+        views = hypotheses(self.mapper)
+        ml = views[0]
+        e = self.ecfg
+        tail, head = transform_points(ml.map.node_pose(self.last.node), self.body_local())[[0, -1]]
+        keep = []
+        for m in self.memory:
+            xy = m.world(ml)
+            if xy is None or min(np.hypot(*(xy - tail)), np.hypot(*(xy - head))) <= e.memory_checked:
+                continue
+            keep.append(m)
+        self.memory = keep
+        known = [m.world(ml) for m in self.memory]
+        inv = inverse(ml.map.node_pose(self.last.node))
+        for f in frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight):
+            if any(k is not None and np.hypot(*(k - np.asarray(f.xy))) <= e.same for k in known):
+                continue
+            local = transform_points(inv, np.asarray(f.xy, float))[0]
+            self.memory.append(Landmark("seen", int(self.last.node), (float(local[0]), float(local[1]))))
+            known.append(np.asarray(f.xy, float))
 
     # ------------------------------------------------------------------ the loop
     def step(self) -> dict | None:
@@ -147,9 +174,21 @@ class Explorer:
         return body_points(self.last.rest_phi, self.cfg.robot, self.cfg.gpac)
 
     def open_frontiers(self, views=None) -> list[Frontier]:
+        """The hypotheses' frontiers, and the remembered ones no map shows any more (owned by
+        the most probable hypothesis, weight ``memory_weight``) unless a landmark explains them."""
         e = self.ecfg
         views = hypotheses(self.mapper) if views is None else views
-        return frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
+        out = frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
+        marks = [lm.world(views[0]) for lm in self.landmarks]
+        marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
+        for m in self.memory:
+            xy = m.world(views[0])
+            if xy is None or any(np.hypot(*(np.asarray(f.xy) - xy)) <= e.same for f in out):
+                continue
+            if len(marks) and np.min(np.hypot(*(marks - xy).T)) <= e.explained:
+                continue
+            out.append(Frontier(tuple(float(v) for v in xy), e.memory_weight, views[0].id, ()))
+        return out
 
     def choose(self, views) -> Choice | None:
         """The nearest frontier by the leading tip's travel along its owner hypothesis'

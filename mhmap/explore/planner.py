@@ -127,6 +127,11 @@ class RoutePlanner:
             tip = self.body[-1] if end == "head" else self.body[0]
             chord = tip - (self.body[-1 - cfg.tip_chord] if end == "head" else self.body[cfg.tip_chord])
             k = int(np.argmin(np.hypot(*(q[: i_exit + 1] - tip).T)))
+            if np.hypot(*(q[k] - tip)) > cfg.follow_tol:
+                # the tip overshot the route: it turned off before reaching the tip (a branch
+                # the tip has already passed), so that end must clear it first
+                b_exit = L - cfg.tip_exit - 1e-3 if end == "head" else cfg.tip_exit + 1e-3
+                break
             turn, turn_at, inc, out = _turn(q, s, s[k], cfg)
             rem = float(s[-1] - s[k])
             if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:

@@ -22,6 +22,7 @@ from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.kinematics import segment_rectangles
 from mhmap.io.experience import Experience, NodeRecord
 from mhmap.io.run_dir import RunDir
+from sim.exploration import explore_world  # noqa: F401  (the job behind this command; experiments call it)
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +77,6 @@ def run(args) -> int:
     if getattr(args, "hold", None) is not None:
         return hold(args)
     from mhmap.commands.replay import apply_overrides
-    from sim.exploration import explore_world
     cfg = apply_overrides(MhmapConfig(), getattr(args, "particles", None), getattr(args, "n_jobs", None))
     t0 = time.perf_counter()
     s = explore_world(args.world, int(args.seed), args.out, body=args.body, mapper=args.mapper, cfg=cfg,
