@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
 
     p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")
-    p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait"])
+    p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait", "growth"])
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--quick", action="store_true", help="smaller sizes (for tests)")
 

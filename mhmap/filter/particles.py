@@ -40,7 +40,7 @@ from typing import Sequence
 import numpy as np
 
 from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConfig
-from ..geometry.curves import Curve
+from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, wrap_angle
 from ..mapping.divergence import compute_divergence
 from ..mapping.icp import ICPError, host_frame, icp_full, icp_utheta
@@ -196,7 +196,7 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
 @dataclass(frozen=True)
 class FitContext:
     """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
-    curve: np.ndarray                 # (n, 2) spatial curve in the node frame
+    curve: Curve                      # the spatial curve in the node frame (NodeCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
     icp: ICPConfig
@@ -358,6 +358,19 @@ class SpliceCurve(Curve):
         return np.array([x, y, self._seg[i]])
 
 
+class NodeCurve(Curve):
+    """A node's spatial curve exactly as given (no resampling), with the tangent angles that
+    :func:`mhmap.mapping.icp.curve_arrays` gives a point array (``tangent_angles``) computed
+    once: every ICP start and every evaluation of a node's fits reads the same curve."""
+
+    def __init__(self, points):
+        pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 2))
+        self.points = pts
+        self.angles = np.ascontiguousarray(tangent_angles(pts), np.float64)
+        self.dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        self.length = float(self.dist[-1])
+
+
 def to_curves(polylines) -> list[Curve]:
     """Splice polylines → :class:`SpliceCurve` list (polylines of fewer than 2 points skipped)."""
     out = []
@@ -394,7 +407,8 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     moved, pred = move(particles, motion, splices_of, rng, cfg)
     jobs, per = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
-    ctx = FitContext(pts, splices, cfg, icp, div, loc)
+    src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
+    ctx = FitContext(src, splices, cfg, icp, div, loc)
     pairs = evaluate(fit_job_pair, ctx, jobs, entropy=entropy, node=node,
                      n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
                      backend=cfg.backend if backend is None else backend)

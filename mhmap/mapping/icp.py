@@ -231,12 +231,22 @@ def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConf
 
 # ---------------------------------------------------------------- (u, θ) form, section 6.2.1
 
+def unwrapped_angles(host: Curve) -> np.ndarray:
+    """``np.unwrap(host.angles)``, computed once per curve (curves are not changed after
+    construction; host_frame is called per cost evaluation)."""
+    u = host.__dict__.get("_unwrapped")
+    if u is None:
+        u = np.unwrap(host.angles)
+        host._unwrapped = u
+    return u
+
+
 def host_frame(host: Curve, arc: float, unwrapped: np.ndarray | None = None) -> np.ndarray:
     """(x, y, heading) at arc length ``arc`` [m] on ``host``: position from ``Curve.point_at``,
     heading interpolated between sampled tangents; straight extension past either end.
     ``unwrapped`` = ``np.unwrap(host.angles)`` if already computed."""
     L = host.length
-    ang = np.unwrap(host.angles) if unwrapped is None else unwrapped
+    ang = unwrapped_angles(host) if unwrapped is None else unwrapped
     if arc < 0.0:
         p = host.point_at(0.0)
         h = ang[0]
@@ -342,7 +352,7 @@ def icp_utheta_many(host, source, inits, *, ref_index: int | None = None, cfg: I
                        f"got shape {starts.shape}")
     if starts.shape[1] == 3:
         starts = np.array([utheta_from_pose(hc, p, ref) for p in starts]).reshape(-1, 2)
-    unwrapped = np.unwrap(ang_a)
+    unwrapped = unwrapped_angles(hc)
     inv_ref = inverse(ref)
 
     def to_pose(p):

@@ -212,15 +212,18 @@ def pixel_tree(img: np.ndarray, origin: np.ndarray, cell: float) -> nx.Graph:
     rr, cc = np.nonzero(sk)
     if len(rr) == 0:
         raise SkeletonError("the skeletonized image is empty")
-    index = {(r, c): k for k, (r, c) in enumerate(zip(rr, cc))}
     g = nx.Graph()
-    for k, (r, c) in enumerate(zip(rr, cc)):
-        g.add_node(k, xy=origin + cell * np.array([c, r], float))
-    for (r, c), k in index.items():
-        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            m = index.get((r + dr, c + dc))
-            if m is not None:
-                g.add_edge(k, m, weight=math.hypot(dr, dc) * cell)
+    xy = origin + cell * np.column_stack([cc, rr]).astype(float)
+    g.add_nodes_from((k, {"xy": xy[k]}) for k in range(len(rr)))
+    # 8-neighbour edges, each pixel (row-major order) to its E, S, SE and SW neighbours in that
+    # order — the insertion order decides the spanning tree among equal weights
+    label = np.full((sk.shape[0] + 2, sk.shape[1] + 2), -1, np.int64)
+    label[rr + 1, cc + 1] = np.arange(len(rr))
+    steps = ((0, 1), (1, 0), (1, 1), (1, -1))
+    nb = np.column_stack([label[rr + 1 + dr, cc + 1 + dc] for dr, dc in steps])
+    weights = [math.hypot(dr, dc) * cell for dr, dc in steps]
+    ks, ds = np.nonzero(nb >= 0)
+    g.add_edges_from((int(k), int(nb[k, d]), {"weight": weights[d]}) for k, d in zip(ks.tolist(), ds.tolist()))
     if not nx.is_connected(g):
         comp = max(nx.connected_components(g), key=len)
         g = g.subgraph(comp).copy()

@@ -72,6 +72,17 @@ class Skeleton:
     geometry: SkeletonGeometry | None = None   # in the local frame
 
 
+HULL_CACHE = 20000       # placed hulls kept (per family of map copies)
+GEOMETRY_CACHE = 256     # generated skeleton geometries kept
+
+
+def _put(cache: dict, key, value, limit: int) -> None:
+    """``cache[key] = value``, dropping the oldest entry beyond ``limit``."""
+    if len(cache) >= limit:
+        del cache[next(iter(cache))]
+    cache[key] = value
+
+
 class SkeletonMap:
     """A set of skeletons with parent/child branch points and members (7.2.1)."""
 
@@ -84,7 +95,12 @@ class SkeletonMap:
         self.nodes: dict[int, NodeData] = {}
         self.owner: dict[int, tuple[int, np.ndarray]] = {}   # node -> (skeleton id, pose in its frame)
         self.next_id = 0
+        # world-geometry caches (world geometry, point soup, terminals, merged graph, splices):
+        # they depend on the skeletons' geometry, frames and parents only — not on members or
+        # node poses — so membership changes keep them and a copy starts with them
         self._cache: dict = {}
+        # placed member hulls and generated geometry, keyed by exact inputs; shared by copies
+        self._shared: dict = {"hulls": {}, "geometry": {}}
 
     # ------------------------------------------------------------------ copying / frames
     def copy(self) -> "SkeletonMap":
@@ -94,15 +110,22 @@ class SkeletonMap:
         m.nodes = dict(self.nodes)
         m.owner = dict(self.owner)
         m.next_id = self.next_id
-        m._cache = {}
+        m._cache = dict(self._cache)
+        m._shared = self._shared
         return m
 
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_cache"] = {}
+        d["_shared"] = {"hulls": {}, "geometry": {}}
         return d
 
+    def __setstate__(self, d):
+        d.setdefault("_shared", {"hulls": {}, "geometry": {}})
+        self.__dict__.update(d)
+
     def _invalidate(self):
+        """Drop the world-geometry caches (after a change of geometry, frames or parents)."""
         self._cache = {}
 
     def world_frame(self, sid: int) -> np.ndarray:
@@ -129,7 +152,6 @@ class SkeletonMap:
     def set_node_pose(self, k: int, world_pose) -> None:
         sid, _ = self.owner[k]
         self.owner[k] = (sid, relative(self.world_frame(sid), np.asarray(world_pose, float)))
-        self._invalidate()
 
     @property
     def node_ids(self) -> list[int]:
@@ -140,6 +162,7 @@ class SkeletonMap:
         geometry, its members and its descendants move with it."""
         m = self.copy()
         m.skeletons[sid] = replace(m.skeletons[sid], frame=np.asarray(frame, float))
+        m._invalidate()
         return m
 
     def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
@@ -201,10 +224,31 @@ class SkeletonMap:
             if not s.members:
                 continue
             wf = self.world_frame(sid)
-            hulls = [transform_polygon(relative(wf, self.node_pose(k)), self.nodes[k].hull) for k in s.members]
-            geom = generate_skeleton(hulls, self.params.skeleton)
+            rels = [relative(wf, self.node_pose(k)) for k in s.members]
+            key = (self.params.skeleton, tuple((k, r.tobytes()) for k, r in zip(s.members, rels)))
+            src = tuple(self.nodes[k].hull for k in s.members)
+            hit = self._shared["geometry"].get(key)
+            if hit is not None and all(a is b for a, b in zip(hit[0], src)):
+                geom = hit[1]
+            else:
+                geom = generate_skeleton([self._placed_hull(k, r) for k, r in zip(s.members, rels)],
+                                         self.params.skeleton)
+                _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
             self.skeletons[sid] = replace(s, geometry=geom)
         self._invalidate()
+
+    def _placed_hull(self, k: int, rel: np.ndarray) -> Polygon:
+        """Node ``k``'s hull placed at ``rel`` (its pose in a skeleton's frame), cached by the
+        exact pose: a skeleton regenerates from all its members every time one joins."""
+        key = (k, rel.tobytes())
+        cache = self._shared["hulls"]
+        hull = self.nodes[k].hull
+        hit = cache.get(key)
+        if hit is not None and hit[0] is hull:
+            return hit[1]
+        poly = transform_polygon(rel, hull)
+        _put(cache, key, (hull, poly), HULL_CACHE)
+        return poly
 
     # ------------------------------------------------------------------ global terminals / splices (7.2.3)
     def global_terminals(self) -> np.ndarray:
@@ -390,7 +434,6 @@ class SkeletonMap:
             self.skeletons[sid] = replace(s, members=tuple(sorted(set(s.members) | {k})))
         own = targets[-1]
         self.owner[k] = (own, relative(self.world_frame(own), np.asarray(world_pose, float)))
-        self._invalidate()
         return targets
 
     def _leaves_at_angle(self, cw: np.ndarray, dp, sids) -> bool:

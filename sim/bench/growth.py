@@ -1,0 +1,107 @@
+"""``mhmap bench growth``: the particle-filter mapper's cost per node against the node count on a
+long pipe network (issue 17: the cost of a node should not grow with the map).
+
+The network (``sim.worlds.builder.world_from_pipes``): a straight main pipe with side arms
+alternating left and right; the synthetic source explores every arm (``sim.synthetic``), and
+the experience is mapped with the pf mapper, one worker. From the population record of each node
+(``seconds``: the whole ``add_node``; ``update_seconds``: the particles' ICP update of it) the
+table prints the mean cost per block of nodes, the rest of the node (seconds − update), and the
+ratio of the mean over the last 30 nodes to that over nodes 30–60; ``growth.png`` (written in a
+temporary directory, path printed) plots both against the node index. Wall figures depend on
+machine load: the load average is printed beside them.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ARM_SPACING = 5.0
+
+
+def network(n_arms: int = 5, arm: float = 5.0, width: float = 0.4):
+    """Main pipe from x = −5 past the last arm, ``n_arms`` side arms of length ``arm`` at
+    x = 2, 7, 12, … alternating up and down."""
+    from ..worlds.builder import world_from_pipes
+    xs = [2.0 + ARM_SPACING * i for i in range(n_arms)]
+    main = [(-5.0, 0.0), (xs[-1] + 3.0, 0.0)]
+    arms = [[(x, 0.0), (x, arm if i % 2 == 0 else -arm)] for i, x in enumerate(xs)]
+    length = (main[1][0] - main[0][0]) + n_arms * arm
+    return world_from_pipes(f"growth_{n_arms}arms_{length:g}m", [main] + arms, width,
+                            generator="bench_growth", params={"n_arms": n_arms, "arm": arm, "width": width}), length
+
+
+def node_costs(records) -> tuple[np.ndarray, np.ndarray]:
+    s = np.array([float(r.get("seconds", 0.0)) for r in records])
+    u = np.array([float(r.get("update_seconds", 0.0)) for r in records])
+    return s, u
+
+
+def growth_ratio(seconds: np.ndarray) -> float:
+    """Mean cost of the last 30 nodes over the mean of nodes 30–60 (nan when too short)."""
+    if len(seconds) < 90:
+        return float("nan")
+    return float(seconds[-30:].mean() / seconds[30:60].mean())
+
+
+def save_png(path: Path, seconds: np.ndarray, update: np.ndarray, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    k = np.arange(len(seconds))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(k, seconds, ".", ms=3, color="0.6", label="node (add_node)")
+    ax.plot(k, seconds - update, ".", ms=3, color="tab:orange", alpha=0.6, label="rest of the node")
+    w = 15
+    if len(seconds) > w:
+        ker = np.ones(w) / w
+        ax.plot(k[w - 1:], np.convolve(seconds, ker, "valid"), color="k", label=f"node, mean of {w}")
+        ax.plot(k[w - 1:], np.convolve(seconds - update, ker, "valid"), color="tab:red", label=f"rest, mean of {w}")
+    ax.set_xlabel("node")
+    ax.set_ylabel("seconds")
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(args) -> int:
+    from mhmap.config import MhmapConfig
+    from mhmap.mapping.pipeline import MappingPipeline
+    from ..synthetic import SyntheticSource
+
+    quick = bool(getattr(args, "quick", False))
+    world, length = network(n_arms=1, arm=2.0) if quick else network()
+    src = SyntheticSource(world, seed=0)
+    t0 = time.perf_counter()
+    exp = src.run("explore", max_nodes=40 if quick else None)
+    t_src = time.perf_counter() - t0
+    out = Path(tempfile.mkdtemp(prefix="mhmap_bench_growth_"))
+    cfg = MhmapConfig()
+    t0 = time.perf_counter()
+    MappingPipeline(cfg, "pf", 0, command="bench growth").run(exp, out, progress=False)
+    wall = time.perf_counter() - t0
+    from mhmap.filter.population import load_population
+    recs = load_population(out)
+    s, u = node_costs(recs)
+    load = os.getloadavg()
+    print(f"{world.name}: {len(recs)} nodes (experience {t_src:.1f} s), pf mapper, "
+          f"{cfg.filter.n_particles} particles, 1 worker; load average {load[0]:.2f} {load[1]:.2f}")
+    print(f"{'nodes':>11}{'node [s]':>10}{'update [s]':>12}{'rest [s]':>10}")
+    step = 10 if quick else 30
+    for a in range(0, len(s), step):
+        b = min(a + step, len(s))
+        print(f"{f'{a}-{b - 1}':>11}{s[a:b].mean():>10.3f}{u[a:b].mean():>12.3f}{(s[a:b] - u[a:b]).mean():>10.3f}")
+    r = growth_ratio(s)
+    rr = growth_ratio(s - u)
+    print(f"mapping wall {wall:.1f} s (add_node total {s.sum():.1f} s: update {u.sum():.1f} s, rest {(s - u).sum():.1f} s)")
+    if np.isfinite(r):
+        print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
+    png = out / "growth.png"
+    save_png(png, s, u, f"{world.name}: pf node cost vs node (load {load[0]:.1f})")
+    print(f"picture: {png}")
+    return 0

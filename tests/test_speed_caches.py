@@ -1,0 +1,107 @@
+"""Exact caches and vectorized steps of the skeleton map (issue 17): same results as the plain
+computation they replace."""
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from mhmap.filter.particles import NodeCurve
+from mhmap.geometry.curves import Curve, tangent_angles
+from mhmap.mapping.icp import curve_arrays, host_frame, unwrapped_angles
+from mhmap.mapping.skeleton import pixel_tree
+from mhmap.mapping.skeleton_map import SkeletonMap
+
+
+def _pixel_tree_loop(img, origin, cell):
+    """The per-pixel loop pixel_tree replaced (reference for its graph and edge order)."""
+    from skimage.morphology import skeletonize
+    sk = skeletonize(img.astype(bool))
+    rr, cc = np.nonzero(sk)
+    index = {(r, c): k for k, (r, c) in enumerate(zip(rr, cc))}
+    g = nx.Graph()
+    for k, (r, c) in enumerate(zip(rr, cc)):
+        g.add_node(k, xy=origin + cell * np.array([c, r], float))
+    for (r, c), k in index.items():
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            m = index.get((r + dr, c + dc))
+            if m is not None:
+                g.add_edge(k, m, weight=math.hypot(dr, dc) * cell)
+    if not nx.is_connected(g):
+        g = g.subgraph(max(nx.connected_components(g), key=len)).copy()
+    return nx.minimum_spanning_tree(g)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pixel_tree_equals_loop(seed):
+    rng = np.random.default_rng(seed)
+    img = np.zeros((60, 80), np.uint8)
+    for _ in range(4):   # a few overlapping bars: junctions, diagonals, pixel ties
+        r, c = rng.integers(3, 50), rng.integers(3, 70)
+        img[r:r + rng.integers(4, 9), c:min(c + rng.integers(10, 40), 77)] = 1
+        img[r:min(r + rng.integers(10, 40), 57), c:c + rng.integers(4, 9)] = 1
+    origin, cell = np.array([-1.23, 0.45]), 0.05
+    a, b = pixel_tree(img, origin, cell), _pixel_tree_loop(img, origin, cell)
+    assert list(a.nodes) == list(b.nodes)
+    assert list(a.edges(data="weight")) == list(b.edges(data="weight"))
+    for n in a.nodes:
+        assert np.array_equal(a.nodes[n]["xy"], b.nodes[n]["xy"])
+
+
+def test_node_curve_gives_the_arrays_of_a_point_array():
+    rng = np.random.default_rng(3)
+    pts = np.cumsum(rng.normal(0, 0.05, (40, 2)), axis=0)
+    p0, a0 = curve_arrays(pts)
+    p1, a1 = curve_arrays(NodeCurve(pts))
+    assert np.array_equal(p0, p1) and np.array_equal(a0, a1)
+    assert np.array_equal(a1, tangent_angles(pts))
+
+
+def test_unwrapped_angles_cached_and_equal():
+    t = np.linspace(0, 4 * np.pi, 200)
+    c = Curve(np.column_stack([np.cos(t) * (1 + 0.1 * t), np.sin(t) * (1 + 0.1 * t)]), spline=False, samples=200)
+    u = unwrapped_angles(c)
+    assert np.array_equal(u, np.unwrap(c.angles))
+    assert unwrapped_angles(c) is u
+    for arc in (-0.3, 0.0, 1.7, c.length, c.length + 0.4):
+        assert np.array_equal(host_frame(c, arc), host_frame(c, arc, np.unwrap(c.angles)))
+
+
+def _grown_map():
+    m = SkeletonMap()
+    for k in range(6):
+        pose = np.array([0.3 * k, 0.0, 0.0])
+        curve = np.column_stack([np.linspace(-1.5, 1.5, 61), np.zeros(61)])
+        m.add_pose(k, pose, curve, box(-1.6, -0.2, 1.6, 0.2))
+    return m
+
+
+def test_geometry_caches_survive_membership_and_match_a_fresh_map():
+    m = _grown_map()
+    sp = m.global_splices()
+    m.set_node_pose(3, m.node_pose(3) + np.array([0.0, 0.01, 0.0]))   # node pose only: geometry unchanged
+    assert m.global_splices() is sp
+    c = m.copy()
+    assert c.global_splices() is sp
+    fresh = SkeletonMap()
+    fresh.skeletons, fresh.nodes, fresh.owner, fresh.next_id = dict(m.skeletons), dict(m.nodes), dict(m.owner), m.next_id
+    for a, b in zip(sp, fresh.global_splices()):
+        assert np.array_equal(a, b)
+    c.regenerate()                     # members moved: new geometry, caches dropped
+    assert c.global_splices() is not sp
+
+
+def test_regenerate_from_cache_equals_regenerate_from_scratch():
+    m = _grown_map()
+    m.regenerate()
+    g0 = m.skeletons[0].geometry
+    other = SkeletonMap()             # no shared cache
+    other.skeletons, other.nodes, other.owner, other.next_id = dict(m.skeletons), dict(m.nodes), dict(m.owner), m.next_id
+    other.regenerate()
+    g1 = other.skeletons[0].geometry
+    assert len(g0.edges) == len(g1.edges)
+    for (i, j, p), (i2, j2, p2) in zip(g0.edges, g1.edges):
+        assert (i, j) == (i2, j2) and np.array_equal(p, p2)
+    m.regenerate()                     # same members at the same poses: the cached geometry
+    assert m.skeletons[0].geometry is g0
