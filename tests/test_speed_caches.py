@@ -105,3 +105,48 @@ def test_regenerate_from_cache_equals_regenerate_from_scratch():
         assert (i, j) == (i2, j2) and np.array_equal(p, p2)
     m.regenerate()                     # same members at the same poses: the cached geometry
     assert m.skeletons[0].geometry is g0
+
+
+def test_global_splices_equal_pairwise_dijkstra():
+    """One single-source Dijkstra per terminal gives the paths of the pairwise calls."""
+    import itertools
+    from scipy.spatial import cKDTree
+    from mhmap.mapping.skeleton import smooth_polyline
+    m = SkeletonMap()
+    line = np.column_stack([np.linspace(-1.5, 1.5, 61), np.zeros(61)])
+    for k in range(5):   # a straight pipe, then a side arm and a second one across it (terminals > 3)
+        m.add_pose(k, np.array([0.4 * k, 0.0, 0.0]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.add_pose(5, np.array([0.8, 1.3, math.pi / 2]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.add_pose(6, np.array([1.2, -1.3, math.pi / 2]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.regenerate()
+    g, P = m.merged_graph()
+    terms = m.global_terminals()
+    assert len(terms) >= 3
+    tree = cKDTree(P)
+    tidx = [int(tree.query(t)[1]) for t in terms]
+    ref = []
+    for a, b in itertools.combinations(range(len(tidx)), 2):
+        try:
+            path = nx.dijkstra_path(g, tidx[a], tidx[b])
+        except nx.NetworkXNoPath:
+            continue
+        if len(path) >= 2:
+            pl = smooth_polyline(P[path], m.params.skeleton.spacing, m.params.skeleton.smooth)
+            if len(pl) >= 3:
+                ref.append(pl)
+    got = m.global_splices()
+    assert len(got) == len(ref) >= 3
+    assert all(np.array_equal(a, b) for a, b in zip(got, ref))
+
+
+def test_copies_share_node_data_geometry_and_hull_caches():
+    """A hypothesis' map copy holds references to the same node curves, hulls and skeleton
+    geometry (the population stores each map once per hypothesis, and its data once)."""
+    m = _grown_map()
+    m.regenerate()
+    c = m.copy()
+    assert all(c.nodes[k] is m.nodes[k] for k in m.nodes)
+    assert all(c.skeletons[s].geometry is m.skeletons[s].geometry for s in m.skeletons)
+    assert c._shared is m._shared
+    b = m.with_branch(0, np.array([0.0, 0.0, 0.0])) if m.skeletons[0].parent is not None else m.copy()
+    assert b._shared is m._shared

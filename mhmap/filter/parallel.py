@@ -6,9 +6,12 @@ Determinism: every item gets its own ``numpy.random.Generator`` built from the f
 ids or the order work happens to finish. joblib returns results in input order. So the result
 is identical for any ``n_jobs`` and backend.
 
-Items are cut into at most ``n_jobs`` contiguous chunks, one task per chunk, so the (shared)
-context — the map hypothesis, the sensed curve — is pickled once per worker per call instead of
-once per particle.
+Items are cut into ``n_jobs`` contiguous chunks of about equal size, one task per chunk. With a
+process backend (``loky``, the default) the calling process works on the first chunk itself while
+the other chunks run in a persistent pool of ``n_jobs − 1`` worker processes (loky's reusable
+executor, started once): two workers are this process and one helper, the (shared) context — the
+splices, the sensed curve — is pickled once per helper per call, and no process sits idle waiting.
+Other joblib backends (``threading``, ``multiprocessing``) go through ``joblib.Parallel``.
 """
 from __future__ import annotations
 
@@ -54,6 +57,21 @@ def evaluate(fn: Callable[[Any, Any, np.random.Generator], Any], context: Any, i
     if jobs == 1:
         return _run_chunk(fn, context, items, range(len(items)), entropy, node)
     chunks = _chunks(len(items), jobs)
+    if backend == "loky" and len(chunks) > 1:
+        return _evaluate_here_and_pool(fn, context, items, chunks, entropy, node)
     parts = Parallel(n_jobs=jobs, backend=backend)(
         delayed(_run_chunk)(fn, context, [items[i] for i in ch], ch, entropy, node) for ch in chunks)
     return [r for part in parts for r in part]
+
+
+def pool(n_workers: int):
+    """The persistent loky process pool (created on first use, reused while its size fits)."""
+    from joblib.externals.loky import get_reusable_executor
+    return get_reusable_executor(max_workers=n_workers, reuse=True)
+
+
+def _evaluate_here_and_pool(fn, context, items, chunks, entropy, node) -> list:
+    ex = pool(len(chunks) - 1)
+    futures = [ex.submit(_run_chunk, fn, context, [items[i] for i in ch], ch, entropy, node) for ch in chunks[1:]]
+    first = _run_chunk(fn, context, [items[i] for i in chunks[0]], chunks[0], entropy, node)
+    return first + [r for f in futures for r in f.result()]

@@ -320,10 +320,14 @@ class SkeletonMap:
         if len(P) and len(terms) >= 2:
             tree = cKDTree(P)
             tidx = [int(tree.query(t)[1]) for t in terms]
+            # one single-source run per terminal: its path to each later terminal is the one
+            # nx.dijkstra_path(source, target) returns (the target's path is final when popped)
+            paths = {}
             for a, b in itertools.combinations(range(len(tidx)), 2):
-                try:
-                    path = nx.dijkstra_path(g, tidx[a], tidx[b])
-                except nx.NetworkXNoPath:
+                if a not in paths:
+                    paths[a] = nx.single_source_dijkstra_path(g, tidx[a])
+                path = paths[a].get(tidx[b])
+                if path is None:
                     continue
                 if len(path) < 2:
                     continue
