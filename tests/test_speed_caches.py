@@ -150,3 +150,32 @@ def test_copies_share_node_data_geometry_and_hull_caches():
     assert c._shared is m._shared
     b = m.with_branch(0, np.array([0.0, 0.0, 0.0])) if m.skeletons[0].parent is not None else m.copy()
     assert b._shared is m._shared
+
+
+@pytest.mark.parametrize("kind", ["ties", "curves", "spread"])
+def test_grid_gated_matching_equals_brute_force(kind):
+    """The cell-bucketed gated closest point equals the brute-force one (same index, ties to
+    the lowest index), also with grid-aligned points, far-apart curves and non-finite points."""
+    from mhmap.mapping import kernels as K
+    from mhmap.mapping import kernels_ref as R
+    rng = np.random.default_rng({"ties": 0, "curves": 1, "spread": 2}[kind])
+    for t in range(300):
+        n, m = int(rng.integers(2, 120)), int(rng.integers(2, 120))
+        if kind == "ties":
+            a, b = rng.integers(-15, 15, (n, 2)) * 0.05, rng.integers(-15, 15, (m, 2)) * 0.05
+        elif kind == "curves":
+            h = np.cumsum(rng.normal(0, 0.3, n))
+            a = np.cumsum(0.05 * np.column_stack([np.cos(h), np.sin(h)]), 0)
+            b = a[rng.integers(0, n, m)] + rng.normal(0, 0.1, (m, 2))
+        else:
+            a, b = rng.uniform(-1, 1, (n, 2)) * rng.uniform(0.1, 30), rng.uniform(-1, 1, (m, 2)) * rng.uniform(0.1, 30)
+        if t % 50 == 7:
+            a[0, 0] = np.nan
+        aa, ab = rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi, np.pi, m)
+        md = float(rng.choice([0.2, 0.05, 0.1, 1.0]))
+        for per in (np.pi, 2 * np.pi):
+            assert np.array_equal(K._gated(a, aa, b, ab, md, np.pi / 4, per),
+                                  K._gated_brute(a, aa, b, ab, md, np.pi / 4, per))
+        if kind == "curves" and not np.isnan(a).any():   # (the numpy twin gates d² <= D², not d <= D)
+            assert np.array_equal(K.match_pairs(a, aa, b, ab, md, np.pi / 4, np.pi),
+                                  R.match_pairs(a, aa, b, ab, md, np.pi / 4, np.pi))

@@ -52,12 +52,112 @@ def closest_indices(a, b):
 
 
 @njit(cache=True)
-def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+def _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """Closest point of ``b`` to each point of ``a`` by brute force, kept (else −1) when within
+    ``max_dist`` and the tangent gate."""
     idx, dist = closest_indices(a, b)
     out = np.full(a.shape[0], -1, np.int64)
     for i in range(a.shape[0]):
         if dist[i] <= max_dist and abs(wrap_period(ang_a[i] - ang_b[idx[i]], period)) <= angle_gate:
             out[i] = idx[i]
+    return out
+
+
+GRID_MARGIN = 1e-6        # cell = max_dist (1 + margin): points within max_dist are in adjacent cells
+
+
+@njit(cache=True)
+def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """:func:`_gated_brute` with the candidates of each point restricted to the 3 × 3 grid cells
+    (cell ≥ ``max_dist``) around it — every point of ``b`` within ``max_dist`` is among them, so
+    the kept closest point is the same (same squared distances, the lowest index of equal ones)."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    if nb == 0 or not (max_dist > 0.0) or not math.isfinite(max_dist):
+        return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    for j in range(nb):
+        if not (math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])):
+            return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    h = max_dist * (1.0 + GRID_MARGIN)
+    # only the points of b within h of a's bounding box can be within max_dist of a point of a
+    lx = np.inf
+    ly = np.inf
+    ux = -np.inf
+    uy = -np.inf
+    for i in range(na):
+        if math.isfinite(a[i, 0]) and math.isfinite(a[i, 1]):
+            lx = min(lx, a[i, 0])
+            ly = min(ly, a[i, 1])
+            ux = max(ux, a[i, 0])
+            uy = max(uy, a[i, 1])
+    lx -= h
+    ly -= h
+    ux += h
+    uy += h
+    near = np.empty(nb, np.int64)
+    nn = 0
+    x0 = np.inf
+    y0 = np.inf
+    for j in range(nb):
+        if lx <= b[j, 0] <= ux and ly <= b[j, 1] <= uy:
+            near[nn] = j
+            nn += 1
+            x0 = min(x0, b[j, 0])
+            y0 = min(y0, b[j, 1])
+    out = np.full(na, -1, np.int64)
+    if nn == 0:
+        return out
+    gx = np.empty(nn, np.int64)
+    gy = np.empty(nn, np.int64)
+    mx = 0
+    my = 0
+    for q in range(nn):
+        j = near[q]
+        gx[q] = int(math.floor((b[j, 0] - x0) / h))
+        gy[q] = int(math.floor((b[j, 1] - y0) / h))
+        mx = max(mx, gx[q])
+        my = max(my, gy[q])
+    # bucket the points of b by cell (counting sort, stable: ascending index within a cell)
+    ncell = (mx + 1) * (my + 1)
+    if ncell > 8 * (na + nb) + 1024:     # sparse: far-apart points, few pairs to test
+        return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    start = np.zeros(ncell + 1, np.int64)
+    for q in range(nn):
+        start[gx[q] * (my + 1) + gy[q] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:ncell].copy()
+    members = np.empty(nn, np.int64)
+    for q in range(nn):
+        c = gx[q] * (my + 1) + gy[q]
+        members[fill[c]] = near[q]
+        fill[c] += 1
+    for i in range(na):
+        ax = a[i, 0]
+        ay = a[i, 1]
+        if not (math.isfinite(ax) and math.isfinite(ay)):
+            continue
+        fx = math.floor((ax - x0) / h)
+        fy = math.floor((ay - y0) / h)
+        if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+            continue                      # no point of b within max_dist
+        cx = int(fx)
+        cy = int(fy)
+        best = np.inf
+        bj = -1
+        for col in range(max(cx - 1, 0), min(cx + 1, mx) + 1):
+            for row in range(max(cy - 1, 0), min(cy + 1, my) + 1):
+                c = col * (my + 1) + row
+                for r in range(start[c], start[c + 1]):
+                    j = members[r]
+                    dx = ax - b[j, 0]
+                    dy = ay - b[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < best or (d2 == best and j < bj):
+                        best = d2
+                        bj = j
+        if bj >= 0 and math.sqrt(best) <= max_dist and abs(wrap_period(ang_a[i] - ang_b[bj], period)) <= angle_gate:
+            out[i] = bj
     return out
 
 
