@@ -179,3 +179,83 @@ def test_grid_gated_matching_equals_brute_force(kind):
         if kind == "curves" and not np.isnan(a).any():   # (the numpy twin gates d² <= D², not d <= D)
             assert np.array_equal(K.match_pairs(a, aa, b, ab, md, np.pi / 4, np.pi),
                                   R.match_pairs(a, aa, b, ab, md, np.pi / 4, np.pi))
+
+
+@pytest.mark.parametrize("loops", [False, True])
+def test_path_finder_equals_dijkstra_path(loops):
+    """Tree graphs (breadth-first paths) and graphs with loops (single-source Dijkstra) give
+    the paths of nx.dijkstra_path, and None where it finds none."""
+    from mhmap.mapping.skeleton_map import _path_finder
+    rng = np.random.default_rng(4 if loops else 5)
+    for _ in range(40):
+        n = int(rng.integers(5, 80))
+        g = nx.Graph()
+        for v in range(1, n):          # a random forest over points 0..n+2 (some left isolated)
+            if rng.uniform() < 0.9:
+                g.add_edge(v, int(rng.integers(0, v)), weight=float(rng.choice([0.05, 0.0707, rng.uniform(0.01, 0.2)])))
+        if loops:
+            for _ in range(3):
+                a, b = (int(v) for v in rng.integers(0, n, 2))
+                if a != b:
+                    g.add_edge(a, b, weight=float(rng.uniform(0.01, 0.2)))
+        nodes = sorted(g.nodes)
+        src = [int(v) for v in rng.choice(nodes, size=min(6, len(nodes)), replace=True)]
+        find = _path_finder(g, n + 3, src)
+        for i in range(len(src)):
+            for j in range(i + 1, len(src)):
+                try:
+                    ref = nx.dijkstra_path(g, src[i], src[j])
+                except nx.NetworkXNoPath:
+                    ref = None
+                assert find(i, j) == ref
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
+    from mhmap.config import DivergenceConfig, ICPConfig
+    from mhmap.mapping import kernels as K
+    from mhmap.mapping import kernels_ref as R
+    from mhmap.mapping.overlap import _wrap, contiguity, longest_run
+    from mhmap.mapping.icp import tangent_period
+    rng = np.random.default_rng(seed)
+    icp, div = ICPConfig(), DivergenceConfig()
+    for t in range(200):
+        n, m = int(rng.integers(2, 150)), int(rng.integers(2, 300))
+        h = np.cumsum(rng.normal(0, 0.2, m))
+        o = np.cumsum(0.05 * np.column_stack([np.cos(h), np.sin(h)]), 0)
+        s = o[rng.integers(0, m, n)] + rng.normal(0, 0.15, (n, 2)) if t % 2 else rng.integers(-20, 20, (n, 2)) * 0.05
+        for md in (0.2, 0.05, 0.5):
+            i1, d1 = K.closest_within(s, o, md)
+            i2, d2 = R.closest_within(s, o, md)
+            assert np.array_equal(i1, i2) and np.array_equal(d1, d2)
+        a_s, a_o = tangent_angles(s), tangent_angles(o)
+        idx, dist = K.closest_indices(s, o)      # contiguity as it was computed before
+        ok = (dist <= div.contig_gate) & (np.abs(_wrap(a_s - a_o[idx], tangent_period(icp))) <= icp.angle_gate)
+        other = contiguity(o, a_o, s, a_s, icp, div)
+        ref = longest_run(ok) / len(s)
+        own = contiguity(s, a_s, o, a_o, icp, div)
+        assert own == other
+        if np.sum(np.hypot(*np.diff(s, axis=0).T)) <= np.sum(np.hypot(*np.diff(o, axis=0).T)):
+            assert own == ref
+
+
+def test_splice_curve_closest_and_distance_equal_numpy():
+    from mhmap.filter.particles import SpliceCurve, splice_distance
+    from mhmap.mapping import kernels as K
+    from mhmap.mapping import kernels_ref as R
+    rng = np.random.default_rng(7)
+    for t in range(100):
+        n = int(rng.integers(2, 300))
+        pts = np.cumsum(rng.normal(0, 0.05, (n, 2)), axis=0) if t % 3 else rng.integers(-5, 5, (n, 2)) * 0.05
+        if np.ptp(pts, axis=0).max() == 0:
+            continue
+        sc = SpliceCurve(pts)
+        for xy in rng.normal(0, 1, (10, 2)).tolist() + [[0.0, 0.0], [0.05, 0.1]]:
+            plain = Curve.closest(sc, xy)
+            fast = sc.closest(xy)
+            assert plain[0] == fast[0] and plain[1] == fast[1] and np.array_equal(plain[2], fast[2])
+            assert splice_distance(sc, xy) == float(np.min(np.hypot(*(sc.points - np.asarray(xy)).T)))
+            assert K.closest_sample(sc.points, *xy) == R.closest_sample(sc.points, *xy)
+            assert K.min_distance(sc.points, *xy) == R.min_distance(sc.points, *xy)
+    nan = np.array([[0.0, 0.0], [np.nan, 1.0], [1.0, 1.0]])
+    assert K.closest_sample(nan, 1.0, 1.0) == R.closest_sample(nan, 1.0, 1.0) == 1

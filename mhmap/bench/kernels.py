@@ -1,6 +1,6 @@
 """``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference
-(matching, the eq. 6.5 cost, and the Gauss-Newton normal equations / LM minimization of one ICP
-iteration).
+(matching, the closest points within a gate and to one point, the eq. 6.5 cost, and the
+Gauss-Newton normal equations / LM minimization of one ICP iteration).
 
 Both are warmed up first (numba compiled or loaded from cache), then timed on the same inputs in
 this one run; the table prints the median time per call and the ratio reference / kernel.
@@ -58,6 +58,9 @@ def main(args) -> int:
             "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
                             lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
             "closest_indices": (lambda: K.closest_indices(a, b), lambda: R.closest_indices(a, b)),
+            "closest_within": (lambda: K.closest_within(a, b, 0.2), lambda: R.closest_within(a, b, 0.2)),
+            "closest_sample": (lambda: K.closest_sample(a, 0.3, -0.2), lambda: R.closest_sample(a, 0.3, -0.2)),
+            "min_distance": (lambda: K.min_distance(a, 0.3, -0.2), lambda: R.min_distance(a, 0.3, -0.2)),
             "gicp_cost": (lambda: K.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001),
                           lambda: R.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001)),
             "gn_normal": (lambda: K.gn_normal(a, b, pose, eye, ip, w), lambda: R.gn_normal(a, b, pose, eye, ip, w)),

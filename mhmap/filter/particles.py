@@ -42,6 +42,7 @@ import numpy as np
 from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConfig
 from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, wrap_angle
+from ..mapping import kernels as K
 from ..mapping.divergence import compute_divergence
 from ..mapping.icp import ICPError, host_frame, icp_full, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
@@ -74,7 +75,10 @@ def splice_utheta(splice: Curve, pose) -> tuple[float, float]:
 
 
 def splice_distance(splice: Curve, xy) -> float:
-    return float(np.min(np.hypot(*(splice.points - np.asarray(xy, float)[:2]).T)))
+    xy = np.asarray(xy, float)
+    if isinstance(splice, SpliceCurve):
+        return float(K.min_distance(splice.points, float(xy[0]), float(xy[1])))
+    return float(np.min(np.hypot(*(splice.points - xy[:2]).T)))
 
 
 def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
@@ -344,6 +348,13 @@ class SpliceCurve(Curve):
         self._y = self.points[:, 1].tolist()
         self._seg = [math.atan2(self._y[i] - self._y[i - 1], self._x[i] - self._x[i - 1]) if i else 0.0
                      for i in range(len(self._d))]
+
+    def closest(self, xy) -> tuple[float, float, np.ndarray]:
+        """:meth:`Curve.closest` with the argmin in a numba kernel (the same sample)."""
+        xy = np.asarray(xy, float)
+        i = int(K.closest_sample(self.points, float(xy[0]), float(xy[1])))
+        d = float(self.dist[i])
+        return self.u_of_d(d), d, np.array([*self.points[i], self.angles[i]])
 
     def point_at(self, d: float) -> np.ndarray:
         L = self.length

@@ -52,32 +52,32 @@ def closest_indices(a, b):
 
 
 @njit(cache=True)
-def _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period):
-    """Closest point of ``b`` to each point of ``a`` by brute force, kept (else −1) when within
-    ``max_dist`` and the tangent gate."""
+def _within_brute(a, b, max_dist):
+    """:func:`closest_within` by brute force (:func:`closest_indices`, then the distance gate)."""
     idx, dist = closest_indices(a, b)
-    out = np.full(a.shape[0], -1, np.int64)
     for i in range(a.shape[0]):
-        if dist[i] <= max_dist and abs(wrap_period(ang_a[i] - ang_b[idx[i]], period)) <= angle_gate:
-            out[i] = idx[i]
-    return out
+        if not dist[i] <= max_dist:
+            idx[i] = -1
+            dist[i] = np.inf
+    return idx, dist
 
 
 GRID_MARGIN = 1e-6        # cell = max_dist (1 + margin): points within max_dist are in adjacent cells
 
 
 @njit(cache=True)
-def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
-    """:func:`_gated_brute` with the candidates of each point restricted to the 3 × 3 grid cells
-    (cell ≥ ``max_dist``) around it — every point of ``b`` within ``max_dist`` is among them, so
-    the kept closest point is the same (same squared distances, the lowest index of equal ones)."""
+def closest_within(a, b, max_dist):
+    """For every point of ``a`` its closest point of ``b`` and that distance when it is within
+    ``max_dist`` (else −1 and inf): the index and distance :func:`closest_indices` gives (ties
+    to the lowest index), found among the points of ``b`` in the 3 × 3 grid cells (cell ≥
+    ``max_dist``) around each point — every point within ``max_dist`` is among them."""
     na = a.shape[0]
     nb = b.shape[0]
     if nb == 0 or not (max_dist > 0.0) or not math.isfinite(max_dist):
-        return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+        return _within_brute(a, b, max_dist)
     for j in range(nb):
         if not (math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])):
-            return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+            return _within_brute(a, b, max_dist)
     h = max_dist * (1.0 + GRID_MARGIN)
     # only the points of b within h of a's bounding box can be within max_dist of a point of a
     lx = np.inf
@@ -104,9 +104,10 @@ def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
             nn += 1
             x0 = min(x0, b[j, 0])
             y0 = min(y0, b[j, 1])
-    out = np.full(na, -1, np.int64)
+    idx = np.full(na, -1, np.int64)
+    dist = np.full(na, np.inf)
     if nn == 0:
-        return out
+        return idx, dist
     gx = np.empty(nn, np.int64)
     gy = np.empty(nn, np.int64)
     mx = 0
@@ -117,10 +118,10 @@ def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
         gy[q] = int(math.floor((b[j, 1] - y0) / h))
         mx = max(mx, gx[q])
         my = max(my, gy[q])
-    # bucket the points of b by cell (counting sort, stable: ascending index within a cell)
     ncell = (mx + 1) * (my + 1)
     if ncell > 8 * (na + nb) + 1024:     # sparse: far-apart points, few pairs to test
-        return _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+        return _within_brute(a, b, max_dist)
+    # bucket the nearby points of b by cell (counting sort, stable: ascending index in a cell)
     start = np.zeros(ncell + 1, np.int64)
     for q in range(nn):
         start[gx[q] * (my + 1) + gy[q] + 1] += 1
@@ -156,8 +157,35 @@ def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
                     if d2 < best or (d2 == best and j < bj):
                         best = d2
                         bj = j
-        if bj >= 0 and math.sqrt(best) <= max_dist and abs(wrap_period(ang_a[i] - ang_b[bj], period)) <= angle_gate:
-            out[i] = bj
+        if bj >= 0:
+            d = math.sqrt(best)
+            if d <= max_dist:
+                idx[i] = bj
+                dist[i] = d
+    return idx, dist
+
+
+@njit(cache=True)
+def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """Closest point of ``b`` to each point of ``a`` (:func:`closest_within`), kept (else −1)
+    when within ``max_dist`` and the tangent gate."""
+    idx, _ = closest_within(a, b, max_dist)
+    out = np.full(a.shape[0], -1, np.int64)
+    for i in range(a.shape[0]):
+        j = idx[i]
+        if j >= 0 and abs(wrap_period(ang_a[i] - ang_b[j], period)) <= angle_gate:
+            out[i] = j
+    return out
+
+
+@njit(cache=True)
+def _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """:func:`_gated` by brute force (the equivalence reference of the grid search)."""
+    idx, dist = closest_indices(a, b)
+    out = np.full(a.shape[0], -1, np.int64)
+    for i in range(a.shape[0]):
+        if dist[i] <= max_dist and abs(wrap_period(ang_a[i] - ang_b[idx[i]], period)) <= angle_gate:
+            out[i] = idx[i]
     return out
 
 
@@ -617,3 +645,37 @@ def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, 
     z = np.zeros(starts.shape[1], np.float64)
     return icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate,
                              period, cov_along, cov_across, max_iter, cost_tol, z, z)
+
+
+# ---------------------------------------------------------------- closest sample of a curve to one point
+
+@njit(cache=True)
+def closest_sample(points, x, y):
+    """Index of the point of ``points`` closest to (x, y) — the argmin of (pₓ − x)² + (p_y − y)²
+    as :meth:`mhmap.geometry.curves.Curve.closest` takes it (first of equal ones; the first NaN
+    if any, as numpy's argmin)."""
+    best = np.inf
+    bi = 0
+    for i in range(points.shape[0]):
+        dx = points[i, 0] - x
+        dy = points[i, 1] - y
+        d = dx * dx + dy * dy
+        if d != d:
+            return i
+        if d < best:
+            best = d
+            bi = i
+    return bi
+
+
+@njit(cache=True)
+def min_distance(points, x, y):
+    """min over the points of hypot(pₓ − x, p_y − y) (NaN if any distance is NaN, as np.min)."""
+    best = np.inf
+    for i in range(points.shape[0]):
+        d = math.hypot(points[i, 0] - x, points[i, 1] - y)
+        if d != d:
+            return d
+        if d < best:
+            best = d
+    return best

@@ -30,6 +30,13 @@ def closest_indices(a, b):
     return idx.astype(np.int64), np.sqrt(d2[np.arange(len(a)), idx])
 
 
+def closest_within(a, b, max_dist):
+    """:func:`closest_indices` where the distance is within ``max_dist``, else −1 and inf."""
+    idx, dist = closest_indices(a, b)
+    ok = dist <= max_dist
+    return np.where(ok, idx, -1).astype(np.int64), np.where(ok, dist, np.inf)
+
+
 def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
     d2 = _sqdist(a, b)
     idx = np.argmin(d2, axis=1)
@@ -296,3 +303,14 @@ def icp_gn_many_prior(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv
             for s in np.asarray(starts, np.float64)]
     return (np.array([r[0] for r in rows]).reshape(len(rows), -1), np.array([r[1] for r in rows], np.int64),
             np.array([r[2] for r in rows], bool))
+
+
+def closest_sample(points, x, y):
+    """Index of the point of ``points`` closest to (x, y) (numpy argmin, as Curve.closest)."""
+    return int(np.argmin(np.sum((np.asarray(points, np.float64) - np.array([x, y])) ** 2, axis=1)))
+
+
+def min_distance(points, x, y):
+    """min over the points of hypot(pₓ − x, p_y − y)."""
+    p = np.asarray(points, np.float64)
+    return float(np.min(np.hypot(p[:, 0] - x, p[:, 1] - y)))

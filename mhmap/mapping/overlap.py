@@ -65,8 +65,9 @@ def contiguity(a, ang_a, b, ang_b, icp: ICPConfig = ICPConfig(), div: Divergence
         s, ang_s, o, ang_o = b, ang_b, a, ang_a
     else:
         s, ang_s, o, ang_o = a, ang_a, b, ang_b
-    idx, dist = K.closest_indices(s, o)
-    dang = np.abs(_wrap(ang_s - ang_o[idx], tangent_period(icp)))
+    # only points within the gate can count: their closest points are those of closest_indices
+    idx, dist = K.closest_within(s, o, div.contig_gate)
+    dang = np.abs(_wrap(ang_s - ang_o[np.maximum(idx, 0)], tangent_period(icp)))
     ok = (dist <= div.contig_gate) & (dang <= icp.angle_gate)
     return longest_run(ok) / len(s)
 

@@ -83,6 +83,45 @@ def _put(cache: dict, key, value, limit: int) -> None:
     cache[key] = value
 
 
+def _path_finder(g: nx.Graph, n_points: int, sources: list):
+    """``path(a, b)``: the path ``nx.dijkstra_path(g, sources[a], sources[b])`` returns (None
+    when there is none). When ``g`` is a forest (the merged skeleton graph of one skeleton, or of
+    skeletons without cross links that close a loop) that path is the only simple path, found by
+    one breadth-first search per source (scipy); otherwise one single-source Dijkstra per source
+    (networkx), whose path to a target is final when the target is popped, as in the pairwise
+    call."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+    forest = False
+    if all(s in g for s in sources) and g.number_of_edges():
+        e = np.array(list(g.edges()), np.int64).reshape(-1, 2)
+        adj = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_points, n_points)).tocsr()
+        n_comp, _ = connected_components(adj, directed=False)
+        forest = bool(np.all(e[:, 0] != e[:, 1])) and len(e) == n_points - n_comp
+    cache: dict = {}
+    if forest:
+        def path(a, b):
+            if a not in cache:
+                cache[a] = breadth_first_order(adj, sources[a], directed=False, return_predecessors=True)[1]
+            pred, src, v = cache[a], sources[a], sources[b]
+            if v == src:
+                return [src]
+            if pred[v] < 0:
+                return None
+            out = [v]
+            while v != src:
+                v = int(pred[v])
+                out.append(v)
+            return out[::-1]
+        return path
+
+    def path(a, b):
+        if a not in cache:
+            cache[a] = nx.single_source_dijkstra_path(g, sources[a])
+        return cache[a].get(sources[b])
+    return path
+
+
 class SkeletonMap:
     """A set of skeletons with parent/child branch points and members (7.2.1)."""
 
@@ -320,13 +359,9 @@ class SkeletonMap:
         if len(P) and len(terms) >= 2:
             tree = cKDTree(P)
             tidx = [int(tree.query(t)[1]) for t in terms]
-            # one single-source run per terminal: its path to each later terminal is the one
-            # nx.dijkstra_path(source, target) returns (the target's path is final when popped)
-            paths = {}
+            path_to = _path_finder(g, len(P), tidx)
             for a, b in itertools.combinations(range(len(tidx)), 2):
-                if a not in paths:
-                    paths[a] = nx.single_source_dijkstra_path(g, tidx[a])
-                path = paths[a].get(tidx[b])
+                path = path_to(a, b)
                 if path is None:
                     continue
                 if len(path) < 2:
