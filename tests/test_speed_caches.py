@@ -259,3 +259,29 @@ def test_splice_curve_closest_and_distance_equal_numpy():
             assert K.min_distance(sc.points, *xy) == R.min_distance(sc.points, *xy)
     nan = np.array([[0.0, 0.0], [np.nan, 1.0], [1.0, 1.0]])
     assert K.closest_sample(nan, 1.0, 1.0) == R.closest_sample(nan, 1.0, 1.0) == 1
+
+
+def test_cost_at_in_one_kernel_equals_the_numpy_placement():
+    """cost_at (placement, matching and cost in numba) gives the bits of placing the source with
+    numpy (icp.transform) and matching/costing that."""
+    from mhmap.config import ICPConfig
+    from mhmap.mapping import kernels as K
+    from mhmap.mapping import kernels_ref as R
+    from mhmap.mapping.icp import cost_at, match, tangent_period, transform
+    cfg = ICPConfig()
+    rng = np.random.default_rng(11)
+    for t in range(300):
+        m = int(rng.integers(3, 250))
+        n = int(rng.integers(3, m + 1))
+        h = np.cumsum(rng.normal(0, 0.1, m))
+        a = np.cumsum(0.05 * np.column_stack([np.cos(h), np.sin(h)]), 0)
+        b = a[:n] - a[n // 2] + rng.normal(0, 0.02, (n, 2))
+        aa, ab = tangent_angles(a), tangent_angles(b)
+        pose = np.array([*a[len(b) // 2], 0.0]) + rng.normal(0, 0.1, 3)
+        tb, tang = transform(pose, b, ab)
+        pairs = match(a, aa, tb, tang, cfg)
+        ref = (K.gicp_cost(a, aa, b, ab, pose, pairs, cfg.cov_along, cfg.cov_across), len(pairs))
+        assert cost_at(a, aa, b, ab, pose, cfg) == ref
+        rc, rn = R.placed_cost(a, aa, b, ab, pose, cfg.match_dist, cfg.angle_gate, tangent_period(cfg),
+                               cfg.cov_along, cfg.cov_across)
+        assert rn == ref[1] and np.isclose(rc, ref[0], rtol=1e-9, atol=1e-12)

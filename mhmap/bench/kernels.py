@@ -47,6 +47,7 @@ def main(args) -> int:
     rng = np.random.default_rng(0)
     gate, per = math.pi / 4, math.pi
     print(f"{'kernel':<16}{'n':>5}{'numba [us]':>13}{'numpy [us]':>13}{'ratio':>9}")
+    rates: dict = {}
     for n in sizes:
         a, aa, b, ab = _curves(rng, n)
         pairs = K.match_pairs(a, aa, b, ab, 0.2, gate, per)
@@ -71,4 +72,10 @@ def main(args) -> int:
             tk = median_time(fast, repeats, budget)
             tr = median_time(ref, repeats, budget)
             print(f"{name:<16}{n:>5}{tk * 1e6:>13.1f}{tr * 1e6:>13.1f}{tr / tk:>8.1f}x")
+            rates.setdefault(name, []).append((n, tk))
+    # the work rate of the kernels whose ratio is limited by their own arithmetic
+    print("roofline: closest_indices (brute force, n x n point pairs, 6 flops each, no SIMD through "
+          "the running argmin): " + ", ".join(f"n={n} {n * n / t / 1e9:.2f} G pairs/s" for n, t in rates["closest_indices"]))
+    print("roofline: min_distance (n libm hypot calls): " +
+          ", ".join(f"n={n} {t / n * 1e9:.1f} ns per point" for n, t in rates["min_distance"]))
     return 0

@@ -121,11 +121,12 @@ def interior_pairs(pairs: np.ndarray, na: int, nb: int) -> np.ndarray:
 
 
 def cost_at(a, ang_a, b, ang_b, pose, cfg: ICPConfig = ICPConfig()) -> tuple[float, int]:
-    """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``."""
-    tb, tang = transform(pose, b, ang_b)
-    pairs = match(a, ang_a, tb, tang, cfg)
-    p = np.asarray(pose, np.float64)
-    return K.gicp_cost(a, ang_a, b, ang_b, p, pairs, cfg.cov_along, cfg.cov_across), len(pairs)
+    """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``
+    (one numba call: :func:`mhmap.mapping.kernels.placed_cost`)."""
+    p = np.ascontiguousarray(pose, np.float64).reshape(3)
+    cost, n = K.placed_cost(a, ang_a, b, ang_b, p, float(cfg.match_dist), float(cfg.angle_gate),
+                            float(tangent_period(cfg)), float(cfg.cov_along), float(cfg.cov_across))
+    return float(cost), int(n)
 
 
 _NM_STEP = np.array([0.05, 0.05, 0.05])

@@ -679,3 +679,13 @@ def min_distance(points, x, y):
         if d < best:
             best = d
     return best
+
+
+@njit(cache=True)
+def placed_cost(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across):
+    """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``:
+    :func:`match_pairs` of the placed source, then :func:`gicp_cost` (what
+    :func:`mhmap.mapping.icp.cost_at` computes, in one call)."""
+    tb, tang = _placed(pose, b, ang_b)
+    pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
+    return gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across), pairs.shape[0]

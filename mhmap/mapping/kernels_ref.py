@@ -314,3 +314,13 @@ def min_distance(points, x, y):
     """min over the points of hypot(pₓ − x, p_y − y)."""
     p = np.asarray(points, np.float64)
     return float(np.min(np.hypot(p[:, 0] - x, p[:, 1] - y)))
+
+
+def placed_cost(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across):
+    """Eq. 6.5 cost and match count of ``b`` placed at ``pose`` on ``a`` (numpy)."""
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = np.cos(th), np.sin(th)
+    b = np.asarray(b, np.float64)
+    tb = np.column_stack([x + c * b[:, 0] - s * b[:, 1], y + s * b[:, 0] + c * b[:, 1]])
+    pairs = match_pairs(a, ang_a, tb, np.asarray(ang_b) + th, max_dist, angle_gate, period)
+    return gicp_cost(a, ang_a, b, ang_b, np.asarray(pose, np.float64), pairs, cov_along, cov_across), len(pairs)

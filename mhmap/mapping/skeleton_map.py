@@ -72,7 +72,7 @@ class Skeleton:
     geometry: SkeletonGeometry | None = None   # in the local frame
 
 
-HULL_CACHE = 20000       # placed hulls kept (per family of map copies)
+HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
 GEOMETRY_CACHE = 256     # generated skeleton geometries kept
 
 

@@ -1,0 +1,28 @@
+"""``mhmap bench growth --quick`` runs end to end and prints its table and picture path."""
+from types import SimpleNamespace
+
+import numpy as np
+
+from sim.bench.growth import growth_ratio, network
+
+
+def test_network_has_the_requested_arms():
+    w, length = network(n_arms=3, arm=2.0)
+    assert length == (2.0 + 5.0 * 2 + 3.0 + 5.0) + 3 * 2.0
+    assert w.name.startswith("growth_3arms")
+
+
+def test_growth_ratio_needs_90_nodes():
+    assert np.isnan(growth_ratio(np.ones(60)))
+    s = np.concatenate([np.ones(60), np.full(40, 2.0)])
+    assert growth_ratio(s) == 2.0
+
+
+def test_bench_growth_quick(capsys):
+    from sim.bench.growth import main
+    assert main(SimpleNamespace(quick=True)) == 0
+    out = capsys.readouterr().out
+    assert "nodes" in out and "update [s]" in out and "picture:" in out
+    png = out.strip().splitlines()[-1].split("picture: ")[1]
+    from pathlib import Path
+    assert Path(png).stat().st_size > 0
