@@ -8,9 +8,12 @@ is identical for any ``n_jobs`` and backend.
 
 Items are cut into ``n_jobs`` contiguous chunks of about equal size, one task per chunk. With a
 process backend (``loky``, the default) the calling process works on the first chunk itself while
-the other chunks run in a persistent pool of ``n_jobs − 1`` worker processes (loky's reusable
-executor, started once): two workers are this process and one helper, the (shared) context — the
-splices, the sensed curve — is pickled once per helper per call, and no process sits idle waiting.
+the other chunks run in a persistent pool of ``n_jobs − 1`` loky worker processes (this module's
+own executor, started once): two workers are this process and one helper, the (shared) context —
+the splices, the sensed curve — is pickled once per helper chunk per call, and this process does
+not sit idle waiting. A ``joblib.Parallel`` call costs about 10 ms per call on this machine (its
+backend and memmapping set-up), as much as the work of a 40-particle update; a submit to the
+running pool about 1 ms.
 Other joblib backends (``threading``, ``multiprocessing``) go through ``joblib.Parallel``.
 """
 from __future__ import annotations
@@ -64,13 +67,24 @@ def evaluate(fn: Callable[[Any, Any, np.random.Generator], Any], context: Any, i
     return [r for part in parts for r in part]
 
 
+_POOL: dict = {}
+
+
 def pool(n_workers: int):
-    """The persistent loky process pool (created on first use, reused while its size fits)."""
-    from joblib.externals.loky import get_reusable_executor
-    return get_reusable_executor(max_workers=n_workers, reuse=True)
+    """This module's persistent loky process pool of ``n_workers`` (started on first use; its
+    own executor, not loky's process-wide reusable one that joblib's loky backend manages)."""
+    from joblib.externals.loky.process_executor import ProcessPoolExecutor
+    ex = _POOL.get(n_workers)
+    if ex is None or getattr(ex, "_broken", False) or getattr(ex, "_shutdown_thread", False):
+        for old in _POOL.values():
+            old.shutdown(wait=False)
+        _POOL.clear()
+        ex = _POOL[n_workers] = ProcessPoolExecutor(max_workers=n_workers)
+    return ex
 
 
 def _evaluate_here_and_pool(fn, context, items, chunks, entropy, node) -> list:
+    """Chunks 1.. go to the persistent pool, chunk 0 runs here meanwhile; results in order."""
     ex = pool(len(chunks) - 1)
     futures = [ex.submit(_run_chunk, fn, context, [items[i] for i in ch], ch, entropy, node) for ch in chunks[1:]]
     first = _run_chunk(fn, context, [items[i] for i in chunks[0]], chunks[0], entropy, node)
