@@ -285,3 +285,20 @@ def test_cost_at_in_one_kernel_equals_the_numpy_placement():
         rc, rn = R.placed_cost(a, aa, b, ab, pose, cfg.match_dist, cfg.angle_gate, tangent_period(cfg),
                                cfg.cov_along, cfg.cov_across)
         assert rn == ref[1] and np.isclose(rc, ref[0], rtol=1e-9, atol=1e-12)
+
+
+def _square(ctx, item, rng):
+    return ctx * item * item
+
+
+def test_parallel_pool_coexists_with_joblib_and_keeps_order():
+    """The filter's own pool runs beside joblib's loky backend (a joblib.Parallel call after it
+    still works) and returns the items' results in order for any n_jobs."""
+    from joblib import Parallel, delayed
+    from mhmap.filter import parallel as P
+    items = list(range(23))
+    ref = P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=1)
+    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=2) == ref
+    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=3) == ref
+    assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
+    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=2) == ref
