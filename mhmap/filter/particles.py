@@ -353,8 +353,10 @@ class SpliceCurve(Curve):
         """:meth:`Curve.closest` with the argmin in a numba kernel (the same sample)."""
         xy = np.asarray(xy, float)
         i = int(K.closest_sample(self.points, float(xy[0]), float(xy[1])))
-        d = float(self.dist[i])
-        return self.u_of_d(d), d, np.array([*self.points[i], self.angles[i]])
+        d = self._d[i]
+        L = self.length
+        u = min(max(d / L, 0.0), 1.0) if L > 0 else 0.0      # Curve.u_of_d without np.clip
+        return u, d, np.array([self._x[i], self._y[i], self.angles[i]])
 
     def point_at(self, d: float) -> np.ndarray:
         L = self.length
