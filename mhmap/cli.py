@@ -69,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="navigation run directory to write")
 
     p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")
-    p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait"])
+    p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait", "growth"])
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--quick", action="store_true", help="smaller sizes (for tests)")
 

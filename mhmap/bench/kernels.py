@@ -1,6 +1,6 @@
 """``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference
-(matching, the eq. 6.5 cost, and the Gauss-Newton normal equations / LM minimization of one ICP
-iteration).
+(matching, the closest points within a gate and to one point, the eq. 6.5 cost, and the
+Gauss-Newton normal equations / LM minimization of one ICP iteration).
 
 Both are warmed up first (numba compiled or loaded from cache), then timed on the same inputs in
 this one run; the table prints the median time per call and the ratio reference / kernel.
@@ -47,6 +47,7 @@ def main(args) -> int:
     rng = np.random.default_rng(0)
     gate, per = math.pi / 4, math.pi
     print(f"{'kernel':<16}{'n':>5}{'numba [us]':>13}{'numpy [us]':>13}{'ratio':>9}")
+    rates: dict = {}
     for n in sizes:
         a, aa, b, ab = _curves(rng, n)
         pairs = K.match_pairs(a, aa, b, ab, 0.2, gate, per)
@@ -58,6 +59,9 @@ def main(args) -> int:
             "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
                             lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
             "closest_indices": (lambda: K.closest_indices(a, b), lambda: R.closest_indices(a, b)),
+            "closest_within": (lambda: K.closest_within(a, b, 0.2), lambda: R.closest_within(a, b, 0.2)),
+            "closest_sample": (lambda: K.closest_sample(a, 0.3, -0.2), lambda: R.closest_sample(a, 0.3, -0.2)),
+            "min_distance": (lambda: K.min_distance(a, 0.3, -0.2), lambda: R.min_distance(a, 0.3, -0.2)),
             "gicp_cost": (lambda: K.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001),
                           lambda: R.gicp_cost(a, aa, b, ab, pose, pairs, 0.05, 0.001)),
             "gn_normal": (lambda: K.gn_normal(a, b, pose, eye, ip, w), lambda: R.gn_normal(a, b, pose, eye, ip, w)),
@@ -68,4 +72,10 @@ def main(args) -> int:
             tk = median_time(fast, repeats, budget)
             tr = median_time(ref, repeats, budget)
             print(f"{name:<16}{n:>5}{tk * 1e6:>13.1f}{tr * 1e6:>13.1f}{tr / tk:>8.1f}x")
+            rates.setdefault(name, []).append((n, tk))
+    # the work rate of the kernels whose ratio is limited by their own arithmetic
+    print("roofline: closest_indices (brute force, n x n point pairs, 6 flops each, no SIMD through "
+          "the running argmin): " + ", ".join(f"n={n} {n * n / t / 1e9:.2f} G pairs/s" for n, t in rates["closest_indices"]))
+    print("roofline: min_distance (n libm hypot calls): " +
+          ", ".join(f"n={n} {t / n * 1e9:.1f} ns per point" for n, t in rates["min_distance"]))
     return 0

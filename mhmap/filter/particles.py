@@ -40,8 +40,9 @@ from typing import Sequence
 import numpy as np
 
 from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConfig
-from ..geometry.curves import Curve
+from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, wrap_angle
+from ..mapping import kernels as K
 from ..mapping.divergence import compute_divergence
 from ..mapping.icp import ICPError, host_frame, icp_full, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
@@ -74,7 +75,10 @@ def splice_utheta(splice: Curve, pose) -> tuple[float, float]:
 
 
 def splice_distance(splice: Curve, xy) -> float:
-    return float(np.min(np.hypot(*(splice.points - np.asarray(xy, float)[:2]).T)))
+    xy = np.asarray(xy, float)
+    if isinstance(splice, SpliceCurve):
+        return float(K.min_distance(splice.points, float(xy[0]), float(xy[1])))
+    return float(np.min(np.hypot(*(splice.points - xy[:2]).T)))
 
 
 def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
@@ -196,7 +200,7 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
 @dataclass(frozen=True)
 class FitContext:
     """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
-    curve: np.ndarray                 # (n, 2) spatial curve in the node frame
+    curve: Curve                      # the spatial curve in the node frame (NodeCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
     icp: ICPConfig
@@ -345,6 +349,15 @@ class SpliceCurve(Curve):
         self._seg = [math.atan2(self._y[i] - self._y[i - 1], self._x[i] - self._x[i - 1]) if i else 0.0
                      for i in range(len(self._d))]
 
+    def closest(self, xy) -> tuple[float, float, np.ndarray]:
+        """:meth:`Curve.closest` with the argmin in a numba kernel (the same sample)."""
+        xy = np.asarray(xy, float)
+        i = int(K.closest_sample(self.points, float(xy[0]), float(xy[1])))
+        d = self._d[i]
+        L = self.length
+        u = min(max(d / L, 0.0), 1.0) if L > 0 else 0.0      # Curve.u_of_d without np.clip
+        return u, d, np.array([self._x[i], self._y[i], self.angles[i]])
+
     def point_at(self, d: float) -> np.ndarray:
         L = self.length
         d = 0.0 if d < 0.0 else (L if d > L else float(d))
@@ -356,6 +369,19 @@ class SpliceCurve(Curve):
         x = self._x[i - 1] + t * (self._x[i] - self._x[i - 1])
         y = self._y[i - 1] + t * (self._y[i] - self._y[i - 1])
         return np.array([x, y, self._seg[i]])
+
+
+class NodeCurve(Curve):
+    """A node's spatial curve exactly as given (no resampling), with the tangent angles that
+    :func:`mhmap.mapping.icp.curve_arrays` gives a point array (``tangent_angles``) computed
+    once: every ICP start and every evaluation of a node's fits reads the same curve."""
+
+    def __init__(self, points):
+        pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 2))
+        self.points = pts
+        self.angles = np.ascontiguousarray(tangent_angles(pts), np.float64)
+        self.dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        self.length = float(self.dist[-1])
 
 
 def to_curves(polylines) -> list[Curve]:
@@ -394,7 +420,8 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     moved, pred = move(particles, motion, splices_of, rng, cfg)
     jobs, per = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
-    ctx = FitContext(pts, splices, cfg, icp, div, loc)
+    src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
+    ctx = FitContext(src, splices, cfg, icp, div, loc)
     pairs = evaluate(fit_job_pair, ctx, jobs, entropy=entropy, node=node,
                      n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
                      backend=cfg.backend if backend is None else backend)
