@@ -265,6 +265,7 @@ class ExploreConfig:
     same_target: float = 2.0       # [m] the frontier nearest the last target, this close, is its successor
     give_up_moves: int = 6         # a target kept this many moves ...
     give_up_travel: float = 0.5    # [m] ... while the body's net travel stays below this oscillates:
+    target_moves: int = 40         # a target not reached in this many moves is given up
     reclears: int = 1              # ... this many times it clears reclear_moves further, then it is given up
     reclear_moves: int = 2
     follow_tol: float = 0.35       # [m] a route within this of the body still runs along it

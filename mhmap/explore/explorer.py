@@ -181,7 +181,7 @@ class Explorer:
         out = frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
         marks = [lm.world(views[0]) for lm in self.landmarks]
         marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
-        for m in self.memory:
+        for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])
             if xy is None or any(np.hypot(*(np.asarray(f.xy) - xy)) <= e.same for f in out):
                 continue
@@ -290,6 +290,11 @@ class Explorer:
         kept = len(self.steps) + 1 - self.target_since
         recent_steps = self.steps[-(e.give_up_moves - 1):] if e.give_up_moves > 1 else []
         calm = felt.status != "stalled" and all(r["status"] != "stalled" for r in recent_steps)
+        if event is None and kept >= e.target_moves:
+            # a target chased this long is not reached by this map (the moves keep undoing each
+            # other over longer legs than the oscillation test sees)
+            self._give_up(choice.frontier, hypotheses(self.mapper))
+            event = "gave_up"
         if event is None and calm and kept >= e.give_up_moves and not self.forced:
             recent = self.track[-e.give_up_moves - 1:]
             travel = max(np.hypot(*(p[:2] - recent[0][:2])) for p in recent)

@@ -114,11 +114,13 @@ class Experience:
         missing = [k for k in required if k not in z.files]
         if missing:
             raise ExperienceError(f"{path}: missing arrays {missing}")
+        z = {k: z[k] for k in z.files}         # decompress every array once, not once per node
+        files = set(z)
         counts = z["snapshot_count"]
         if counts.sum() != len(z["snapshots"]):
             raise ExperienceError(f"{path}: snapshot_count sums to {counts.sum()} but {len(z['snapshots'])} snapshots stored")
         starts = np.concatenate([[0], np.cumsum(counts)])
-        extra = json.loads(str(z["extra"])) if "extra" in z.files else [{}] * len(counts)
+        extra = json.loads(str(z["extra"])) if "extra" in files else [{}] * len(counts)
         nodes = []
         for i in range(len(counts)):
             a, b = starts[i], starts[i + 1]
@@ -126,11 +128,11 @@ class Experience:
                 node=int(z["node"][i]), sweep=str(z["sweep"][i]), action=str(z["action"][i]),
                 rest_phi=z["rest_phi"][i], snapshots=z["snapshots"][a:b], snapshot_poses=z["snapshot_poses"][a:b],
                 motion=z["motion"][i],
-                truth_body_pose=z["truth_body_pose"][i] if "truth_body_pose" in z.files else None,
-                truth_gpac_pose=z["truth_gpac_pose"][i] if "truth_gpac_pose" in z.files else None,
+                truth_body_pose=z["truth_body_pose"][i] if "truth_body_pose" in files else None,
+                truth_gpac_pose=z["truth_gpac_pose"][i] if "truth_gpac_pose" in files else None,
                 extra=extra[i] if i < len(extra) else {},
             ))
-        meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+        meta = json.loads(str(z["meta"])) if "meta" in files else {}
         return cls(nodes=nodes, meta=meta)
 
 
