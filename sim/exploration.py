@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
 import pickle
 import time
 from pathlib import Path
@@ -29,7 +28,7 @@ from mhmap.config import MhmapConfig, to_dict
 from mhmap.errors import UserError
 from mhmap.explore.explorer import Explorer
 from mhmap.io.experience import Experience
-from mhmap.io.run_dir import RunDir
+from mhmap.io.run_dir import RunDir, atomic_pickle
 from mhmap.mapping.factory import MapperError, make_mapper
 from mhmap.sensing.pipeline import SpatialSensor
 
@@ -57,15 +56,6 @@ def make_body(kind: str, world, seed: int, cfg: MhmapConfig, joint_noise: float 
 
 def fingerprint(job: dict) -> str:
     return hashlib.sha256(repr(sorted(job.items())).encode()).hexdigest()
-
-
-def atomic_pickle(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def load_state(path: Path, fp: str | None = None) -> dict | None:

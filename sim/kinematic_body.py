@@ -24,7 +24,7 @@ import numpy as np
 from mhmap.body import Felt, Move
 from mhmap.geometry.kinematics import joint_points
 
-from .route import Track, _edge_dir, start_track, straightest
+from .route import Track, _edge_dir, straightest
 from .synthetic import SyntheticError, SyntheticSource
 
 MIN_SIDE_TURN = math.radians(20.0)
@@ -66,21 +66,7 @@ class KinematicBody(SyntheticSource):
     def start(self) -> Felt:
         if self.state_ is not None:
             raise SyntheticError("kinematic body: already started")
-        w = self.world
-        track, m = start_track(self.truth.graph, w.start[:2], float(w.start[2]))
-        st = dict(track=track, m=m, phase=float(self.rng.uniform(0, 2 * np.pi)), nodes=[], rest=0,
-                  prev_gpac=None, next_node=0)
-        while track.length < m + self.half_span and track.candidates("head"):
-            track.extend_head(straightest(track, "head", track.candidates("head")))
-        while m - self.half_span < 0 and track.candidates("tail"):
-            m += track.extend_tail(straightest(track, "tail", track.candidates("tail")))
-        st["m"] = m
-        placed = self.place(track, m, st["phase"])
-        if placed is None:
-            raise SyntheticError(f"{w.name}: the body does not fit in a rest posture at the start pose")
-        st["phi"], st["pose"] = placed
-        tail_s, head_s, _, _ = self._tips(track, *placed)
-        st["m"] += track.trim(tail_s - 0.05, head_s + 0.05)
+        st = self.start_state(next_node=0)
         self.state_ = st
         return self._felt("ok", "0", "start")
 

@@ -443,16 +443,14 @@ class SyntheticSource:
         pick = min(feasible, key=lambda o: o[0]) if feasible else max(options, key=lambda o: o[1] - o[0])
         return d, pick[2]
 
-    def run(self, route: str = "explore", max_nodes: int | None = None) -> Experience:
-        """Generate the experience of a route: 'explore' (every arm) or 'forward'."""
-        if route not in ("explore", "forward"):
-            raise SyntheticError(f"synthetic source: route must be 'explore' or 'forward', got {route!r}")
-        t0 = time.perf_counter()
+    def start_state(self, **extra) -> dict:
+        """The rest posture at the start pose (its concertina phase drawn from the source's rng):
+        the one-edge track under the start, extended straight ahead of the head and behind the
+        tail, the body placed on it and the track trimmed to its tips."""
         w = self.world
         track, m = start_track(self.truth.graph, w.start[:2], float(w.start[2]))
         state = dict(track=track, m=m, phase=float(self.rng.uniform(0, 2 * np.pi)), nodes=[], rest=0,
-                     visited=set(), skip=set(), prev_gpac=None)
-        m = state["m"]
+                     prev_gpac=None, **extra)
         while track.length < m + self.half_span and track.candidates("head"):
             track.extend_head(straightest(track, "head", track.candidates("head")))
         while m - self.half_span < 0 and track.candidates("tail"):
@@ -464,6 +462,15 @@ class SyntheticSource:
         state["phi"], state["pose"] = placed
         tail_s, head_s, _, _ = self._tips(track, *placed)
         state["m"] += track.trim(tail_s - 0.05, head_s + 0.05)
+        return state
+
+    def run(self, route: str = "explore", max_nodes: int | None = None) -> Experience:
+        """Generate the experience of a route: 'explore' (every arm) or 'forward'."""
+        if route not in ("explore", "forward"):
+            raise SyntheticError(f"synthetic source: route must be 'explore' or 'forward', got {route!r}")
+        t0 = time.perf_counter()
+        w = self.world
+        state = self.start_state(visited=set(), skip=set())
         self._emit(state, "0", "start")
         self._mark_visited(state)
         if route == "forward":

@@ -28,6 +28,23 @@ log = logging.getLogger(__name__)
 EXIT_REASONS = ("complete", "budget", "stuck")
 
 
+def run_loop(stepper, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
+    """Call ``stepper.step()`` until its ``exit_reason`` is set, or set it to 'budget' when
+    ``max_steps`` moves or ``max_minutes`` of wall time are spent (Explorer and Navigator)."""
+    t0 = time.perf_counter()
+    while stepper.exit_reason is None:
+        if max_steps is not None and len(stepper.steps) >= max_steps:
+            stepper.exit_reason = "budget"
+            break
+        if max_minutes is not None and (time.perf_counter() - t0) / 60.0 >= max_minutes:
+            stepper.exit_reason = "budget"
+            break
+        rec = stepper.step()
+        if rec is not None and on_step is not None:
+            on_step(stepper, rec)
+    return stepper.exit_reason
+
+
 @dataclass
 class Choice:
     """The chosen target frontier, its route cost and the plan towards it."""
@@ -156,18 +173,7 @@ class Explorer:
     def run(self, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
         """Step until the exploration ends or the budget is spent; returns the exit reason.
         ``on_step(explorer, record)`` is called after every move (progress, checkpoints)."""
-        t0 = time.perf_counter()
-        while self.exit_reason is None:
-            if max_steps is not None and len(self.steps) >= max_steps:
-                self.exit_reason = "budget"
-                break
-            if max_minutes is not None and (time.perf_counter() - t0) / 60.0 >= max_minutes:
-                self.exit_reason = "budget"
-                break
-            rec = self.step()
-            if rec is not None and on_step is not None:
-                on_step(self, rec)
-        return self.exit_reason
+        return run_loop(self, max_steps, max_minutes, on_step)
 
     # ------------------------------------------------------------------ deciding
     def body_local(self) -> np.ndarray:

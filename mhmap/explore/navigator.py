@@ -68,14 +68,8 @@ class Navigator:
         return rec
 
     def run(self, max_steps: int, on_step=None) -> str:
-        while self.exit_reason is None:
-            if len(self.steps) >= max_steps:
-                self.exit_reason = "budget"
-                break
-            rec = self.step()
-            if rec is not None and on_step is not None:
-                on_step(self, rec)
-        return self.exit_reason
+        from .explorer import run_loop
+        return run_loop(self, max_steps, None, on_step)
 
     def move_log(self) -> list:
         return [Move(r["action"], r["steer"]) for r in self.steps]

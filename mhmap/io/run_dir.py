@@ -38,6 +38,19 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def atomic_pickle(path, obj) -> None:
+    """Pickle ``obj`` to ``path`` through a synced temp file and a rename (a kill leaves the old
+    file or the new one, never half of one)."""
+    import pickle
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
 def write_json(path, data: Any) -> None:
     atomic_write_text(Path(path), json.dumps(data, indent=1, default=_default, allow_nan=False))
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
 import pickle
 import time
 from pathlib import Path
@@ -29,7 +28,7 @@ import numpy as np
 
 from ..config import MhmapConfig, to_dict
 from ..io.experience import Experience
-from ..io.run_dir import RunDir
+from ..io.run_dir import RunDir, atomic_pickle
 from .factory import make_mapper
 
 log = logging.getLogger(__name__)
@@ -63,15 +62,6 @@ def start_pose(experience: Experience) -> np.ndarray:
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise PipelineError(f"experience meta 'start' must be finite (x, y, theta), got {st!r}")
     return a
-
-
-def _atomic_pickle(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 class MappingPipeline:
@@ -142,7 +132,7 @@ class MappingPipeline:
                 if bar is not None:
                     bar.update(1)
                 if (i + 1) % self.checkpoint_every == 0 and i + 1 < len(experience):
-                    _atomic_pickle(ck_path, {"fingerprint": fp, "mapper": mapper, "done": i + 1, "timings": timings})
+                    atomic_pickle(ck_path, {"fingerprint": fp, "mapper": mapper, "done": i + 1, "timings": timings})
         except BaseException as exc:
             rd.finish("interrupted" if isinstance(exc, KeyboardInterrupt) else "failed", f"{type(exc).__name__}: {exc}")
             raise
