@@ -259,14 +259,13 @@ class ExploreConfig:
     explained: float = 0.8         # [m] a terminal this close to a felt dead end / blocked place is closed
     same: float = 0.6              # [m] terminals of different hypotheses this close are one frontier
     memory_weight: float = 0.5     # weight of a remembered frontier no hypothesis shows any more ...
-    memory_checked: float = 0.4    # [m] ... until a leading tip has come this close to it
+    memory_checked: float = 0.4    # [m] ... until a joint of the body has come this close to it
     dispute_bonus: float = 1.0     # [m] route-length credit of a frontier only some hypotheses have
     switch_margin: float = 1.0     # [m] keep the current target unless another is this much nearer
     same_target: float = 2.0       # [m] the frontier nearest the last target, this close, is its successor
-    give_up_moves: int = 6         # a target kept this many moves ...
-    give_up_travel: float = 0.5    # [m] ... while the body's net travel stays below this oscillates:
+    give_up_moves: int = 6         # this many moves for one target turning back >= give_up_moves - 2 times
     target_moves: int = 40         # a target not reached in this many moves is given up
-    reclears: int = 1              # ... this many times it clears reclear_moves further, then it is given up
+    reclears: int = 1              # oscillating: this many times it clears reclear_moves further, then gives up
     reclear_moves: int = 2
     follow_tol: float = 0.35       # [m] a route within this of the body still runs along it
     steer_angle: float = 0.35      # [rad] route turn at the leading tip that asks for left / right

@@ -124,18 +124,18 @@ class Explorer:
 
     # ------------------------------------------------------------------ remembered frontiers
     def _remember(self) -> None:
-        """Keep every frontier seen until a leading tip has been there or a landmark explains
+        """Keep every frontier seen until the body has lain over it or a landmark explains
         it: a side arm's spur can flicker out of the skeleton between two nodes (seen on the
         way out, gone on the next sweep), and must not be forgotten for that."""
         views = hypotheses(self.mapper)
         ml = views[0]
         e = self.ecfg
-        tail, head = transform_points(ml.map.node_pose(self.last.node), self.body_local())[[0, -1]]
+        body = transform_points(ml.map.node_pose(self.last.node), self.body_local())
         keep = []
         for m in self.memory:
             xy = m.world(ml)
-            if xy is None or min(np.hypot(*(xy - tail)), np.hypot(*(xy - head))) <= e.memory_checked:
-                continue
+            if xy is None or np.min(np.hypot(*(body - xy).T)) <= e.memory_checked:
+                continue          # the body lies there now: it has been checked
             keep.append(m)
         self.memory = keep
         known = [m.world(ml) for m in self.memory]
@@ -294,17 +294,19 @@ class Explorer:
             self.backoff = self._new_backoff()
         e = self.ecfg
         kept = len(self.steps) + 1 - self.target_since
-        recent_steps = self.steps[-(e.give_up_moves - 1):] if e.give_up_moves > 1 else []
-        calm = felt.status != "stalled" and all(r["status"] != "stalled" for r in recent_steps)
+        # the directions of this target's own moves that went (back-offs and stalls left out)
+        went = [r["action"] for r in self.steps[self.target_since:] if r["status"] != "stalled" and not r.get("backoff")]
+        if felt.status != "stalled" and move.direction == planned:
+            went.append(move.direction)
+        went = went[-e.give_up_moves:]
+        flips = sum(a != b for a, b in zip(went, went[1:]))
         if event is None and kept >= e.target_moves:
             # a target chased this long is not reached by this map (the moves keep undoing each
             # other over longer legs than the oscillation test sees)
             self._give_up(choice.frontier, hypotheses(self.mapper))
             event = "gave_up"
-        if event is None and calm and kept >= e.give_up_moves and not self.forced:
-            recent = self.track[-e.give_up_moves - 1:]
-            travel = max(np.hypot(*(p[:2] - recent[0][:2])) for p in recent)
-            if travel < e.give_up_travel:
+        if event is None and not self.forced and len(went) >= e.give_up_moves:
+            if flips >= e.give_up_moves - 2:      # going back and forth: f b f b ...
                 if self.reclears < e.reclears:
                     # oscillating at a junction's mouth (a turn tried from too close): clear
                     # further the way the tip last backed out, then try again
@@ -336,6 +338,7 @@ class Explorer:
         rec = {"step": len(self.steps), "target": [round(float(v), 3) for v in choice.frontier.xy],
                "target_weight": round(choice.frontier.weight, 4), "target_cost": round(choice.cost, 3),
                "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,
+               "backoff": move.direction != choice.plan.move.direction,
                "status": felt.status, "nodes": len(self.nodes),
                "live_hypotheses": sum(1 for v in views if v.share > 0.0),
                "frontiers": len(self.open_frontiers(views))}
