@@ -77,3 +77,15 @@ def test_bad_moves_are_refused():
     body = KinematicBody("straight", seed=0)
     with pytest.raises(Exception, match="before start"):
         body.move(Move("f"))
+
+
+def test_bullet_steer_is_a_head_curl_of_the_side_asked_for():
+    """The Bullet body's steer (wiring only, no physics): left curls the head's lead joints
+    negative when the head leads (θ_{j+1} = θ_j − φ_j turns left for φ < 0) and positive when
+    the tail leads; straight and no steer do not curl."""
+    from types import SimpleNamespace
+    from sim.bullet_body import BulletBody
+    b = SimpleNamespace(steer_bias=0.2)
+    assert BulletBody.bias(b, Move("f", "left")) == -0.2 and BulletBody.bias(b, Move("f", "right")) == 0.2
+    assert BulletBody.bias(b, Move("b", "left")) == 0.2 and BulletBody.bias(b, Move("b", "right")) == -0.2
+    assert BulletBody.bias(b, Move("f", "straight")) == 0.0 == BulletBody.bias(b, Move("b"))

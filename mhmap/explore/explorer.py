@@ -214,7 +214,12 @@ class Explorer:
                     view = next(v for v in views if v.id == f.owner)
                     planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg)
                 plan = planners[f.owner].plan(f.xy)
-                scored.append((plan.travel - (self.ecfg.dispute_bonus if f.disputed else 0.0), f, plan))
+                cost = plan.travel - (self.ecfg.dispute_bonus if f.disputed else 0.0)
+                if plan.kind == "behind" and plan.travel <= self.ecfg.tip_zone:
+                    # the tail already stands at this frontier (the start region behind the body):
+                    # settle it now rather than cross the whole map back to it at the end
+                    cost -= self.ecfg.tip_zone
+                scored.append((cost, f, plan))
             best_cost, best, plan = min(scored, key=lambda c: c[0])
             if self.target is not None:
                 # the current target's successor: the frontier nearest where it was
