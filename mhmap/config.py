@@ -74,6 +74,18 @@ class MotionConfig:
     # each step's end pose from the anchors the gait holds (control.odometry.AnchorOdometry)
     # instead of the per-tick references (Algorithm 3)
     anchor_odometry: bool = True
+    # The motion σ (x, y, θ) per gait step that the 8.6 gates, biases and ICP priors
+    # (LocalizeParams.motion_*/prior_*, FilterConfig.motion_sigma_*/icp_prior_*) were tuned for:
+    # the synthetic source's DEFAULT_MOTION_NOISE. A node whose record carries its own σ
+    # (NodeRecord.extra["motion_sigma"]) gets those constants scaled by σ / nominal_sigma
+    # (mhmap.mapping.motion_noise); a record without one (Bullet, older files) is taken to be at
+    # the nominal σ, i.e. unchanged. follow_sigma False keeps the constants for every node.
+    nominal_sigma: tuple = (0.03, 0.01, 0.02)
+    follow_sigma: bool = True
+    # the per-axis scale factors are clamped below at this: the constants also absorb sensing
+    # and host-curve error that does not shrink with the odometry's σ, and narrower-than-nominal
+    # gates were never measured (a noise-free source, σ = 0, would otherwise refuse every fit)
+    min_sigma_scale: float = 1.0
 
 
 @dataclass(frozen=True)

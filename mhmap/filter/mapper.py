@@ -14,6 +14,8 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
    experiments/results/filter_table.md, round 3: topology 30 -> 33 of 35 runs). Without it,
    the weighted mean of its particles (``node_pose = 'mean'``; measured on T_side seed 0 with 40
    particles: ATE 0.11 m against 0.89 m for the single most probable particle, 'best').
+   The 8.6 terms of steps 1–2 (the particles' motion bias and ICP prior, the motion and 8.10
+   fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`).
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
    once per distinct bin by the child-on-parent overlap, 8.15) and *no-branch* (the node
@@ -40,6 +42,7 @@ from ..config import MhmapConfig
 from ..geometry.poses import compose, inverse, relative, transform_points
 from ..mapping.divergence import DIVERGING
 from ..mapping.localize import LocalizeParams, best, contained_fit, localize, motion_fit
+from ..mapping.motion_noise import node_filter, node_params
 from ..mapping.overlap import compare
 from ..mapping.skeleton import SkeletonError, polyline_length
 from ..mapping.skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
@@ -90,6 +93,8 @@ class ParticleFilterMapper:
         self.low_counts: dict = {}
         self.order: list[int] = []
         self.population = PopulationLog(population_path)
+        self._node_f = self.fcfg                 # the current node's σ-scaled 8.6 terms (add_node)
+        self._node_lp = self.loc_params
         self.timings: list[dict] = []
 
     # ------------------------------------------------------------------ protocol
@@ -249,6 +254,10 @@ class ParticleFilterMapper:
         ng = node_geometry(record, sensed, self.cfg.robot, self.cfg.gpac)
         k = ng.node
         rec: dict = {"node": k, "action": record.action, "sweep": record.sweep}
+        # this node's 8.6 terms, scaled by its own motion σ (mhmap.mapping.motion_noise): the
+        # particles' motion bias and ICP prior, and the hypotheses' motion / 8.10 fit gates
+        self._node_f = node_filter(record, self.cfg)
+        self._node_lp = node_params(record, self.cfg, self.loc_params)
         if not self.hyps:
             if f.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
                 from ..mapping.junction import start_heading_offset
@@ -278,7 +287,7 @@ class ParticleFilterMapper:
             rec["in_place"] = True
         else:
             up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
-                             self.rng, entropy=self.entropy, node=k, cfg=f, icp=self.cfg.icp, div=self.cfg.divergence,
+                             self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.icp, div=self.cfg.divergence,
                              loc=self.cfg.localization)
             self.particles = up.particles
             self.log_w = self.log_w + up.log_lik
@@ -404,7 +413,7 @@ class ParticleFilterMapper:
             shift = relative(x, b.pose)
             # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
             # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)
-            jump = motion_log_lik(b.pose, x, self.fcfg)
+            jump = motion_log_lik(b.pose, x, self._node_f)
             fork["no_branch_jump_loglik"] = round(float(jump), 3)
             for i in idx:   # duplicate this hypothesis' particles into the alternative, weights halved
                 p = self.particles[i]
@@ -428,7 +437,7 @@ class ParticleFilterMapper:
         b = None
         if fit:
             try:
-                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self.loc_params)
+                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self._node_lp)
             except SkeletonError:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
@@ -452,7 +461,7 @@ class ParticleFilterMapper:
         particles and the motion estimate drift together; the spaced starts find the fit the
         local ICP cannot reach."""
         try:
-            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self.loc_params)
+            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self._node_lp)
         except SkeletonError:
             return
         if b is None:

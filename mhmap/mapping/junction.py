@@ -3,7 +3,9 @@
 Per node k (Algorithm 10, one node at a time so it works for any sweep/action sequence):
 
 1. Prediction X̂_k = X_{k−1} ⊕ motion_k (the brain's GPAC-frame odometry, record.motion; the
-   overlap/step constraint of Algorithm 10 is replaced by this motion estimate).
+   overlap/step constraint of Algorithm 10 is replaced by this motion estimate). The 8.6 gates
+   and prior of steps 2 and 4 are scaled by the node's own motion σ
+   (:mod:`mhmap.mapping.motion_noise`).
 2. MOTIONONSKELETONS (Algorithm 11): ICP of the node's spatial curve on every global splice of
    the skeleton map from X̂_k; the best result by the utility of 8.10.5 (extension allowed: at
    the frontier every fit extends the map) becomes X_k.
@@ -24,6 +26,7 @@ import numpy as np
 from ..config import MhmapConfig
 from ..geometry.poses import compose
 from .localize import LocalizeParams, contained_fit, motion_fit
+from .motion_noise import node_params
 from .skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
 
 log = logging.getLogger(__name__)
@@ -88,6 +91,8 @@ class JunctionMapper:
         k = ng.node
         c = self.cfg
         info: dict = {"node": k}
+        # the 8.6 gates and prior follow this node's own motion σ (mhmap.mapping.motion_noise)
+        lp = node_params(record, c, self.params.localize)
         if self.last is None:
             x = self.origin.copy()
             if self.params.align_start:
@@ -100,14 +105,14 @@ class JunctionMapper:
             # an in-place node (action '0': the other sweep of the same rest posture) keeps the
             # pose: the in-place constraint of 6.2.3 with the GPAC frame unchanged
             if splices and record.action != "0":
-                b = motion_fit(ng.curve, pred, splices, c, self.params.localize, self.params.motion_prior)
+                b = motion_fit(ng.curve, pred, splices, c, lp, self.params.motion_prior)
                 if b is not None:
                     x = b.pose
                 info["motion"] = None if b is None else {"splice": b.splice, "kind": b.kind, "utility": round(b.utility, 3)}
         res = self.map.add_pose(k, x, ng.curve, ng.hull, regenerate=False)
         info["add"] = res["kind"]
         if self.params.relocalize and res["kind"] == "contained" and self.last is not None:
-            b = contained_fit(ng.curve, x, self.map.global_splices(), c, self.params.localize, self.params.motion_prior)
+            b = contained_fit(ng.curve, x, self.map.global_splices(), c, lp, self.params.motion_prior)
             if b is not None:
                 self.map.set_node_pose(k, b.pose)
                 info["localized"] = {"splice": b.splice, "utility": round(b.utility, 3),

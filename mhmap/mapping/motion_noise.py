@@ -1,0 +1,124 @@
+"""Motion gates and priors that follow each node's own motion uncertainty (section 8.6).
+
+Section 8.6 biases the motion fit "with [a] Gaussian curve representing motion estimated from
+last best pose". Its width — and the gate beyond which a fit is refused, and the MAP prior
+inside ICP — are constants in :class:`~mhmap.config.LocalizeParams` and
+:class:`~mhmap.config.FilterConfig`, tuned on experiences whose odometry has the nominal σ
+``MotionConfig.nominal_sigma`` = (0.03 m, 0.01 m, 0.02 rad) per gait step. An experience that
+knows its own σ per step (``NodeRecord.extra["motion_sigma"]``: the synthetic source, the
+kinematic body) gets them scaled per node by the ratio of its σ to the nominal one.
+
+Decisions:
+
+* **Which ratio scales which term.** σ is (x, y, θ) in the node's GPAC frame. Every heading
+  term (bias σ, gate, ICP prior σ_θ, the bend gate) scales by r_θ = σθ / σθ₀. The position
+  terms are Euclidean distances from the prediction (posDist; the full-pose ICP prior puts one
+  σ on x and y), which mix the body's x and y, so they scale by r_pos = max(σx/σx₀, σy/σy₀) —
+  the wider of the two, so neither axis' error is refused. The only term that is one axis is
+  the bend-aware gate's *across* part (``bend_gate_across``/``bend_sigma_across``, off by
+  default): across the pipe is the body's y, so r_y.
+* **Clamped below** at ``MotionConfig.min_sigma_scale`` (1.0): the constants also absorb
+  sensing and host-curve error that does not shrink with the odometry's σ (a noise-free source
+  would otherwise get zero-width gates), and narrower-than-nominal gates were never measured.
+* **Identity at the nominal σ**: all factors exactly 1 return the very same object, so maps of
+  nominal experiences are unchanged byte for byte.
+* The move step's proposal noise (``FilterConfig.move_sigma_*``, 8.14.1) is not an 8.6 term
+  and is left as configured.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..config import FilterConfig, LocalizeParams, MotionConfig
+
+# (field, axis) of the scaled terms; axis 'pos' = max of x and y, 'y', 'theta'
+GATE_TERMS = (("motion_sigma", "pos"), ("motion_gate", "pos"), ("prior_sigma_arc", "pos"),
+              ("motion_sigma_theta", "theta"), ("motion_gate_theta", "theta"), ("prior_sigma_theta", "theta"),
+              ("bend_gate_across", "y"), ("bend_sigma_across", "y"), ("bend_gate_theta", "theta"))
+FILTER_TERMS = (("motion_sigma_pos", "pos"), ("icp_prior_sigma_arc", "pos"),
+                ("motion_sigma_ang", "theta"), ("icp_prior_sigma_theta", "theta"))
+
+
+class MotionNoiseError(ValueError):
+    """A motion σ that cannot scale the gates (wrong shape, negative, not finite)."""
+
+
+def _sigma3(sigma, what: str) -> np.ndarray:
+    try:
+        s = np.asarray(sigma, float).reshape(-1)
+    except (TypeError, ValueError):
+        raise MotionNoiseError(f"{what}: expected 3 numbers (σx [m], σy [m], σθ [rad]), got {sigma!r}") from None
+    if s.shape != (3,) or not np.all(np.isfinite(s)) or np.any(s < 0):
+        raise MotionNoiseError(f"{what}: expected 3 finite non-negative numbers (σx [m], σy [m], σθ [rad]), "
+                               f"got {sigma!r}")
+    return s
+
+
+def scale_factors(sigma, nominal=MotionConfig.nominal_sigma, min_scale: float = 1.0) -> dict:
+    """Scale factors {'pos', 'y', 'theta'} of a motion σ (x, y, θ) against ``nominal`` (see the
+    module's decisions), each at least ``min_scale``."""
+    s = _sigma3(sigma, "motion sigma")
+    n = _sigma3(nominal, "nominal motion sigma")
+    if np.any(n <= 0):
+        raise MotionNoiseError(f"nominal motion sigma must be positive on every axis, got {nominal!r}")
+    if not (math.isfinite(min_scale) and min_scale >= 0):
+        raise MotionNoiseError(f"min_sigma_scale must be finite and >= 0, got {min_scale!r}")
+    r = s / n
+    lo = float(min_scale)
+    return {"pos": max(float(max(r[0], r[1])), lo), "y": max(float(r[1]), lo), "theta": max(float(r[2]), lo)}
+
+
+def _scaled(obj, terms, sigma, nominal, min_scale):
+    f = scale_factors(sigma, nominal, min_scale)
+    if all(v == 1.0 for v in f.values()):
+        return obj
+    return dataclasses.replace(obj, **{name: getattr(obj, name) * f[axis] for name, axis in terms})
+
+
+def scaled_gate(params: LocalizeParams, sigma, nominal=MotionConfig.nominal_sigma,
+                min_scale: float = 1.0) -> LocalizeParams:
+    """``params`` with its 8.6 motion bias σ, gates and ICP prior σ scaled by the node's motion
+    σ relative to ``nominal`` (the σ they were tuned for); ``params`` itself at the nominal σ."""
+    if not isinstance(params, LocalizeParams):
+        raise TypeError(f"scaled_gate: expected LocalizeParams, got {type(params).__name__}")
+    return _scaled(params, GATE_TERMS, sigma, nominal, min_scale)
+
+
+def scaled_filter(fcfg: FilterConfig, sigma, nominal=MotionConfig.nominal_sigma,
+                  min_scale: float = 1.0) -> FilterConfig:
+    """The particle filter's 8.6 terms (the particles' motion bias σ and the ICP prior σ) scaled
+    as :func:`scaled_gate`; ``fcfg`` itself at the nominal σ."""
+    if not isinstance(fcfg, FilterConfig):
+        raise TypeError(f"scaled_filter: expected FilterConfig, got {type(fcfg).__name__}")
+    return _scaled(fcfg, FILTER_TERMS, sigma, nominal, min_scale)
+
+
+def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
+    """The motion σ (x, y, θ) a node record carries in ``extra['motion_sigma']``, else the
+    configured nominal σ (Bullet experiences and older files record none)."""
+    extra = getattr(record, "extra", None) or {}
+    s = extra.get("motion_sigma") if isinstance(extra, dict) else None
+    if s is None:
+        return _sigma3(motion.nominal_sigma, "MotionConfig.nominal_sigma")
+    return _sigma3(s, f"node {getattr(record, 'node', '?')}: extra['motion_sigma']")
+
+
+def node_params(record, cfg, params: LocalizeParams) -> LocalizeParams:
+    """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion`` (``params``
+    unchanged when ``MotionConfig.follow_sigma`` is off)."""
+    m = cfg.motion
+    if not m.follow_sigma:
+        return params
+    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
+
+
+def node_filter(record, cfg) -> FilterConfig:
+    """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ (unchanged when
+    ``MotionConfig.follow_sigma`` is off)."""
+    m = cfg.motion
+    if not m.follow_sigma:
+        return cfg.filter
+    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)

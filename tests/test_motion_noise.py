@@ -1,0 +1,128 @@
+"""The 8.6 motion gates and priors follow the node's own motion σ (mhmap.mapping.motion_noise)."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mhmap.config import FilterConfig, LocalizeParams, MhmapConfig, MotionConfig
+from mhmap.io.experience import NodeRecord
+from mhmap.mapping.localize import Candidate, best
+from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, node_filter, node_params, node_sigma,
+                                        scale_factors, scaled_filter, scaled_gate)
+from mhmap.filter.particles import motion_log_lik
+
+NOMINAL = MotionConfig().nominal_sigma
+
+
+def test_identity_at_nominal_sigma():
+    p, f = LocalizeParams(), FilterConfig()
+    assert scaled_gate(p, NOMINAL) is p
+    assert scaled_filter(f, list(NOMINAL)) is f
+    # below nominal the factors are clamped at min_sigma_scale = 1: still the identity
+    assert scaled_gate(p, (0.0, 0.0, 0.0)) is p
+
+
+def test_gate_widens_with_sigma():
+    p = LocalizeParams()
+    prev = p
+    for k in (1.5, 2.0, 3.0):
+        q = scaled_gate(p, np.asarray(NOMINAL) * k)
+        for name, _ in GATE_TERMS:
+            assert getattr(q, name) == pytest.approx(getattr(p, name) * k)
+            assert getattr(q, name) > getattr(prev, name)
+        # what the gates do not cover is left alone
+        assert (q.init_spacing, q.crop_radius, q.bend_turn) == (p.init_spacing, p.crop_radius, p.bend_turn)
+        prev = q
+
+
+def test_per_axis_factors():
+    # heading noise only: only the heading terms widen
+    q = scaled_gate(LocalizeParams(), (0.03, 0.01, 0.06))
+    p = LocalizeParams()
+    assert q.motion_gate_theta == pytest.approx(3 * p.motion_gate_theta)
+    assert q.prior_sigma_theta == pytest.approx(3 * p.prior_sigma_theta)
+    assert (q.motion_gate, q.motion_sigma, q.prior_sigma_arc) == (p.motion_gate, p.motion_sigma, p.prior_sigma_arc)
+    # lateral noise ×2 (y): the Euclidean position terms take the larger of the x, y ratios
+    f = scale_factors((0.03, 0.02, 0.02), NOMINAL)
+    assert f == {"pos": 2.0, "y": 2.0, "theta": 1.0}
+    f = scale_factors((0.09, 0.01, 0.02), NOMINAL)
+    assert f == {"pos": pytest.approx(3.0), "y": 1.0, "theta": 1.0}
+    # a lower clamp below 1 lets a quieter odometry narrow the gates
+    assert scale_factors((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == {"pos": 0.5, "y": 0.5, "theta": 0.5}
+
+
+def test_filter_terms_scale_and_bias_follows():
+    f = FilterConfig()
+    g = scaled_filter(f, np.asarray(NOMINAL) * 2)
+    assert (g.motion_sigma_pos, g.motion_sigma_ang) == pytest.approx((2 * f.motion_sigma_pos, 2 * f.motion_sigma_ang))
+    assert (g.icp_prior_sigma_arc, g.icp_prior_sigma_theta) == pytest.approx(
+        (2 * f.icp_prior_sigma_arc, 2 * f.icp_prior_sigma_theta))
+    assert (g.move_sigma_arc, g.move_sigma_theta, g.n_particles) == (f.move_sigma_arc, f.move_sigma_theta, f.n_particles)
+    # the particles' motion bias of a 0.2 m, 0.1 rad jump is 4× milder at twice the σ
+    pose, pred = np.array([0.2, 0.0, 0.1]), np.zeros(3)
+    assert motion_log_lik(pose, pred, g) == pytest.approx(motion_log_lik(pose, pred, f) / 4)
+
+
+def _cand(pos_dist, ang_dist, utility=1.0):
+    return Candidate(np.array([pos_dist, 0.0, ang_dist]), 0, 0.0, 0.0, 50, 1.0, 0.0, 0.0, pos_dist, ang_dist,
+                     "contained", utility, None)
+
+
+def test_motion_gate_admits_fit_beyond_nominal_when_noisier():
+    """A fit 0.09 rad from the prediction is refused by the nominal heading gate (0.06) and
+    taken under twice the nominal σ; a fit 0.15 m away likewise by the position gate (0.12)."""
+    p = LocalizeParams()
+    wide = scaled_gate(p, np.asarray(NOMINAL) * 2)
+    turned, shifted = _cand(0.02, 0.09), _cand(0.15, 0.0)
+    assert best([turned], p, motion=True) is None
+    assert best([turned], wide, motion=True) is turned
+    assert best([shifted], p, motion=True) is None
+    assert best([shifted], wide, motion=True) is shifted
+    # and the bias prefers the prediction less: a better-fitting 0.05 rad candidate beats one at
+    # the prediction only when the σ is wide
+    near, far = _cand(0.0, 0.0, utility=1.0), _cand(0.0, 0.05, utility=2.0)
+    assert best([near, far], p, motion=True) is near
+    assert best([near, far], wide, motion=True) is far
+
+
+def test_node_sigma_from_record_or_nominal():
+    cfg = MhmapConfig()
+    rec = NodeRecord(node=3, sweep="front", action="f", rest_phi=np.zeros(39), snapshots=np.zeros((1, 39)),
+                     snapshot_poses=np.zeros((1, 3)), motion=np.zeros(3), extra={})
+    assert np.array_equal(node_sigma(rec, cfg.motion), NOMINAL)            # no σ recorded: nominal
+    assert node_params(rec, cfg, cfg.localize) is cfg.localize
+    assert node_filter(rec, cfg) is cfg.filter
+    rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
+    assert node_params(rec, cfg, cfg.localize).motion_gate_theta == pytest.approx(0.12)
+    assert node_filter(rec, cfg).motion_sigma_ang == pytest.approx(0.30)
+    off = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=False))
+    assert node_params(rec, off, off.localize) is off.localize
+    rec.extra["motion_sigma"] = [0.06, -0.02, 0.04]
+    with pytest.raises(MotionNoiseError, match="node 3"):
+        node_sigma(rec, cfg.motion)
+
+
+@pytest.mark.parametrize("bad", [(0.1, 0.1), (0.1, math.nan, 0.1), (0.1, 0.1, -1.0), "abc", None])
+def test_bad_sigma_refused(bad):
+    with pytest.raises(MotionNoiseError):
+        scaled_gate(LocalizeParams(), bad)
+
+
+def test_bad_nominal_and_types_refused():
+    with pytest.raises(MotionNoiseError, match="positive"):
+        scale_factors(NOMINAL, (0.03, 0.0, 0.02))
+    with pytest.raises(MotionNoiseError, match="min_sigma_scale"):
+        scale_factors(NOMINAL, NOMINAL, min_scale=-1.0)
+    with pytest.raises(TypeError):
+        scaled_gate(FilterConfig(), NOMINAL)
+    with pytest.raises(TypeError):
+        scaled_filter(LocalizeParams(), NOMINAL)
+
+
+def test_synthetic_source_records_its_sigma():
+    from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
+    sig = np.asarray(DEFAULT_MOTION_NOISE) * 2
+    exp = SyntheticSource("straight", seed=1, motion_noise=sig).run("forward", max_nodes=4)
+    assert all(np.allclose(r.extra["motion_sigma"], sig) for r in exp.nodes)
+    assert all(r.extra["rest"] == i // 2 for i, r in enumerate(exp.nodes))   # the rest of extra unchanged
