@@ -86,6 +86,10 @@ class MotionConfig:
     # and host-curve error that does not shrink with the odometry's σ, and narrower-than-nominal
     # gates were never measured (a noise-free source, σ = 0, would otherwise refuse every fit)
     min_sigma_scale: float = 1.0
+    # which 8.6 terms follow the σ: "all" (position terms by max(σx, σy) ratio, the across-pipe
+    # bend terms by σy, heading terms by σθ) or "heading" (only the heading terms; see
+    # mhmap.mapping.motion_noise and experiments/results/noise.md)
+    follow_axes: str = "all"
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,12 @@ def test_per_axis_factors():
     assert f == {"pos": 2.0, "y": 2.0, "theta": 1.0}
     f = scale_factors((0.09, 0.01, 0.02), NOMINAL)
     assert f == {"pos": pytest.approx(3.0), "y": 1.0, "theta": 1.0}
+    # follow_axes "heading": the position terms keep their constants
+    h = scaled_gate(LocalizeParams(), np.asarray(NOMINAL) * 2, axes="heading")
+    assert (h.motion_gate, h.prior_sigma_arc) == (p.motion_gate, p.prior_sigma_arc)
+    assert h.motion_gate_theta == pytest.approx(2 * p.motion_gate_theta)
+    with pytest.raises(MotionNoiseError, match="follow_axes"):
+        scaled_gate(LocalizeParams(), NOMINAL, axes="x")
     # a lower clamp below 1 lets a quieter odometry narrow the gates
     assert scale_factors((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == {"pos": 0.5, "y": 0.5, "theta": 0.5}
 
@@ -126,3 +132,59 @@ def test_synthetic_source_records_its_sigma():
     exp = SyntheticSource("straight", seed=1, motion_noise=sig).run("forward", max_nodes=4)
     assert all(np.allclose(r.extra["motion_sigma"], sig) for r in exp.nodes)
     assert all(r.extra["rest"] == i // 2 for i, r in enumerate(exp.nodes))   # the rest of extra unchanged
+
+
+def _stand_in_sensed(r, width=0.18):
+    """Test stand-in for mhmap.sensing (as tests/test_filter_mapper.py): the union of the swept
+    body capsules as the hull and the rest posture's GPAC as the spatial curve."""
+    from types import SimpleNamespace
+
+    from shapely.geometry import LineString
+    from shapely.ops import unary_union
+
+    from mhmap.geometry.gpac import gpac
+    from mhmap.geometry.kinematics import joint_points
+    polys = [LineString(joint_points(phi, 0.15, root=20, root_pose=pose)).buffer(width, quad_segs=4)
+             for phi, pose in zip(list(r.snapshots) + [r.rest_phi], list(r.snapshot_poses) + [np.zeros(3)])]
+    return SimpleNamespace(curves=[gpac(r.rest_phi).points], hull=unary_union(polys).buffer(0))
+
+
+@pytest.mark.parametrize("kind", ["junction", "pf"])
+def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
+    """Both mappers hand every motion fit (and the pf its particle update) the 8.6 terms scaled
+    by that node's recorded σ: ×2 on the nodes recorded with twice the nominal σ, the
+    constants on the nodes without a record (seeded straight pipe, 8 nodes)."""
+    import mhmap.filter.mapper as pfm
+    import mhmap.mapping.junction as jm
+    from mhmap.filter.mapper import ParticleFilterMapper
+    from mhmap.mapping.junction import JunctionMapper
+    from sim.synthetic import SyntheticSource
+    exp = SyntheticSource("straight", seed=3, motion_noise=np.asarray(NOMINAL) * 2).run("forward", max_nodes=8)
+    for r in exp.nodes[4:]:
+        del r.extra["motion_sigma"]                       # an old file / Bullet: nominal σ
+    seen = []
+    mod = jm if kind == "junction" else pfm
+    real_fit = mod.motion_fit
+    monkeypatch.setattr(mod, "motion_fit", lambda curve, pred, splices, cfg, params, *a: (
+        seen.append(("fit", params.motion_gate_theta, params.prior_sigma_arc)) or real_fit(curve, pred, splices, cfg, params, *a)))
+    if kind == "pf":
+        real_update = pfm.pose_update
+        monkeypatch.setattr(pfm, "pose_update", lambda *a, cfg, **kw: (
+            seen.append(("pf", cfg.motion_sigma_ang, cfg.icp_prior_sigma_theta)) or real_update(*a, cfg=cfg, **kw)))
+        m = ParticleFilterMapper(MhmapConfig(filter=FilterConfig(n_particles=4)), np.random.default_rng(0))
+    else:
+        m = JunctionMapper(MhmapConfig())
+    m.set_origin(np.asarray(exp.meta["start"], float))
+    nodes = []
+    for r in exp.nodes:
+        n0 = len(seen)
+        m.add_node(r, _stand_in_sensed(r))
+        nodes += [r.node] * (len(seen) - n0)
+    assert seen, "no motion fit was made"
+    p, f = LocalizeParams(), FilterConfig()
+    for node, (what, a, b) in zip(nodes, seen):
+        k = 2.0 if node < 4 else 1.0
+        want = (p.motion_gate_theta * k, p.prior_sigma_arc * k) if what == "fit" else \
+            (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k)
+        assert (a, b) == pytest.approx(want), (node, what)
+    assert {n < 4 for n in nodes} == {True, False}       # both kinds of node were fitted

@@ -71,29 +71,34 @@ def scale_factors(sigma, nominal=MotionConfig.nominal_sigma, min_scale: float = 
     return {"pos": max(float(max(r[0], r[1])), lo), "y": max(float(r[1]), lo), "theta": max(float(r[2]), lo)}
 
 
-def _scaled(obj, terms, sigma, nominal, min_scale):
-    f = scale_factors(sigma, nominal, min_scale)
+FOLLOW_AXES = {"all": ("pos", "y", "theta"), "heading": ("theta",)}
+
+
+def _scaled(obj, terms, sigma, nominal, min_scale, axes="all"):
+    if axes not in FOLLOW_AXES:
+        raise MotionNoiseError(f"follow_axes must be one of {sorted(FOLLOW_AXES)}, got {axes!r}")
+    f = {k: (v if k in FOLLOW_AXES[axes] else 1.0) for k, v in scale_factors(sigma, nominal, min_scale).items()}
     if all(v == 1.0 for v in f.values()):
         return obj
     return dataclasses.replace(obj, **{name: getattr(obj, name) * f[axis] for name, axis in terms})
 
 
 def scaled_gate(params: LocalizeParams, sigma, nominal=MotionConfig.nominal_sigma,
-                min_scale: float = 1.0) -> LocalizeParams:
+                min_scale: float = 1.0, axes: str = "all") -> LocalizeParams:
     """``params`` with its 8.6 motion bias σ, gates and ICP prior σ scaled by the node's motion
     σ relative to ``nominal`` (the σ they were tuned for); ``params`` itself at the nominal σ."""
     if not isinstance(params, LocalizeParams):
         raise TypeError(f"scaled_gate: expected LocalizeParams, got {type(params).__name__}")
-    return _scaled(params, GATE_TERMS, sigma, nominal, min_scale)
+    return _scaled(params, GATE_TERMS, sigma, nominal, min_scale, axes)
 
 
 def scaled_filter(fcfg: FilterConfig, sigma, nominal=MotionConfig.nominal_sigma,
-                  min_scale: float = 1.0) -> FilterConfig:
+                  min_scale: float = 1.0, axes: str = "all") -> FilterConfig:
     """The particle filter's 8.6 terms (the particles' motion bias σ and the ICP prior σ) scaled
     as :func:`scaled_gate`; ``fcfg`` itself at the nominal σ."""
     if not isinstance(fcfg, FilterConfig):
         raise TypeError(f"scaled_filter: expected FilterConfig, got {type(fcfg).__name__}")
-    return _scaled(fcfg, FILTER_TERMS, sigma, nominal, min_scale)
+    return _scaled(fcfg, FILTER_TERMS, sigma, nominal, min_scale, axes)
 
 
 def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
@@ -112,7 +117,7 @@ def node_params(record, cfg, params: LocalizeParams) -> LocalizeParams:
     m = cfg.motion
     if not m.follow_sigma:
         return params
-    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
+    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale, m.follow_axes)
 
 
 def node_filter(record, cfg) -> FilterConfig:
@@ -121,4 +126,4 @@ def node_filter(record, cfg) -> FilterConfig:
     m = cfg.motion
     if not m.follow_sigma:
         return cfg.filter
-    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
+    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale, m.follow_axes)
