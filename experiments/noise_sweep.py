@@ -8,9 +8,10 @@
 ``map``: condition ``j{σ}_m{k}`` = joint-angle noise σ [rad] on every recorded joint angle and
 the synthetic motion noise ``k × DEFAULT_MOTION_NOISE`` per gait step (``sim.synthetic``); each
 (condition, world, seed) experience is made once (``--out``/exp) and mapped by each variant:
-``follow`` (the 8.6 gates and priors scaled by the node's recorded motion σ,
-``MotionConfig.follow_sigma`` True, the default), ``heading`` (only the heading terms follow
-the σ, ``MotionConfig.follow_axes = "heading"``) and ``fixed`` (the constants, as before).
+``follow`` (all the 8.6 gates and priors scaled by the node's recorded motion σ,
+``MotionConfig.follow_axes = "all"``), ``heading`` (only the heading terms follow the σ,
+``follow_axes = "heading"``, the default) and ``fixed`` (``follow_sigma`` False: the constants,
+as before).
 Runs go through ``experiments.runner`` (finished rows reused); scored by ``sim.evaluate``.
 
 ``sensing``: the spatial-curve error under joint noise — every node of the explore route sensed
@@ -100,11 +101,14 @@ def figure(rows, path) -> Path:
     for r in rows:
         cond, var = r["condition"].rsplit("__", 1)
         by.setdefault((parse_condition(cond), var), []).append(r)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.2), sharey=True)
     for ax, axis, label in ((axes[0], 0, "joint-angle noise σ [rad] (motion noise ×1)"),
                             (axes[1], 1, "motion-noise scale (joint σ 0)")):
         for var, ls in zip(VARIANTS, ("-", "--", ":")):
-            pts = sorted((jk, rs) for (jk, v), rs in by.items() if v == var and jk[1 - axis] == (1.0 if axis == 0 else 0.0))
+            pts = dict((jk, rs) for (jk, v), rs in by.items() if v == var and jk[1 - axis] == (1.0 if axis == 0 else 0.0))
+            if pts and (0.0, 1.0) not in pts and ((0.0, 1.0), "follow") in by:
+                pts[(0.0, 1.0)] = by[((0.0, 1.0), "follow")]   # nominal σ: every variant is the same map
+            pts = sorted(pts.items())
             if not pts:
                 continue
             xs = [jk[axis] for jk, _ in pts]
@@ -122,8 +126,8 @@ def figure(rows, path) -> Path:
                          label=f"pass, joint 0.01 + motion ×2 ({var})")
             axes[1].plot([2.0], [_mean(rs, "coverage")], mk, color="C2", ms=10,
                          label=f"coverage, joint 0.01 + motion ×2 ({var})")
-    axes[0].legend(fontsize=7)
-    axes[1].legend(fontsize=7)
+    axes[0].legend(fontsize=7, title="motion σ nominal: every variant is the same map", title_fontsize=7)
+    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     n = {len(rs) for rs in by.values()}
     fig.suptitle(f"pf mapper, built-in worlds; runs per point: {sorted(n)} (pass: topology, coverage ≥ {PASS_COVERAGE}, "
                  f"centreline ≤ {PASS_CENTRELINE} m)", fontsize=9)

@@ -86,10 +86,12 @@ class MotionConfig:
     # and host-curve error that does not shrink with the odometry's σ, and narrower-than-nominal
     # gates were never measured (a noise-free source, σ = 0, would otherwise refuse every fit)
     min_sigma_scale: float = 1.0
-    # which 8.6 terms follow the σ: "all" (position terms by max(σx, σy) ratio, the across-pipe
-    # bend terms by σy, heading terms by σθ) or "heading" (only the heading terms; see
-    # mhmap.mapping.motion_noise and experiments/results/noise.md)
-    follow_axes: str = "all"
+    # which 8.6 terms follow the σ: "heading" (only the heading terms, by σθ ratio) or "all"
+    # (also the position terms by the max(σx, σy) ratio and the across-pipe bend terms by σy).
+    # "heading" measured better (pf, 7 built-in worlds × seeds 0–2, experiments/results/noise.md):
+    # motion noise ×2 pass 2 -> 9/21 (all: 6/21), joint 0.01 + motion ×2 pass 0 -> 3/21 (all:
+    # 2/21, with topology 16 -> 12/21): a wider position gate lets ICP slide along the pipe.
+    follow_axes: str = "heading"
 
 
 @dataclass(frozen=True)

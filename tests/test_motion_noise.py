@@ -101,6 +101,9 @@ def test_node_sigma_from_record_or_nominal():
     assert node_filter(rec, cfg) is cfg.filter
     rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
     assert node_params(rec, cfg, cfg.localize).motion_gate_theta == pytest.approx(0.12)
+    assert node_params(rec, cfg, cfg.localize).motion_gate == cfg.localize.motion_gate     # default: heading only
+    every = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_axes="all"))
+    assert node_params(rec, every, every.localize).motion_gate == pytest.approx(0.24)
     assert node_filter(rec, cfg).motion_sigma_ang == pytest.approx(0.30)
     off = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=False))
     assert node_params(rec, off, off.localize) is off.localize
@@ -166,11 +169,11 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
     mod = jm if kind == "junction" else pfm
     real_fit = mod.motion_fit
     monkeypatch.setattr(mod, "motion_fit", lambda curve, pred, splices, cfg, params, *a: (
-        seen.append(("fit", params.motion_gate_theta, params.prior_sigma_arc)) or real_fit(curve, pred, splices, cfg, params, *a)))
+        seen.append(("fit", params.motion_gate_theta, params.prior_sigma_theta, params.motion_gate)) or real_fit(curve, pred, splices, cfg, params, *a)))
     if kind == "pf":
         real_update = pfm.pose_update
         monkeypatch.setattr(pfm, "pose_update", lambda *a, cfg, **kw: (
-            seen.append(("pf", cfg.motion_sigma_ang, cfg.icp_prior_sigma_theta)) or real_update(*a, cfg=cfg, **kw)))
+            seen.append(("pf", cfg.motion_sigma_ang, cfg.icp_prior_sigma_theta, cfg.motion_sigma_pos)) or real_update(*a, cfg=cfg, **kw)))
         m = ParticleFilterMapper(MhmapConfig(filter=FilterConfig(n_particles=4)), np.random.default_rng(0))
     else:
         m = JunctionMapper(MhmapConfig())
@@ -182,9 +185,10 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
         nodes += [r.node] * (len(seen) - n0)
     assert seen, "no motion fit was made"
     p, f = LocalizeParams(), FilterConfig()
-    for node, (what, a, b) in zip(nodes, seen):
+    for node, (what, a, b, c) in zip(nodes, seen):
         k = 2.0 if node < 4 else 1.0
-        want = (p.motion_gate_theta * k, p.prior_sigma_arc * k) if what == "fit" else \
-            (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k)
-        assert (a, b) == pytest.approx(want), (node, what)
+        # the default follow_axes "heading": heading terms ×k, position terms unchanged
+        want = (p.motion_gate_theta * k, p.prior_sigma_theta * k, p.motion_gate) if what == "fit" else \
+            (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k, f.motion_sigma_pos)
+        assert (a, b, c) == pytest.approx(want), (node, what)
     assert {n < 4 for n in nodes} == {True, False}       # both kinds of node were fitted

@@ -10,10 +10,17 @@ kinematic body) gets them scaled per node by the ratio of its σ to the nominal 
 
 Decisions:
 
+* **Which terms follow (``MotionConfig.follow_axes``, default "heading").** Only the heading
+  terms by default: with the position terms widened as well ("all"), ICP along a featureless
+  pipe slides to the edge of the wider position gate step after step (straight s2, motion ×2 and
+  joint σ 0.01: 2.35 m position error at node 40 against 1.26 m with the constants) — the odometry stays
+  the better along-pipe estimate even at twice its nominal σ. Measured (pf, 7 worlds × 3 seeds,
+  experiments/results/noise.md): motion ×2, pass 2/21 (constants) -> 6/21 ("all") -> 9/21
+  ("heading").
 * **Which ratio scales which term.** σ is (x, y, θ) in the node's GPAC frame. Every heading
   term (bias σ, gate, ICP prior σ_θ, the bend gate) scales by r_θ = σθ / σθ₀. The position
-  terms are Euclidean distances from the prediction (posDist; the full-pose ICP prior puts one
-  σ on x and y), which mix the body's x and y, so they scale by r_pos = max(σx/σx₀, σy/σy₀) —
+  terms (with "all") are Euclidean distances from the prediction (posDist; the full-pose ICP
+  prior puts one σ on x and y), which mix the body's x and y, so they scale by r_pos = max(σx/σx₀, σy/σy₀) —
   the wider of the two, so neither axis' error is refused. The only term that is one axis is
   the bend-aware gate's *across* part (``bend_gate_across``/``bend_sigma_across``, off by
   default): across the pipe is the body's y, so r_y.
