@@ -74,6 +74,24 @@ class MotionConfig:
     # each step's end pose from the anchors the gait holds (control.odometry.AnchorOdometry)
     # instead of the per-tick references (Algorithm 3)
     anchor_odometry: bool = True
+    # The motion σ (x, y, θ) per gait step that the 8.6 gates, biases and ICP priors
+    # (LocalizeParams.motion_*/prior_*, FilterConfig.motion_sigma_*/icp_prior_*) were tuned for:
+    # the synthetic source's DEFAULT_MOTION_NOISE. A node whose record carries its own σ
+    # (NodeRecord.extra["motion_sigma"]) gets those constants scaled by σ / nominal_sigma
+    # (mhmap.mapping.motion_noise); a record without one (Bullet, older files) is taken to be at
+    # the nominal σ, i.e. unchanged. follow_sigma False keeps the constants for every node.
+    nominal_sigma: tuple = (0.03, 0.01, 0.02)
+    follow_sigma: bool = True
+    # the per-axis scale factors are clamped below at this: the constants also absorb sensing
+    # and host-curve error that does not shrink with the odometry's σ, and narrower-than-nominal
+    # gates were never measured (a noise-free source, σ = 0, would otherwise refuse every fit)
+    min_sigma_scale: float = 1.0
+    # which 8.6 terms follow the σ: "heading" (only the heading terms, by σθ ratio) or "all"
+    # (also the position terms by the max(σx, σy) ratio and the across-pipe bend terms by σy).
+    # "heading" measured better (pf, 7 built-in worlds × seeds 0–2, experiments/results/noise.md):
+    # motion noise ×2 pass 2 -> 9/21 (all: 6/21), joint 0.01 + motion ×2 pass 0 -> 3/21 (all:
+    # 2/21, with topology 16 -> 12/21): a wider position gate lets ICP slide along the pipe.
+    follow_axes: str = "heading"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,194 @@
+"""The 8.6 motion gates and priors follow the node's own motion σ (mhmap.mapping.motion_noise)."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mhmap.config import FilterConfig, LocalizeParams, MhmapConfig, MotionConfig
+from mhmap.io.experience import NodeRecord
+from mhmap.mapping.localize import Candidate, best
+from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, node_filter, node_params, node_sigma,
+                                        scale_factors, scaled_filter, scaled_gate)
+from mhmap.filter.particles import motion_log_lik
+
+NOMINAL = MotionConfig().nominal_sigma
+
+
+def test_identity_at_nominal_sigma():
+    p, f = LocalizeParams(), FilterConfig()
+    assert scaled_gate(p, NOMINAL) is p
+    assert scaled_filter(f, list(NOMINAL)) is f
+    # below nominal the factors are clamped at min_sigma_scale = 1: still the identity
+    assert scaled_gate(p, (0.0, 0.0, 0.0)) is p
+
+
+def test_gate_widens_with_sigma():
+    p = LocalizeParams()
+    prev = p
+    for k in (1.5, 2.0, 3.0):
+        q = scaled_gate(p, np.asarray(NOMINAL) * k)
+        for name, _ in GATE_TERMS:
+            assert getattr(q, name) == pytest.approx(getattr(p, name) * k)
+            assert getattr(q, name) > getattr(prev, name)
+        # what the gates do not cover is left alone
+        assert (q.init_spacing, q.crop_radius, q.bend_turn) == (p.init_spacing, p.crop_radius, p.bend_turn)
+        prev = q
+
+
+def test_per_axis_factors():
+    # heading noise only: only the heading terms widen
+    q = scaled_gate(LocalizeParams(), (0.03, 0.01, 0.06))
+    p = LocalizeParams()
+    assert q.motion_gate_theta == pytest.approx(3 * p.motion_gate_theta)
+    assert q.prior_sigma_theta == pytest.approx(3 * p.prior_sigma_theta)
+    assert (q.motion_gate, q.motion_sigma, q.prior_sigma_arc) == (p.motion_gate, p.motion_sigma, p.prior_sigma_arc)
+    # lateral noise ×2 (y): the Euclidean position terms take the larger of the x, y ratios
+    f = scale_factors((0.03, 0.02, 0.02), NOMINAL)
+    assert f == {"pos": 2.0, "y": 2.0, "theta": 1.0}
+    f = scale_factors((0.09, 0.01, 0.02), NOMINAL)
+    assert f == {"pos": pytest.approx(3.0), "y": 1.0, "theta": 1.0}
+    # follow_axes "heading": the position terms keep their constants
+    h = scaled_gate(LocalizeParams(), np.asarray(NOMINAL) * 2, axes="heading")
+    assert (h.motion_gate, h.prior_sigma_arc) == (p.motion_gate, p.prior_sigma_arc)
+    assert h.motion_gate_theta == pytest.approx(2 * p.motion_gate_theta)
+    with pytest.raises(MotionNoiseError, match="follow_axes"):
+        scaled_gate(LocalizeParams(), NOMINAL, axes="x")
+    # a lower clamp below 1 lets a quieter odometry narrow the gates
+    assert scale_factors((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == {"pos": 0.5, "y": 0.5, "theta": 0.5}
+
+
+def test_filter_terms_scale_and_bias_follows():
+    f = FilterConfig()
+    g = scaled_filter(f, np.asarray(NOMINAL) * 2)
+    assert (g.motion_sigma_pos, g.motion_sigma_ang) == pytest.approx((2 * f.motion_sigma_pos, 2 * f.motion_sigma_ang))
+    assert (g.icp_prior_sigma_arc, g.icp_prior_sigma_theta) == pytest.approx(
+        (2 * f.icp_prior_sigma_arc, 2 * f.icp_prior_sigma_theta))
+    assert (g.move_sigma_arc, g.move_sigma_theta, g.n_particles) == (f.move_sigma_arc, f.move_sigma_theta, f.n_particles)
+    # the particles' motion bias of a 0.2 m, 0.1 rad jump is 4× milder at twice the σ
+    pose, pred = np.array([0.2, 0.0, 0.1]), np.zeros(3)
+    assert motion_log_lik(pose, pred, g) == pytest.approx(motion_log_lik(pose, pred, f) / 4)
+
+
+def _cand(pos_dist, ang_dist, utility=1.0):
+    return Candidate(np.array([pos_dist, 0.0, ang_dist]), 0, 0.0, 0.0, 50, 1.0, 0.0, 0.0, pos_dist, ang_dist,
+                     "contained", utility, None)
+
+
+def test_motion_gate_admits_fit_beyond_nominal_when_noisier():
+    """A fit 0.09 rad from the prediction is refused by the nominal heading gate (0.06) and
+    taken under twice the nominal σ; a fit 0.15 m away likewise by the position gate (0.12)."""
+    p = LocalizeParams()
+    wide = scaled_gate(p, np.asarray(NOMINAL) * 2)
+    turned, shifted = _cand(0.02, 0.09), _cand(0.15, 0.0)
+    assert best([turned], p, motion=True) is None
+    assert best([turned], wide, motion=True) is turned
+    assert best([shifted], p, motion=True) is None
+    assert best([shifted], wide, motion=True) is shifted
+    # and the bias prefers the prediction less: a better-fitting 0.05 rad candidate beats one at
+    # the prediction only when the σ is wide
+    near, far = _cand(0.0, 0.0, utility=1.0), _cand(0.0, 0.05, utility=2.0)
+    assert best([near, far], p, motion=True) is near
+    assert best([near, far], wide, motion=True) is far
+
+
+def test_node_sigma_from_record_or_nominal():
+    cfg = MhmapConfig()
+    rec = NodeRecord(node=3, sweep="front", action="f", rest_phi=np.zeros(39), snapshots=np.zeros((1, 39)),
+                     snapshot_poses=np.zeros((1, 3)), motion=np.zeros(3), extra={})
+    assert np.array_equal(node_sigma(rec, cfg.motion), NOMINAL)            # no σ recorded: nominal
+    assert node_params(rec, cfg, cfg.localize) is cfg.localize
+    assert node_filter(rec, cfg) is cfg.filter
+    rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
+    assert node_params(rec, cfg, cfg.localize).motion_gate_theta == pytest.approx(0.12)
+    assert node_params(rec, cfg, cfg.localize).motion_gate == cfg.localize.motion_gate     # default: heading only
+    every = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_axes="all"))
+    assert node_params(rec, every, every.localize).motion_gate == pytest.approx(0.24)
+    assert node_filter(rec, cfg).motion_sigma_ang == pytest.approx(0.30)
+    off = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=False))
+    assert node_params(rec, off, off.localize) is off.localize
+    rec.extra["motion_sigma"] = [0.06, -0.02, 0.04]
+    with pytest.raises(MotionNoiseError, match="node 3"):
+        node_sigma(rec, cfg.motion)
+
+
+@pytest.mark.parametrize("bad", [(0.1, 0.1), (0.1, math.nan, 0.1), (0.1, 0.1, -1.0), "abc", None])
+def test_bad_sigma_refused(bad):
+    with pytest.raises(MotionNoiseError):
+        scaled_gate(LocalizeParams(), bad)
+
+
+def test_bad_nominal_and_types_refused():
+    with pytest.raises(MotionNoiseError, match="positive"):
+        scale_factors(NOMINAL, (0.03, 0.0, 0.02))
+    with pytest.raises(MotionNoiseError, match="min_sigma_scale"):
+        scale_factors(NOMINAL, NOMINAL, min_scale=-1.0)
+    with pytest.raises(TypeError):
+        scaled_gate(FilterConfig(), NOMINAL)
+    with pytest.raises(TypeError):
+        scaled_filter(LocalizeParams(), NOMINAL)
+
+
+def test_synthetic_source_records_its_sigma():
+    from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
+    sig = np.asarray(DEFAULT_MOTION_NOISE) * 2
+    exp = SyntheticSource("straight", seed=1, motion_noise=sig).run("forward", max_nodes=4)
+    assert all(np.allclose(r.extra["motion_sigma"], sig) for r in exp.nodes)
+    assert all(r.extra["rest"] == i // 2 for i, r in enumerate(exp.nodes))   # the rest of extra unchanged
+
+
+def _stand_in_sensed(r, width=0.18):
+    """Test stand-in for mhmap.sensing (as tests/test_filter_mapper.py): the union of the swept
+    body capsules as the hull and the rest posture's GPAC as the spatial curve."""
+    from types import SimpleNamespace
+
+    from shapely.geometry import LineString
+    from shapely.ops import unary_union
+
+    from mhmap.geometry.gpac import gpac
+    from mhmap.geometry.kinematics import joint_points
+    polys = [LineString(joint_points(phi, 0.15, root=20, root_pose=pose)).buffer(width, quad_segs=4)
+             for phi, pose in zip(list(r.snapshots) + [r.rest_phi], list(r.snapshot_poses) + [np.zeros(3)])]
+    return SimpleNamespace(curves=[gpac(r.rest_phi).points], hull=unary_union(polys).buffer(0))
+
+
+@pytest.mark.parametrize("kind", ["junction", "pf"])
+def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
+    """Both mappers hand every motion fit (and the pf its particle update) the 8.6 terms scaled
+    by that node's recorded σ: ×2 on the nodes recorded with twice the nominal σ, the
+    constants on the nodes without a record (seeded straight pipe, 8 nodes)."""
+    import mhmap.filter.mapper as pfm
+    import mhmap.mapping.junction as jm
+    from mhmap.filter.mapper import ParticleFilterMapper
+    from mhmap.mapping.junction import JunctionMapper
+    from sim.synthetic import SyntheticSource
+    exp = SyntheticSource("straight", seed=3, motion_noise=np.asarray(NOMINAL) * 2).run("forward", max_nodes=8)
+    for r in exp.nodes[4:]:
+        del r.extra["motion_sigma"]                       # an old file / Bullet: nominal σ
+    seen = []
+    mod = jm if kind == "junction" else pfm
+    real_fit = mod.motion_fit
+    monkeypatch.setattr(mod, "motion_fit", lambda curve, pred, splices, cfg, params, *a: (
+        seen.append(("fit", params.motion_gate_theta, params.prior_sigma_theta, params.motion_gate)) or real_fit(curve, pred, splices, cfg, params, *a)))
+    if kind == "pf":
+        real_update = pfm.pose_update
+        monkeypatch.setattr(pfm, "pose_update", lambda *a, cfg, **kw: (
+            seen.append(("pf", cfg.motion_sigma_ang, cfg.icp_prior_sigma_theta, cfg.motion_sigma_pos)) or real_update(*a, cfg=cfg, **kw)))
+        m = ParticleFilterMapper(MhmapConfig(filter=FilterConfig(n_particles=4)), np.random.default_rng(0))
+    else:
+        m = JunctionMapper(MhmapConfig())
+    m.set_origin(np.asarray(exp.meta["start"], float))
+    nodes = []
+    for r in exp.nodes:
+        n0 = len(seen)
+        m.add_node(r, _stand_in_sensed(r))
+        nodes += [r.node] * (len(seen) - n0)
+    assert seen, "no motion fit was made"
+    p, f = LocalizeParams(), FilterConfig()
+    for node, (what, a, b, c) in zip(nodes, seen):
+        k = 2.0 if node < 4 else 1.0
+        # the default follow_axes "heading": heading terms ×k, position terms unchanged
+        want = (p.motion_gate_theta * k, p.prior_sigma_theta * k, p.motion_gate) if what == "fit" else \
+            (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k, f.motion_sigma_pos)
+        assert (a, b, c) == pytest.approx(want), (node, what)
+    assert {n < 4 for n in nodes} == {True, False}       # both kinds of node were fitted
