@@ -131,12 +131,8 @@ def figure(rows, path) -> Path:
     n = {len(rs) for rs in by.values()}
     fig.suptitle(f"pf mapper, built-in worlds; runs per point: {sorted(n)} (pass: topology, coverage ≥ {PASS_COVERAGE}, "
                  f"centreline ≤ {PASS_CENTRELINE} m)", fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    from experiments.runner import save_figure
+    return save_figure(fig, path)
 
 
 def sensing(sigmas, seed: int, worlds) -> list[dict]:

@@ -24,7 +24,7 @@ import json
 import math
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -212,6 +212,12 @@ def save_summary_figure(rows: list, path, by=("condition", "class", "mapper"), t
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=8)
     ax.set_title(title or f"{len(rows)} runs", fontsize=9)
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path) -> Path:
+    """Lay out, write (folders made) and close a matplotlib figure; returns the path."""
+    import matplotlib.pyplot as plt
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
