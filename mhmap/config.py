@@ -275,6 +275,7 @@ class ExploreConfig:
     Not in the dissertation as numbers: its exploration follows every tunnel to a dead end."""
     min_weight: float = 0.1        # frontiers of hypotheses with less summed weight share are ignored
     explained: float = 0.8         # [m] a terminal this close to a felt dead end / blocked place is closed
+    at_dead_end: float = 0.4       # [m] navigation: a tip this close to a felt dead end does not lead a move
     same: float = 0.6              # [m] terminals of different hypotheses this close are one frontier
     memory_weight: float = 0.5     # weight of a remembered frontier no hypothesis shows any more ...
     memory_checked: float = 0.4    # [m] ... until a joint of the body has come this close to it

@@ -242,9 +242,10 @@ class Explorer:
             self.reclears = 0
         self.target = xy
 
-    def blocked_directions(self, views=None) -> set:
-        """Directions whose leading tip stands at a felt dead end or blocked place (in the most
-        probable hypothesis): moving that way would only stall again."""
+    def blocked_directions(self, views=None, near: float | None = None) -> set:
+        """Directions whose leading tip stands within ``near`` (default ``explained``: the
+        dead end's terminal is closed anyway) of a felt dead end or blocked place, in the most
+        probable hypothesis: moving that way would only stall again."""
         views = hypotheses(self.mapper) if views is None else views
         marks = [m.world(views[0]) for m in self.landmarks if m.kind in ("dead", "blocked")]
         marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
@@ -253,7 +254,7 @@ class Explorer:
         body = transform_points(views[0].map.node_pose(self.last.node), self.body_local())
         out = set()
         for direction, tip in (("f", body[-1]), ("b", body[0])):
-            if np.min(np.hypot(*(marks - tip).T)) <= self.ecfg.explained:
+            if np.min(np.hypot(*(marks - tip).T)) <= (self.ecfg.explained if near is None else near):
                 out.add(direction)
         return out
 

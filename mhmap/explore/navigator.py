@@ -6,7 +6,9 @@ hypothesis' skeleton graph (:class:`~mhmap.explore.planner.RoutePlanner`, re-pla
 every node while the mapper keeps relocalizing the robot), and the trip ends when the leading
 tip is believed within ``arrive_tol`` (along the route) of the target (``arrived``), when the
 leading tip stalls at a dead end within ``explained`` of it (``arrived``: the target lies at or
-beyond the end of the pipe), when it stalls elsewhere (``stuck``) or the budget is spent.
+beyond the end of the pipe), when it stalls elsewhere or both clearing moves lead into felt dead
+ends (``stuck``), or the budget is spent. As in exploration, a tip standing at a felt dead end
+does not lead a clearing move: the other tip clears the junction instead.
 """
 from __future__ import annotations
 
@@ -49,11 +51,19 @@ class Navigator:
         ex, cfg = self.ex, self.ex.ecfg
         view = hypotheses(ex.mapper)[0]
         plan = RoutePlanner(view, ex.last.node, ex.body_local(), cfg).plan(self.target)
+        if plan.kind in ("ahead", "behind") and plan.remaining <= cfg.arrive_tol:
+            self.lead = plan.move.direction
+            self.exit_reason = "arrived"
+            return None
+        if plan.kind.startswith("clear"):
+            # as the explorer: a tip standing at a felt dead end does not lead a clearing move
+            # (closer than in exploration: a trip may end right at the dead end)
+            plan = ex._avoiding(plan, ex.blocked_directions(near=cfg.at_dead_end))
+            if plan is None:
+                self.exit_reason = "stuck"
+                return None
         if plan.kind in ("ahead", "behind"):
             self.lead = plan.move.direction
-            if plan.remaining <= cfg.arrive_tol:
-                self.exit_reason = "arrived"
-                return None
         move = plan.move
         felt = ex.body.move(move)
         ex.absorb(felt)
