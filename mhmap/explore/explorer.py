@@ -228,7 +228,7 @@ class Explorer:
                 if d[j] <= self.ecfg.same_target and scored[j][0] <= best_cost + self.ecfg.switch_margin:
                     best_cost, best, plan = scored[j]
             self._retarget(best)
-            plan = self._avoiding(plan, self.blocked_directions(views))
+            plan = self.avoiding(plan, self.blocked_directions(views))
             if plan is not None:
                 return Choice(best, float(best_cost), plan)
             self._give_up(best, views)
@@ -258,7 +258,7 @@ class Explorer:
                 out.add(direction)
         return out
 
-    def _avoiding(self, plan: Plan, blocked: set) -> Plan | None:
+    def avoiding(self, plan: Plan, blocked: set) -> Plan | None:
         """The plan, or its other clearing move when this one's leading tip stands at a dead
         end; None when no way is left."""
         if plan.kind.startswith("clear"):

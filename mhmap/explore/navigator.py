@@ -58,7 +58,7 @@ class Navigator:
         if plan.kind.startswith("clear"):
             # as the explorer: a tip standing at a felt dead end does not lead a clearing move
             # (closer than in exploration: a trip may end right at the dead end)
-            plan = ex._avoiding(plan, ex.blocked_directions(near=cfg.at_dead_end))
+            plan = ex.avoiding(plan, ex.blocked_directions(near=cfg.at_dead_end))
             if plan is None:
                 self.exit_reason = "stuck"
                 return None
