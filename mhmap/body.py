@@ -31,20 +31,20 @@ class BodyError(UserError):
 
 @dataclass(frozen=True)
 class Move:
-    """One concertina step: ``direction`` 'f' (head leads) or 'b' (tail leads); ``steer`` (None =
-    no preference) says which arm the leading tip should take at a junction, seen in the
-    direction of travel."""
+    """One concertina step: ``direction`` 'f' (head leads) or 'b' (tail leads); ``steer`` says
+    which arm the leading tip should take at a junction, seen in the direction of travel
+    ('straight': the straightest)."""
     direction: str
-    steer: str | None = None
+    steer: str = "straight"
 
     def __post_init__(self):
         if self.direction not in DIRECTIONS:
             raise BodyError(f"move: direction must be one of {DIRECTIONS}, got {self.direction!r}")
-        if self.steer is not None and self.steer not in STEERS:
-            raise BodyError(f"move: steer must be one of {STEERS} or None, got {self.steer!r}")
+        if self.steer not in STEERS:
+            raise BodyError(f"move: steer must be one of {STEERS}, got {self.steer!r}")
 
     def label(self) -> str:
-        return self.direction + ("" if self.steer in (None, "straight") else f"/{self.steer}")
+        return self.direction + ("" if self.steer == "straight" else f"/{self.steer}")
 
 
 @dataclass

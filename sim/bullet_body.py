@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from mhmap.body import Felt, Move
+from mhmap.body import STATUSES, Felt, Move
 from mhmap.config import MhmapConfig
 from mhmap.control.driver import Driver
 from mhmap.control.odometry import WalkOdometer
@@ -85,7 +85,7 @@ class BulletBody:
         res, motion = self.odom.step(forward, self.bias(move))
         step_s = time.time() - t0
         self.moves.append(move)
-        status = res.status if res.status in ("ok", "stalled", "anchor_failed", "slipped") else "stalled"
+        status = res.status if res.status in STATUSES else "stalled"
         nodes = self._sweeps(move.direction, motion, forward, res.status)
         self.physics_seconds += time.time() - t0
         return Felt(status, nodes, motion, None, info={"stages": res.stages, "ticks": res.ticks, "raw_status": res.status,

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import pickle
 import time
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from mhmap.config import MhmapConfig, to_dict
 from mhmap.errors import UserError
 from mhmap.explore.explorer import Explorer
 from mhmap.io.experience import Experience
-from mhmap.io.run_dir import RunDir, atomic_pickle
+from mhmap.io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
 from mhmap.mapping.factory import MapperError, make_mapper
 from mhmap.sensing.pipeline import SpatialSensor
 
@@ -60,18 +59,7 @@ def fingerprint(job: dict) -> str:
 
 def load_state(path: Path, fp: str | None = None) -> dict | None:
     """A saved exploration state, or None if absent, unreadable or of another job."""
-    if not path.exists():
-        return None
-    try:
-        with open(path, "rb") as fh:
-            st = pickle.load(fh)
-    except Exception as exc:
-        log.warning("%s: unreadable state (%s); starting over", path, exc)
-        return None
-    if st.get("version") != STATE_VERSION or (fp is not None and st.get("fingerprint") != fp):
-        log.warning("%s: state of another job; starting over", path)
-        return None
-    return st
+    return load_checkpoint(path, fp, log, version=STATE_VERSION)
 
 
 class TipTrack:
@@ -95,15 +83,16 @@ class TipTrack:
         moves), tips joined by straight chords between moves."""
         from scipy.spatial import cKDTree
         from .truth import truth_of
-        pts = [_chords(np.array(self.heads)), _chords(np.array(self.tails))]
-        if self.start_body is not None:
-            pts.append(_chords(np.array(self.start_body)))
+        paths = [self.heads, self.tails] + ([self.start_body] if self.start_body is not None else [])
+        pts = [_chords(np.array(p)) for p in paths]
         pts = np.vstack([p for p in pts if len(p)])
         d, _ = cKDTree(pts).query(truth_of(world).centreline_points())
         return float(np.mean(d <= tol))
 
 
 def _chords(p: np.ndarray, ds: float = 0.02) -> np.ndarray:
+    """The polyline's vertices and points at most ``ds`` apart between them (unlike
+    ``sim.evaluate``'s resampling, every tip position itself is kept)."""
     if len(p) < 2:
         return p.reshape(-1, 2)
     out = [p[:1]]
@@ -113,15 +102,11 @@ def _chords(p: np.ndarray, ds: float = 0.02) -> np.ndarray:
     return np.vstack(out)
 
 
-def explore_world(world, seed: int, out, body: str = "kinematic", mapper: str = "pf", cfg: MhmapConfig | None = None,
-                  joint_noise: float = 0.0, motion_noise_scale: float = 1.0, max_steps: int | None = None,
-                  max_minutes: float | None = None, progress: bool = True, stop_after: int | None = None) -> dict:
-    """Explore ``world`` and write the run directory ``out`` (see the module docstring);
-    returns the run's summary (also in run.json). ``stop_after`` (tests) raises
-    KeyboardInterrupt after that many moves, as a kill would."""
+def _job(world, seed, out, body, mapper, cfg, joint_noise, motion_noise_scale, max_steps, max_minutes):
+    """Check an exploration job before any work; returns the world, the run directory (made)
+    and the job's fingerprint (everything that decides the result; budgets excluded)."""
     from .worlds import load_world
     w = load_world(world)
-    cfg = cfg or MhmapConfig()
     if body not in BODIES:
         raise UserError(f"unknown body {body!r}; expected one of {BODIES}")
     if max_steps is not None and max_steps < 0:
@@ -140,7 +125,23 @@ def explore_world(world, seed: int, out, body: str = "kinematic", mapper: str = 
     out.mkdir(parents=True, exist_ok=True)
     job = {"world": w.name, "walls": repr(w.walls), "seed": int(seed), "body": body, "mapper": mapper,
            "config": repr(to_dict(cfg)), "joint_noise": float(joint_noise), "motion_noise_scale": float(motion_noise_scale)}
-    fp = fingerprint(job)
+    return w, out, fingerprint(job)
+
+
+def _save(path: Path, fp: str, ex, body, tips, wall: float) -> None:
+    """The whole exploration state (a checkpoint, or the final state navigation starts from)."""
+    atomic_pickle(path, {"version": STATE_VERSION, "fingerprint": fp, "explorer": ex, "body": body.state(),
+                         "tips": tips, "wall": wall})
+
+
+def explore_world(world, seed: int, out, body: str = "kinematic", mapper: str = "pf", cfg: MhmapConfig | None = None,
+                  joint_noise: float = 0.0, motion_noise_scale: float = 1.0, max_steps: int | None = None,
+                  max_minutes: float | None = None, progress: bool = True, stop_after: int | None = None) -> dict:
+    """Explore ``world`` and write the run directory ``out`` (see the module docstring);
+    returns the run's summary (also in run.json). ``stop_after`` (tests) raises
+    KeyboardInterrupt after that many moves, as a kill would."""
+    cfg = cfg or MhmapConfig()
+    w, out, fp = _job(world, seed, out, body, mapper, cfg, joint_noise, motion_noise_scale, max_steps, max_minutes)
     rd = RunDir(out, "explore", w.name, seed, {"mapper": mapper, "body": body, "joint_noise": joint_noise,
                                                "motion_noise_scale": motion_noise_scale, "mhmap": to_dict(cfg)})
     the_body = make_body(body, w, seed, cfg, joint_noise, motion_noise_scale)
@@ -170,9 +171,7 @@ def explore_world(world, seed: int, out, body: str = "kinematic", mapper: str = 
                 bar.update(1)
                 bar.set_postfix(dist=f"{_distance(e):.1f}m", hyps=rec["live_hypotheses"], frontiers=rec["frontiers"],
                                 status=rec["status"])
-            atomic_pickle(out / CHECKPOINT, {"version": STATE_VERSION, "fingerprint": fp, "explorer": e,
-                                             "body": the_body.state(), "tips": tips,
-                                             "wall": spent + time.perf_counter() - t_wall})
+            _save(out / CHECKPOINT, fp, e, the_body, tips, spent + time.perf_counter() - t_wall)
             if stop_after is not None and len(e.steps) >= stop_after:
                 raise KeyboardInterrupt(f"stopped after {len(e.steps)} moves")
 
@@ -182,8 +181,7 @@ def explore_world(world, seed: int, out, body: str = "kinematic", mapper: str = 
             if bar is not None:
                 bar.close()
         wall = spent + time.perf_counter() - t_wall
-        atomic_pickle(out / FINAL_STATE, {"version": STATE_VERSION, "fingerprint": fp, "explorer": ex,
-                                          "body": the_body.state(), "tips": tips, "wall": wall})
+        _save(out / FINAL_STATE, fp, ex, the_body, tips, wall)
         if (out / CHECKPOINT).exists():
             (out / CHECKPOINT).unlink()
         return write_outputs(rd, ex, the_body, tips, w, mapper, wall)
@@ -211,13 +209,7 @@ def write_outputs(rd: RunDir, ex: Explorer, body, tips: TipTrack, world, mapper_
     """run.json, trajectory.csv, map.json, experience.npz, population.jsonl and pictures."""
     m = ex.mapper.to_map_dict()
     rd.write_map(m)
-    rows = []
-    for rec, p in zip(ex.nodes, ex.mapper.poses):
-        t = rec.truth_gpac_pose
-        rows.append({"node": rec.node, "action": rec.action, "sweep": rec.sweep, "est_x": p[0], "est_y": p[1],
-                     "est_theta": p[2], "true_x": None if t is None else t[0], "true_y": None if t is None else t[1],
-                     "true_theta": None if t is None else t[2]})
-    rd.write_trajectory(rows)
+    rd.write_trajectory(trajectory_rows(ex.nodes, ex.mapper.poses))
     meta = dict(body.meta(), steps=ex.steps, exit_reason=ex.exit_reason)
     Experience(ex.nodes, meta=meta).save(rd.file("experience.npz"))
     if hasattr(ex.mapper, "write_artifacts"):

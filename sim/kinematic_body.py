@@ -30,7 +30,7 @@ from .synthetic import SyntheticError, SyntheticSource
 MIN_SIDE_TURN = math.radians(20.0)
 
 
-def steer_chooser(steer: str | None):
+def steer_chooser(steer: str):
     """Track chooser for a steer (see the module docstring)."""
     def choose(track: Track, end: str, cands: list):
         if steer in ("left", "right") and len(cands) > 1:
@@ -87,31 +87,25 @@ class KinematicBody(SyntheticSource):
         tail_s, head_s, _, _ = self._tips(track, st["phi"], st["pose"])
         mouth = 0.5 * self.world.pipe_width
         g = track.graph
-        if direction == "f":
-            idx = [i for i, a in enumerate(track.node_arc) if abs(a - head_s) <= mouth and 0 < i < len(track.nodes) - 1]
-            if not idx or g.degree(track.nodes[idx[-1]]) < 3:
-                return
-            i = idx[-1]
-            keep = track.nodes[:i + 1]
-            cands = [n for n in g.neighbors(keep[-1]) if n not in keep]
-            alt = Track(g, keep)
-            pick = chooser(alt, "head", cands)
-            if pick != track.nodes[i + 1]:
-                alt.extend_head(pick)
-                st["track"] = alt
+        head = direction == "f"
+        tip_s = head_s if head else tail_s
+        idx = [i for i, a in enumerate(track.node_arc) if abs(a - tip_s) <= mouth and 0 < i < len(track.nodes) - 1]
+        if not idx:
+            return
+        i = idx[-1] if head else idx[0]
+        if g.degree(track.nodes[i]) < 3:
+            return
+        keep = track.nodes[:i + 1] if head else track.nodes[i:]
+        cands = [n for n in g.neighbors(track.nodes[i]) if n not in keep]
+        alt = Track(g, keep)
+        pick = chooser(alt, "head" if head else "tail", cands)
+        if pick == track.nodes[i + 1 if head else i - 1]:
+            return
+        if head:
+            alt.extend_head(pick)
         else:
-            idx = [i for i, a in enumerate(track.node_arc) if abs(a - tail_s) <= mouth and 0 < i < len(track.nodes) - 1]
-            if not idx or g.degree(track.nodes[idx[0]]) < 3:
-                return
-            i = idx[0]
-            keep = track.nodes[i:]
-            cands = [n for n in g.neighbors(keep[0]) if n not in keep]
-            alt = Track(g, keep)
-            pick = chooser(alt, "tail", cands)
-            if pick != track.nodes[i - 1]:
-                shift = alt.extend_tail(pick) - track.node_arc[i]
-                st["m"] += shift
-                st["track"] = alt
+            st["m"] += alt.extend_tail(pick) - track.node_arc[i]
+        st["track"] = alt
 
     def _felt(self, status: str, action: str, label: str) -> Felt:
         st = self.state_

@@ -20,7 +20,7 @@ from mhmap.errors import UserError
 from mhmap.explore.frontier import hypotheses, terminals
 from mhmap.explore.navigator import Navigator
 from mhmap.io.experience import Experience
-from mhmap.io.run_dir import RunDir
+from mhmap.io.run_dir import RunDir, trajectory_rows
 from mhmap.sensing.pipeline import SpatialSensor
 
 from .exploration import FINAL_STATE, load_state, make_body
@@ -46,20 +46,19 @@ def _job(run_dir: Path) -> dict:
 
 def map_terminals(run_dir) -> list[tuple[float, float]]:
     """The terminals of the exploration's most probable map (``--to-terminal`` ids)."""
-    ex = _final_state(Path(run_dir))["explorer"]
+    return _terminals(_final_state(Path(run_dir))["explorer"])
+
+
+def _terminals(ex) -> list[tuple[float, float]]:
     return [tuple(float(v) for v in t) for t in terminals(hypotheses(ex.mapper)[0])]
 
 
-def navigate_run(run_dir, out, target=None, terminal: int | None = None, max_steps: int = 60,
-                 progress: bool = True) -> dict:
-    from .worlds import load_world
-    run_dir = Path(run_dir)
-    st = _final_state(run_dir)
-    info = _job(run_dir)
+def _target(ex, target, terminal, max_steps) -> np.ndarray:
+    """The checked target point of a trip (from ``--to`` or ``--to-terminal``)."""
     if (target is None) == (terminal is None):
         raise UserError("navigate: give exactly one of --to X Y or --to-terminal ID")
     if terminal is not None:
-        terms = map_terminals(run_dir)
+        terms = _terminals(ex)
         if not 0 <= terminal < len(terms):
             raise UserError(f"navigate: --to-terminal {terminal}: the map has terminals 0..{len(terms) - 1}")
         target = terms[terminal]
@@ -68,9 +67,19 @@ def navigate_run(run_dir, out, target=None, terminal: int | None = None, max_ste
         raise UserError(f"navigate: the target must be two finite numbers, got {target.tolist()}")
     if max_steps < 1:
         raise UserError(f"navigate: --max-steps must be >= 1, got {max_steps}")
+    return target
+
+
+def navigate_run(run_dir, out, target=None, terminal: int | None = None, max_steps: int = 60,
+                 progress: bool = True) -> dict:
+    from .worlds import load_world
+    run_dir = Path(run_dir)
+    st = _final_state(run_dir)
+    info = _job(run_dir)
+    ex = st["explorer"]
+    target = _target(ex, target, terminal, max_steps)
     cfgd = info["config"]
     world = load_world(info["world"])
-    ex = st["explorer"]
     body = make_body(cfgd["body"], world, int(info["seed"]), ex.cfg, cfgd.get("joint_noise") or 0.0,
                      cfgd.get("motion_noise_scale") or 1.0)
     ex.attach(body, SpatialSensor(ex.cfg))
@@ -89,18 +98,18 @@ def navigate_run(run_dir, out, target=None, terminal: int | None = None, max_ste
             bar.close()
         if hasattr(body, "close"):
             body.close()
+    return _write(rd, nav, body, world, run_dir)
+
+
+def _write(rd: RunDir, nav: Navigator, body, world, run_dir: Path) -> dict:
+    """The navigation's run directory: trajectory of its own nodes, map, experience, run.json
+    with the believed and the true arrival error, picture."""
+    ex, target = nav.ex, nav.target
     believed = nav.believed_tip()
     tail, head = body.true_tips()
     true_tip = head if nav.lead == "f" else tail
     nodes = ex.nodes[nav.first_node:]
-    poses = ex.mapper.poses[nav.first_node:]
-    rows = []
-    for rec, p in zip(nodes, poses):
-        t = rec.truth_gpac_pose
-        rows.append({"node": rec.node, "action": rec.action, "sweep": rec.sweep, "est_x": p[0], "est_y": p[1],
-                     "est_theta": p[2], "true_x": None if t is None else t[0], "true_y": None if t is None else t[1],
-                     "true_theta": None if t is None else t[2]})
-    rd.write_trajectory(rows)
+    rd.write_trajectory(trajectory_rows(nodes, ex.mapper.poses[nav.first_node:]))
     m = ex.mapper.to_map_dict()
     rd.write_map(m)
     if nodes:
@@ -111,12 +120,9 @@ def navigate_run(run_dir, out, target=None, terminal: int | None = None, max_ste
            "believed_error": round(float(np.hypot(*(believed - target))), 4),
            "arrival_error": round(float(np.hypot(*(true_tip - target))), 4)}
     try:
-        from mhmap.viz.map_plot import save_map_png
-        est = np.array([[r["est_x"], r["est_y"], r["est_theta"]] for r in rows]).reshape(-1, 3)
-        tru = np.array([[r["true_x"], r["true_y"], r["true_theta"]] for r in rows], float).reshape(-1, 3)
-        save_map_png(rd.file("map_over_walls.png"), m, poses=est, walls=world.walls, true_poses=tru,
-                     title=f"{world.name}: navigate to ({target[0]:.2f}, {target[1]:.2f}) — {nav.exit_reason}, "
-                           f"true tip error {res['arrival_error']:.2f} m")
+        from .commands.synth import save_map_over_walls
+        save_map_over_walls(rd.path, m, world, f"{world.name}: navigate to ({target[0]:.2f}, {target[1]:.2f}) — "
+                                               f"{nav.exit_reason}, true tip error {res['arrival_error']:.2f} m")
     except Exception as exc:
         log.warning("navigation picture failed: %s", exc)
     rd.finish("done", nav.exit_reason, steps=nav.steps, navigation=res)

@@ -71,7 +71,6 @@ def explorer_at(mapper, cfg=MhmapConfig()):
     ex = Explorer(body=None, mapper=mapper, sensor=None, cfg=cfg)
     rest = np.zeros(cfg.robot.n_joints)      # a straight body: tail at x - 2.925, head at x + 2.925
     ex.nodes.append(NodeRecord(0, "front", "0", rest, rest[None, :], np.zeros((1, 3)), np.zeros(3)))
-    ex.track.append(np.zeros(3))
     return ex
 
 

@@ -20,13 +20,10 @@ from ..body import Felt, Move
 from ..config import MhmapConfig
 from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
-from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses
+from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
 
 log = logging.getLogger(__name__)
-
-EXIT_REASONS = ("complete", "budget", "stuck")
-
 
 def run_loop(stepper, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
     """Call ``stepper.step()`` until its ``exit_reason`` is set, or set it to 'budget' when
@@ -68,13 +65,12 @@ class Explorer:
         self.nodes: list = []
         self.steps: list[dict] = []
         self.landmarks: list[Landmark] = []
-        self.memory: list[Landmark] = []         # frontiers seen, kept until a tip has been there
+        self.memory: list[Landmark] = []         # frontiers seen, kept until the body has lain over them
         self.target: tuple | None = None
         self.target_since: int = 0
         self.clearing: str | None = None         # the clearing move chosen for the current target
         self.reclears = 0                        # extra clearings made for the current target
         self.forced: list[str] = []              # extra clearing moves still to make
-        self.track: list[np.ndarray] = []        # believed midpoint after every move
         self.backoff = self._new_backoff()
         self.exit_reason: str | None = None
         self.timings = {"body": 0.0, "sensing": 0.0, "mapping": 0.0, "deciding": 0.0}
@@ -109,8 +105,9 @@ class Explorer:
         self.absorb(felt)
         return felt
 
-    def absorb(self, felt: Felt) -> None:
-        """Sense every node of a move and add it to the map, in order."""
+    def absorb(self, felt: Felt) -> list:
+        """Sense every node of a move and add it to the map, in order; returns the hypotheses
+        after it (most probable first)."""
         for rec in felt.nodes:
             t0 = time.perf_counter()
             sensed = self.sensor.process(rec)
@@ -119,18 +116,18 @@ class Explorer:
             self.timings["sensing"] += t1 - t0
             self.timings["mapping"] += time.perf_counter() - t1
             self.nodes.append(rec)
-        self.track.append(np.asarray(self.mapper.poses[-1], float))
-        self._remember()
+        views = hypotheses(self.mapper)
+        self._remember(views)
+        return views
 
     # ------------------------------------------------------------------ remembered frontiers
-    def _remember(self) -> None:
+    def _remember(self, views) -> None:
         """Keep every frontier seen until the body has lain over it or a landmark explains
         it: a side arm's spur can flicker out of the skeleton between two nodes (seen on the
         way out, gone on the next sweep), and must not be forgotten for that."""
-        views = hypotheses(self.mapper)
         ml = views[0]
         e = self.ecfg
-        body = transform_points(ml.map.node_pose(self.last.node), self.body_local())
+        body = self.body_world(ml)
         keep = []
         for m in self.memory:
             xy = m.world(ml)
@@ -139,13 +136,16 @@ class Explorer:
             keep.append(m)
         self.memory = keep
         known = [m.world(ml) for m in self.memory]
-        inv = inverse(ml.map.node_pose(self.last.node))
         for f in frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight):
             if any(k is not None and np.hypot(*(k - np.asarray(f.xy))) <= e.same for k in known):
                 continue
-            local = transform_points(inv, np.asarray(f.xy, float))[0]
-            self.memory.append(Landmark("seen", int(self.last.node), (float(local[0]), float(local[1]))))
+            self.memory.append(self._here("seen", ml, f.xy))
             known.append(np.asarray(f.xy, float))
+
+    def _here(self, kind: str, view, xy) -> Landmark:
+        """A landmark at world ``xy`` (as hypothesis ``view`` has it), kept in the latest node's frame."""
+        local = transform_points(inverse(view.map.node_pose(self.last.node)), np.asarray(xy, float))[0]
+        return Landmark(kind, int(self.last.node), (float(local[0]), float(local[1])))
 
     # ------------------------------------------------------------------ the loop
     def step(self) -> dict | None:
@@ -166,9 +166,9 @@ class Explorer:
         t1 = time.perf_counter()
         felt = self.body.move(move)
         self.timings["body"] += time.perf_counter() - t1
-        self.absorb(felt)
-        event = self.judge(move, felt, choice)
-        return self._record(choice, move, felt, event)
+        views = self.absorb(felt)
+        event = self.judge(move, felt, choice, views)
+        return self._record(choice, move, felt, event, views)
 
     def run(self, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
         """Step until the exploration ends or the budget is spent; returns the exit reason.
@@ -177,7 +177,15 @@ class Explorer:
 
     # ------------------------------------------------------------------ deciding
     def body_local(self) -> np.ndarray:
-        return body_points(self.last.rest_phi, self.cfg.robot, self.cfg.gpac)
+        """The latest rest posture's joint points in its own GPAC frame (tail first)."""
+        if getattr(self, "_body_of", None) != self.last.node:
+            self._body_of = self.last.node
+            self._body = body_points(self.last.rest_phi, self.cfg.robot, self.cfg.gpac)
+        return self._body
+
+    def body_world(self, view) -> np.ndarray:
+        """The latest rest posture's joint points in the world, as hypothesis ``view`` has it."""
+        return transform_points(view.map.node_pose(self.last.node), self.body_local())
 
     def open_frontiers(self, views=None) -> list[Frontier]:
         """The hypotheses' frontiers, and the remembered ones no map shows any more (owned by
@@ -185,13 +193,12 @@ class Explorer:
         e = self.ecfg
         views = hypotheses(self.mapper) if views is None else views
         out = frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
-        marks = [lm.world(views[0]) for lm in self.landmarks]
-        marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
+        marks = landmark_points(views[0], self.landmarks)
         for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])
             if xy is None or any(np.hypot(*(np.asarray(f.xy) - xy)) <= e.same for f in out):
                 continue
-            if len(marks) and np.min(np.hypot(*(marks - xy).T)) <= e.explained:
+            if within(marks, xy, e.explained):
                 continue
             out.append(Frontier(tuple(float(v) for v in xy), e.memory_weight, views[0].id, ()))
         return out
@@ -247,16 +254,10 @@ class Explorer:
         dead end's terminal is closed anyway) of a felt dead end or blocked place, in the most
         probable hypothesis: moving that way would only stall again."""
         views = hypotheses(self.mapper) if views is None else views
-        marks = [m.world(views[0]) for m in self.landmarks if m.kind in ("dead", "blocked")]
-        marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
-        if not len(marks):
-            return set()
-        body = transform_points(views[0].map.node_pose(self.last.node), self.body_local())
-        out = set()
-        for direction, tip in (("f", body[-1]), ("b", body[0])):
-            if np.min(np.hypot(*(marks - tip).T)) <= (self.ecfg.explained if near is None else near):
-                out.add(direction)
-        return out
+        marks = landmark_points(views[0], self.landmarks, ("dead", "blocked"))
+        body = self.body_world(views[0])
+        radius = self.ecfg.explained if near is None else near
+        return {d for d, tip in (("f", body[-1]), ("b", body[0])) if within(marks, tip, radius)}
 
     def avoiding(self, plan: Plan, blocked: set) -> Plan | None:
         """The plan, or its other clearing move when this one's leading tip stands at a dead
@@ -276,9 +277,7 @@ class Explorer:
         return plan if plan.move.direction not in blocked else None
 
     def _give_up(self, f: Frontier, views) -> None:
-        view = next(v for v in views if v.id == f.owner)
-        local = transform_points(inverse(view.map.node_pose(self.last.node)), np.asarray(f.xy, float))[0]
-        self.landmarks.append(Landmark("gave_up", int(self.last.node), (float(local[0]), float(local[1]))))
+        self.landmarks.append(self._here("gave_up", next(v for v in views if v.id == f.owner), f.xy))
         log.info("explore: gave up the frontier at (%.2f, %.2f)", *f.xy)
         self.target = None
 
@@ -287,7 +286,7 @@ class Explorer:
         return move if taken == move.direction else Move(taken, "straight")
 
     # ------------------------------------------------------------------ judging
-    def judge(self, move: Move, felt: Felt, choice: Choice) -> str | None:
+    def judge(self, move: Move, felt: Felt, choice: Choice, views) -> str | None:
         """Dead ends from stalls that survived the back-off; targets without progress."""
         planned = choice.plan.move.direction
         pose = self.mapper.poses[-1]
@@ -296,7 +295,7 @@ class Explorer:
         event = None
         if felt.status == "stalled" and move.direction == planned and b.after is not None \
                 and b.stalls >= b.after and b.backoffs >= b.max_here and not b.pending:
-            event = self._landmark_at_tip(move.direction)
+            event = self._landmark_at_tip(move.direction, views[0])
             self.backoff = self._new_backoff()
         e = self.ecfg
         kept = len(self.steps) + 1 - self.target_since
@@ -309,7 +308,7 @@ class Explorer:
         if event is None and kept >= e.target_moves:
             # a target chased this long is not reached by this map (the moves keep undoing each
             # other over longer legs than the oscillation test sees)
-            self._give_up(choice.frontier, hypotheses(self.mapper))
+            self._give_up(choice.frontier, views)
             event = "gave_up"
         if event is None and not self.forced and len(went) >= e.give_up_moves:
             if flips >= e.give_up_moves - 2:      # going back and forth: f b f b ...
@@ -323,24 +322,21 @@ class Explorer:
                     self.target_since = len(self.steps) + 1
                     event = "reclear"
                 else:
-                    self._give_up(choice.frontier, hypotheses(self.mapper))
+                    self._give_up(choice.frontier, views)
                     event = "gave_up"
         return event
 
-    def _landmark_at_tip(self, direction: str) -> str:
+    def _landmark_at_tip(self, direction: str, view) -> str:
+        """A confirmed stall: 'dead' at a terminal of the most probable map ``view``, else 'blocked'."""
         body = self.body_local()
         tip = body[-1] if direction == "f" else body[0]
-        view = hypotheses(self.mapper)[0]
-        from .frontier import terminals
         world = transform_points(view.map.node_pose(self.last.node), tip)[0]
-        t = terminals(view)
-        kind = "dead" if len(t) and np.min(np.hypot(*(t - world).T)) <= self.ecfg.explained else "blocked"
+        kind = "dead" if within(terminals(view), world, self.ecfg.explained) else "blocked"
         self.landmarks.append(Landmark(kind, int(self.last.node), (float(tip[0]), float(tip[1]))))
         log.info("explore: %s at (%.2f, %.2f) after a stall (%s)", kind, world[0], world[1], direction)
         return kind
 
-    def _record(self, choice: Choice, move: Move, felt: Felt, event) -> dict:
-        views = hypotheses(self.mapper)
+    def _record(self, choice: Choice, move: Move, felt: Felt, event, views) -> dict:
         rec = {"step": len(self.steps), "target": [round(float(v), 3) for v in choice.frontier.xy],
                "target_weight": round(choice.frontier.weight, 4), "target_cost": round(choice.cost, 3),
                "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,

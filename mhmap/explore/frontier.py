@@ -86,6 +86,17 @@ def body_points(phi, robot, gcfg) -> np.ndarray:
     return transform_points(inverse(gpac_frame(phi, robot, gcfg)), jp)
 
 
+def landmark_points(view: HypothesisView, landmarks, kinds=None) -> np.ndarray:
+    """World positions (n, 2) in ``view`` of the landmarks (of ``kinds``, default all)."""
+    pts = [m.world(view) for m in landmarks if kinds is None or m.kind in kinds]
+    return np.array([p for p in pts if p is not None]).reshape(-1, 2)
+
+
+def within(pts: np.ndarray, xy, radius: float) -> bool:
+    """Is some point of ``pts`` (n, 2) within ``radius`` of ``xy``?"""
+    return bool(len(pts)) and float(np.min(np.hypot(*(pts - np.asarray(xy)).T))) <= radius
+
+
 def terminals(view: HypothesisView) -> np.ndarray:
     try:
         return np.asarray(view.map.global_terminals(), float).reshape(-1, 2)
@@ -103,10 +114,9 @@ def frontiers(views: list[HypothesisView], landmarks: list[Landmark], *, explain
     ``min_weight`` are dropped."""
     found: list[dict] = []
     for v in views:
-        marks = [m.world(v) for m in landmarks]
-        marks = np.array([m for m in marks if m is not None]).reshape(-1, 2)
+        marks = landmark_points(v, landmarks)
         for t in terminals(v):
-            if len(marks) and np.min(np.hypot(*(marks - t).T)) <= explained:
+            if within(marks, t, explained):
                 continue
             for f in found:
                 if v.id not in f["hyps"] and np.hypot(*(f["xy"] - t)) <= same:

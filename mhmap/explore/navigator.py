@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..body import Move
-from ..geometry.poses import transform_points
 from .frontier import hypotheses
 from .planner import RoutePlanner
 
@@ -36,9 +35,7 @@ class Navigator:
 
     def tips(self) -> tuple[np.ndarray, np.ndarray]:
         """Believed (tail, head) positions in the most probable hypothesis."""
-        ex = self.ex
-        view = hypotheses(ex.mapper)[0]
-        body = transform_points(view.map.node_pose(ex.last.node), ex.body_local())
+        body = self.ex.body_world(hypotheses(self.ex.mapper)[0])
         return body[0], body[-1]
 
     def believed_tip(self) -> np.ndarray:

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..body import Move
+from ..geometry.curves import resample_polyline
 from ..geometry.poses import transform_points
 from ..mapping.skeleton import SkeletonError
 
@@ -44,7 +45,6 @@ class Plan:
     kind: str
     route: Route
     remaining: float
-    turn: float = 0.0
     travel: float = float("nan")    # [m] the leading tip's travel to the target (see RoutePlanner.plan)
 
 
@@ -136,13 +136,13 @@ class RoutePlanner:
             rem = float(s[-1] - s[k])
             if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:
                 # the tip already points where the route goes (in the arm, or round the corner)
-                return Plan(Move(direction, "straight"), kind, rt, rem, 0.0, rem)
+                return Plan(Move(direction, "straight"), kind, rt, rem, rem)
             steer = "left" if turn > cfg.steer_angle else "right" if turn < -cfg.steer_angle else "straight"
             # the tip must point along the route (a head that backed down a side arm to the
             # junction points up that arm, not along the pipe the route follows)
             aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
             if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
-                return Plan(Move(direction, steer), kind, rt, rem, turn, rem)
+                return Plan(Move(direction, steer), kind, rt, rem, rem)
             b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
         # clearing: the tip nearer the branch backs over it, then leads from there; the route
         # from the midpoint already runs (b_exit − L/2) along the body to the branch
@@ -154,14 +154,11 @@ class RoutePlanner:
 
 
 def _resample(p: np.ndarray, ds: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    keep = np.concatenate([[True], seg > 1e-9])
-    p = p[keep]
-    if len(p) < 2:
-        return p
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    t = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / ds)) + 1, 2))
-    return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
+    """The polyline resampled uniformly in arc length at about ``ds`` spacing."""
+    length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+    if length <= 1e-9:
+        return p[:1]
+    return resample_polyline(p, max(int(np.ceil(length / ds)) + 1, 2))
 
 
 def _at(q, s, x):

@@ -51,6 +51,42 @@ def atomic_pickle(path, obj) -> None:
     os.replace(tmp, path)
 
 
+def load_checkpoint(path, fingerprint: str | None = None, log=None, **expect) -> dict | None:
+    """A checkpoint written by :func:`atomic_pickle`, or None (starting over) when it is absent,
+    unreadable, or of another job: its ``fingerprint`` (when given) or any ``expect``-ed key
+    differs. Reasons are logged as warnings on ``log``."""
+    import pickle
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        with open(path, "rb") as fh:
+            state = pickle.load(fh)
+    except Exception as exc:
+        if log is not None:
+            log.warning("%s: unreadable checkpoint (%s); starting over", path, exc)
+        return None
+    want = dict(expect, **({} if fingerprint is None else {"fingerprint": fingerprint}))
+    if any(state.get(k) != v for k, v in want.items()):
+        if log is not None:
+            log.warning("%s: checkpoint is of another job; starting over", path)
+        return None
+    return state
+
+
+def trajectory_rows(records, poses) -> list[dict]:
+    """trajectory.csv rows of node records and their estimated GPAC poses (``est_*``); the
+    ``true_*`` columns are the records' harness truth where they carry it."""
+    rows = []
+    for rec, p in zip(records, poses):
+        t = rec.truth_gpac_pose
+        rows.append({"node": rec.node, "action": rec.action, "sweep": rec.sweep,
+                     "est_x": p[0], "est_y": p[1], "est_theta": p[2],
+                     "true_x": None if t is None else t[0], "true_y": None if t is None else t[1],
+                     "true_theta": None if t is None else t[2]})
+    return rows
+
+
 def write_json(path, data: Any) -> None:
     atomic_write_text(Path(path), json.dumps(data, indent=1, default=_default, allow_nan=False))
 

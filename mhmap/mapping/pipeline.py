@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import pickle
 import time
 from pathlib import Path
 
@@ -28,7 +27,7 @@ import numpy as np
 
 from ..config import MhmapConfig, to_dict
 from ..io.experience import Experience
-from ..io.run_dir import RunDir, atomic_pickle
+from ..io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
 from .factory import make_mapper
 
 log = logging.getLogger(__name__)
@@ -89,17 +88,7 @@ class MappingPipeline:
         fp = fingerprint(experience, self.mapper_kind, self.seed, self.cfg)
         run_dir = Path(run_dir)
         ck_path = run_dir / CHECKPOINT
-        state = None
-        if ck_path.exists():
-            try:
-                with open(ck_path, "rb") as fh:
-                    state = pickle.load(fh)
-            except Exception as exc:
-                log.warning("%s: unreadable checkpoint (%s); starting over", ck_path, exc)
-                state = None
-            if state is not None and state.get("fingerprint") != fp:
-                log.warning("%s: checkpoint is of another job; starting over", ck_path)
-                state = None
+        state = load_checkpoint(ck_path, fp, log)
         rd = RunDir(run_dir, self.command, experience.meta.get("world"), self.seed,
                     {"mapper": self.mapper_kind, "mhmap": to_dict(self.cfg)})
         rd.update(nodes=len(experience), source=experience.meta.get("source"))
@@ -145,14 +134,7 @@ class MappingPipeline:
         map_dict = mapper.to_map_dict()
         rd.write_map(map_dict)
         poses = mapper.poses
-        rows = []
-        for rec, p in zip(experience.nodes, poses):
-            t = rec.truth_gpac_pose
-            rows.append({"node": rec.node, "action": rec.action, "sweep": rec.sweep,
-                         "est_x": p[0], "est_y": p[1], "est_theta": p[2],
-                         "true_x": None if t is None else t[0], "true_y": None if t is None else t[1],
-                         "true_theta": None if t is None else t[2]})
-        rd.write_trajectory(rows)
+        rd.write_trajectory(trajectory_rows(experience.nodes, poses))
         if hasattr(mapper, "write_artifacts"):      # e.g. the particle filter's population.jsonl
             mapper.write_artifacts(rd.path)
         try:
