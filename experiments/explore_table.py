@@ -40,7 +40,7 @@ def run_explore(world: str, seed: int, out: Path) -> dict:
 
 
 def run_synth(world: str, seed: int, out: Path) -> dict:
-    from sim.commands.synth import synth
+    from sim.synth_job import synth
     from sim.evaluate import evaluate
     t0 = time.perf_counter()
     synth(world, seed, out, mapper="pf", progress=False)

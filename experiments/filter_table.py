@@ -52,7 +52,7 @@ def experience(world, seed, cond, out: Path):
 def map_and_score(task: Task, run_dir: Path) -> dict:
     """The runner task: map the shared experience with the task's mapper, score the run."""
     from mhmap.config import MhmapConfig
-    from mhmap.mapping.pipeline import MappingPipeline
+    from mhmap.pipeline import MappingPipeline
     from sim.evaluate import evaluate
     exp = experience(task.world, task.seed, task.condition, run_dir.parent.parent)
     cfg = MhmapConfig()

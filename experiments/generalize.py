@@ -10,7 +10,7 @@ Tune on the generator seeds 1000–1059 and report on 2000–2059 (not tuned on)
 
 * ``synth`` — a route-planned synthetic experience visiting every arm (``sim.commands.synth``,
   the experience of chapters 2–5 without physics), mapped by the mapper;
-* ``explore`` — the kinematic body driven by the Explorer (``sim.commands.explore.explore_world``,
+* ``explore`` — the kinematic body driven by the Explorer (``sim.exploration.explore_world``,
   the closed loop of DESIGN.md "The robot loop"); needs that function on the branch.
 
 Conditions: ``nominal``; ``noisy`` = joint σ 0.01 rad and motion noise × 2. A run passes when
@@ -34,16 +34,6 @@ CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
 SOURCES = ("synth", "explore")
 
 
-def _explore_world():
-    """The lead's closed-loop exploration entry point, imported only when asked for."""
-    try:
-        from sim.commands.explore import explore_world
-    except ImportError as exc:
-        raise RuntimeError("--source explore needs sim.commands.explore.explore_world(world, seed, out, body=, "
-                           f"mapper=, joint_noise=, motion_noise_scale=) -> map dict, not on this branch yet ({exc})") from None
-    return explore_world
-
-
 def explore_and_score(task: Task, run_dir: Path) -> dict:
     """The runner task: regenerate the world from its seed, explore it (``params['source']``),
     map it with the task's mapper and score the run directory."""
@@ -52,13 +42,14 @@ def explore_and_score(task: Task, run_dir: Path) -> dict:
     world = generate_world(p["gen_seed"], task.cls)
     noise = dict(joint_noise=p["joint_noise"], motion_noise_scale=p["motion_scale"])
     if p["source"] == "synth":
-        from sim.commands.synth import synth
+        from sim.synth_job import synth
         synth(world, task.seed, run_dir, task.mapper, progress=False, **noise)
         exit_reason = "complete"
     else:
-        m = _explore_world()(world, task.seed, run_dir, body="kinematic", mapper=task.mapper, progress=False,
-                             max_steps=600, **noise)
-        exit_reason = (m or {}).get("exit_reason", "complete") if isinstance(m, dict) else "complete"
+        from sim import exploration
+        summary = exploration.explore_world(world, task.seed, run_dir, body="kinematic", mapper=task.mapper,
+                                            progress=False, max_steps=600, **noise)
+        exit_reason = summary["exit_reason"]
     r = evaluate(run_dir, world)
     r.pop("run", None)
     r.update(exit_reason=exit_reason, pipe_length=world.extra["pipe_length"], widths=world.extra["widths"],
@@ -114,8 +105,6 @@ def main(argv=None) -> int:
     for c in classes or []:
         if c not in CLASSES:
             ap.error(f"unknown class {c!r}; expected {', '.join(CLASSES)}")
-    if a.source == "explore":
-        _explore_world()                      # refuse before starting a sweep that cannot run
     out = Path(a.out)
     tasks = tasks_for(a.n, a.seed0, range(a.seeds), conds, a.mapper, a.source, classes)
     rows = run_sweep(tasks, explore_and_score, out / "results.jsonl", a.n_jobs, a.backend, a.scheduler)

@@ -27,7 +27,7 @@ MAPPERS = ["naive", "axis", "junction"]
 
 def synth_and_score(task: Task, run_dir: Path) -> dict:
     """The runner task: ``mhmap synth`` of the task's world, seed and mapper, scored."""
-    from sim.commands.synth import synth
+    from sim.synth_job import synth
     from sim.evaluate import evaluate
     synth(task.world, task.seed, run_dir, task.mapper, progress=False)
     r = evaluate(run_dir, task.world)

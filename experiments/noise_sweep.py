@@ -63,7 +63,7 @@ def experience(world, seed, cond, out: Path):
 
 def map_task(task: Task, run_dir: Path) -> dict:
     from mhmap.config import MhmapConfig
-    from mhmap.mapping.pipeline import MappingPipeline
+    from mhmap.pipeline import MappingPipeline
     from sim.evaluate import evaluate
     logging.getLogger("mhmap").setLevel(logging.WARNING)
     cond, variant = task.condition.rsplit("__", 1)

@@ -241,7 +241,7 @@ def synth_task(task: Task, run_dir: Path) -> dict:
     import logging
     import dataclasses
     from mhmap.config import MhmapConfig
-    from mhmap.mapping.pipeline import MappingPipeline
+    from mhmap.pipeline import MappingPipeline
     from sim.evaluate import evaluate
     from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
     logging.getLogger("mhmap").setLevel(logging.WARNING)

@@ -2,7 +2,8 @@
 subcommands that need the simulator import their implementation lazily from ``sim``.
 
 Every subcommand is implemented by a ``run(args) -> int`` function elsewhere; this file only
-declares arguments and dispatches, and turns expected errors into one clear line (exit 2).
+declares arguments and dispatches, and turns expected errors — every :class:`MhmapError`, and a
+missing file — into one clear line (exit 2).
 """
 from __future__ import annotations
 
@@ -11,8 +12,12 @@ import importlib
 import logging
 import sys
 
+from mhmap.config_io import add_config_arguments
+from mhmap.errors import MhmapError
+
 # subcommand -> "module:function"
 COMMANDS = {
+    "config": "mhmap.commands.config:run",
     "worlds": "sim.commands.worlds:run_worlds",
     "check-world": "sim.commands.worlds:run_check_world",
     "explore": "sim.commands.explore:run",
@@ -30,10 +35,20 @@ def _add_world(p, required=True):
     p.add_argument("--world", required=required, help="built-in world name or path to a world JSON file")
 
 
+def _add_filter(p):
+    """The configuration options of a command that maps."""
+    add_config_arguments(p)
+    p.add_argument("--particles", type=int, default=None, help="shorthand for --set filter.n_particles=N")
+    p.add_argument("--n-jobs", type=int, default=None, help="shorthand for --set filter.n_jobs=N")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="mhmap", description="Proprioceptive multi-hypothesis mapping of pipe networks with a snake robot.")
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-v info, -vv debug)")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("config", help="print the configuration tree as TOML (defaults, or a file with overrides)")
+    add_config_arguments(p)
 
     p = sub.add_parser("worlds", help="list the built-in worlds")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -51,8 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=None, help="budget: concertina steps (moves)")
     p.add_argument("--max-minutes", type=float, default=None, help="budget: wall minutes of this invocation")
     p.add_argument("--mapper", choices=["pf", "junction"], default="pf")
-    p.add_argument("--particles", type=int, default=None)
-    p.add_argument("--n-jobs", type=int, default=None)
+    _add_filter(p)
     p.add_argument("--joint-noise", type=float, default=None, help="kinematic body: σ of joint-angle noise [rad]")
     p.add_argument("--motion-noise-scale", type=float, default=None, help="kinematic body: motion-noise multiplier")
     p.add_argument("--hold", type=float, default=None, metavar="SECONDS",
@@ -97,8 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
     p.add_argument("--mapper", choices=mappers, default="pf")
-    p.add_argument("--particles", type=int, default=None)
-    p.add_argument("--n-jobs", type=int, default=None)
+    _add_filter(p)
     p.add_argument("--joint-noise", type=float, default=None, help="σ of joint-angle noise [rad]")
     p.add_argument("--motion-noise-scale", type=float, default=None, help="multiplier of the motion-estimate noise")
 
@@ -106,29 +119,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("experience", metavar="EXPERIENCE_OR_RUN_DIR")
     p.add_argument("--out", required=True)
     p.add_argument("--mapper", choices=mappers, default="pf")
-    p.add_argument("--particles", type=int, default=None)
-    p.add_argument("--n-jobs", type=int, default=None)
+    _add_filter(p)
 
     p = sub.add_parser("evaluate", help="score a run directory against a world's ground truth")
     p.add_argument("run_dir", metavar="RUN_DIR")
     _add_world(p)
     p.add_argument("--json", action="store_true")
     return ap
-
-
-from mhmap.errors import UserError  # noqa: E402  (re-exported: commands raise mhmap.cli.UserError)
-
-
-def _expected_errors():
-    errs = [UserError, FileNotFoundError]
-    try:
-        from sim.worlds import WorldError
-        errs.append(WorldError)
-    except Exception:  # pragma: no cover - sim not importable
-        pass
-    from mhmap.io.experience import ExperienceError
-    errs.append(ExperienceError)
-    return tuple(errs)
 
 
 def main(argv=None) -> int:
@@ -148,7 +145,7 @@ def main(argv=None) -> int:
     fn = getattr(mod, fname)
     try:
         return int(fn(args) or 0)
-    except _expected_errors() as exc:
+    except (MhmapError, FileNotFoundError) as exc:
         print(f"mhmap {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,6 +1,9 @@
-"""Typed, frozen configuration. Every default is the dissertation's value (see DESIGN.md).
+"""The configuration tree: typed, frozen dataclasses under one root, :class:`MhmapConfig`.
 
-Sections cited are those of ``shared/reference/dissertation.txt`` (Everist).
+Defaults are the dissertation's values where it gives them (sections cited are those of
+``shared/reference/dissertation.txt``, Everist); the rest are the project's decisions, each with
+the measurement that chose it in a comment or in ``experiments/results/``. The whole tree goes
+into every ``run.json`` and loads from a TOML file (:mod:`mhmap.config_io`).
 Units: metres, radians, seconds; torque in the study's units (see ``sim/README`` notes
 in the project README: Bullet N·m with the masses chosen there).
 """
@@ -10,6 +13,9 @@ import dataclasses
 import math
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Mapping, TypeVar
+
+from .control.params import GaitConfig
+from .errors import MhmapError
 
 T = TypeVar("T")
 
@@ -103,15 +109,6 @@ class StabilityConfig:
 
 
 @dataclass(frozen=True)
-class AnchorConfig:
-    """Adaptive anchoring, Algorithm 5 (section 5.4)."""
-    contact_error: float = 0.3      # joint error that flags contact [rad]
-    amp_step: float = 0.04          # δA initial
-    amp_min_step: float = 0.01
-    amp_tol: float = 0.001
-
-
-@dataclass(frozen=True)
 class ICPConfig:
     """Curve ICP, chapter 6 (eqs. 6.4–6.5)."""
     match_dist: float = 0.2                 # D
@@ -130,14 +127,6 @@ class DivergenceConfig:
     div_ang: float = math.pi / 6            # DIV_ANG
     merge_dist: float = 0.2                 # skeleton merge distance
     contig_gate: float = 0.2                # contiguity gate
-
-
-@dataclass(frozen=True)
-class LocalizationConfig:
-    """Filter of section 8.10.5."""
-    min_contig_frac: float = 0.5            # reject contigFrac <= 0.5
-    max_pos_dist: float = 3.0               # reject posDist >= 3.0
-    max_ang_diff: float = 0.7               # reject angDiff > 0.7
 
 
 @dataclass(frozen=True)
@@ -168,8 +157,6 @@ class FilterConfig:
     icp_prior_sigma_theta: float = 0.04     # ... and σ_θ [rad]
     refine_motion: bool = True              # each hypothesis places its node by the junction mapper's motion fit (Alg. 11) about its previous pose ⊕ motion
     icp_full_pose: bool = False             # particle ICP in (x, y, θ), prior σ_u on x and y (see LocalizeParams.full_pose)
-    relocalize: bool = True                 # 8.10 relocalization (spaced starts) of a contained node per hypothesis
-    align_start: bool = True                # first node's heading from its sensed curve's axis (junction.start_heading_offset)
     branch_prior_sigma: float = 0.15        # Gaussian prior [m] on a branch's bin about the particle's own branch point (0 = off)
 
 
@@ -221,10 +208,14 @@ class SensingConfig:
         raise TypeError(f"expected SensingConfig or MhmapConfig, got {type(cfg).__name__}")
 
 
-# Localization (8.6, 8.10, Algorithm 11) — fields documented where they were measured; used by
-# mhmap.mapping.localize (re-exported there), the junction mapper and the particle filter.
 @dataclass(frozen=True)
-class LocalizeParams:
+class LocalizeConfig:
+    """Localization on the map (8.6, 8.10, Algorithm 11), used by :mod:`mhmap.mapping.localize`,
+    the junction mapper and the particle filter."""
+    # the filter of 8.10.5, as listed there
+    min_contig_frac: float = 0.5      # reject contigFrac <= 0.5
+    max_pos_dist: float = 3.0         # reject posDist >= 3.0
+    max_ang_diff: float = 0.7         # reject angDiff > 0.7
     init_spacing: float = 0.25        # S_d [m]
     init_radius: float = 0.55         # D_n [m]
     crop_radius: float = 3.5          # neighbourhood of the pose [m]
@@ -270,6 +261,49 @@ class LocalizeParams:
 
 
 @dataclass(frozen=True)
+class SkeletonConfig:
+    """Skeleton of a union of hulls (8.2, 8.3): raster thinning and polyline shaping."""
+    cell: float = 0.05            # raster cell = posture-image cell s_p
+    closing: float = 0.1          # alpha-shape closing radius [m]
+    min_branch: float = 0.6       # leaf spurs shorter than this are pruned [m]
+    spacing: float = 0.05         # polyline resampling step [m]
+    smooth: float = 4.0           # Gaussian smoothing of polylines [samples] (1.5 left 5 cm raster steps that ICP locks onto)
+    max_extrapolation: float = 0.6  # cap on tip extrapolation to the boundary [m]
+    tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
+    tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
+                                  # thinning of a rounded or square end bends towards a corner) [m]
+
+
+@dataclass(frozen=True)
+class SkeletonMapConfig:
+    """The skeleton map (8.4–8.13): what the text leaves implicit (decisions, documented)."""
+    skeleton: SkeletonConfig = field(default_factory=SkeletonConfig)
+    member_dist: float = 0.2          # a skeleton is overlapped if one of its points is this close to the curve
+    terminal_contained: float = 0.3   # a terminal within this of another skeleton is not a global terminal
+    terminal_merge: float = 0.4       # terminals closer than this are one terminal
+    min_diverge_len: float = 0.15     # the far (> DIV_DIST) run at a diverging tip must be this long [m]
+    contained_frac: float = 0.9       # 8.12: a child with this fraction of its points near its parent merges
+    sibling_frac: float = 0.6         # 8.12: siblings whose off-parent parts overlap this much merge
+    junction_cluster: float = 0.4     # branch points closer than this are reported as one junction
+    min_arm: float = 1.0              # a branch node inside one skeleton is a junction if 3 arms reach this far
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """Mapping on skeleton maps (chapters 6–8): curve ICP, divergence, the skeleton map,
+    localization, and the steps of the junction mapper (Algorithms 10–12) that the particle
+    filter shares."""
+    icp: ICPConfig = field(default_factory=ICPConfig)
+    divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
+    skeleton_map: SkeletonMapConfig = field(default_factory=SkeletonMapConfig)
+    localize: LocalizeConfig = field(default_factory=LocalizeConfig)
+    relocalize: bool = True         # 8.10 relocalization (spaced starts) of a node contained in the map
+    merge: bool = True              # 8.12 merging of skeletons (junction mapper, step 5)
+    motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4 (junction mapper)
+    align_start: bool = True        # first node's heading from its sensed curve's axis (junction.start_heading_offset)
+
+
+@dataclass(frozen=True)
 class ExploreConfig:
     """Frontier exploration and navigation on the map (sections 1.3, 9; ``mhmap.explore``).
     Not in the dissertation as numbers: its exploration follows every tunnel to a dead end."""
@@ -304,19 +338,18 @@ class ExploreConfig:
 
 @dataclass(frozen=True)
 class MhmapConfig:
+    """The root of the configuration tree: the robot, its body control, sensing, mapping, the
+    particle filter and exploration."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     pid: PIDConfig = field(default_factory=PIDConfig)
     posture: PostureImageConfig = field(default_factory=PostureImageConfig)
     gpac: GPACConfig = field(default_factory=GPACConfig)
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
-    anchor: AnchorConfig = field(default_factory=AnchorConfig)
-    icp: ICPConfig = field(default_factory=ICPConfig)
-    divergence: DivergenceConfig = field(default_factory=DivergenceConfig)
-    localization: LocalizationConfig = field(default_factory=LocalizationConfig)
-    filter: FilterConfig = field(default_factory=FilterConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
-    localize: LocalizeParams = field(default_factory=LocalizeParams)
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
     explore: ExploreConfig = field(default_factory=ExploreConfig)
 
 
@@ -325,18 +358,62 @@ def to_dict(cfg: Any) -> dict:
     return dataclasses.asdict(cfg)
 
 
-def from_dict(cls: type[T], data: Mapping[str, Any] | None) -> T:
-    """Build config ``cls`` from a (partial) dictionary; unknown keys are refused."""
-    data = dict(data or {})
+class ConfigError(MhmapError, ValueError):
+    """A configuration value or key that the tree does not have or cannot take."""
+
+
+def _allows_none(f: dataclasses.Field) -> bool:
+    return "None" in str(f.type)
+
+
+def _value(f: dataclasses.Field, default: Any, value: Any, where: str) -> Any:
+    """``value`` checked against the field's default (its type) and converted (lists → tuples)."""
+    if value is None:
+        if _allows_none(f) or default is None:
+            return None
+        raise ConfigError(f"{where}: may not be none")
+    if default is None:                      # an optional field whose default is unset
+        return tuple(value) if isinstance(value, list) else value
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
+        if isinstance(default, int) and not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        return float(value) if isinstance(default, float) else value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        return tuple(value)
+    return value
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any] | None, where: str = "") -> T:
+    """Build config ``cls`` from a (partial) dictionary, e.g. a TOML file or a run.json's config:
+    missing keys keep their defaults; an unknown key or a value of the wrong type is refused
+    with its dotted path (:class:`ConfigError`)."""
+    if data is not None and not isinstance(data, Mapping):
+        raise ConfigError(f"{where or cls.__name__}: expected a table of keys, got {data!r}")
+    base = cls()
     kwargs = {}
     names = {f.name: f for f in fields(cls)}
-    for key, value in data.items():
+    for key, value in dict(data or {}).items():
+        path = f"{where}.{key}" if where else key
         if key not in names:
-            raise ValueError(f"{cls.__name__}: unknown configuration key {key!r}")
-        f = names[key]
-        default = getattr(cls(), key) if f.default_factory is not dataclasses.MISSING or f.default is not dataclasses.MISSING else None
-        if is_dataclass(default) and isinstance(value, Mapping):
-            kwargs[key] = from_dict(type(default), value)
+            raise ConfigError(f"{path}: unknown configuration key (known here: {', '.join(names)})")
+        default = getattr(base, key)
+        if is_dataclass(default):
+            kwargs[key] = from_dict(type(default), value, path)
         else:
-            kwargs[key] = value
-    return cls(**kwargs)
+            kwargs[key] = _value(names[key], default, value, path)
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where or cls.__name__}: {exc}") from None

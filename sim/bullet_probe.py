@@ -58,6 +58,7 @@ import pybullet as pb
 
 from mhmap.config import PIDConfig, RobotConfig
 from mhmap.geometry.kinematics import segment_poses
+from mhmap.errors import MhmapError
 
 SEGMENT_MASS = 1.0        # kg per box segment
 SEGMENT_HEIGHT = 0.05     # m
@@ -74,7 +75,7 @@ N_ROOT = 3                # virtual root joints (x, y, θ) before the snake's ow
 _MAX_SHAPES = 64          # collision shapes per static wall body
 
 
-class BulletProbeError(ValueError):
+class BulletProbeError(MhmapError, ValueError):
     pass
 
 

@@ -21,9 +21,10 @@ from scipy.spatial import cKDTree
 from mhmap.io.run_dir import read_trajectory
 from sim.truth import truth_of
 from sim.worlds import load_world
+from mhmap.errors import MhmapError
 
 
-class RunError(ValueError):
+class RunError(MhmapError, ValueError):
     pass
 
 

@@ -28,7 +28,7 @@ from mhmap.errors import UserError
 from mhmap.explore.explorer import Explorer
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
-from mhmap.mapping.factory import MapperError, make_mapper
+from mhmap.mappers import MapperError, make_mapper
 from mhmap.sensing.pipeline import SpatialSensor
 
 log = logging.getLogger(__name__)
@@ -224,7 +224,7 @@ def write_outputs(rd: RunDir, ex: Explorer, body, tips: TipTrack, world, mapper_
                "distance_est": round(_distance(ex), 3), "visited": round(tips.visited(world), 4),
                "landmarks": [{"kind": lm.kind, "node": lm.node, "xy": list(lm.xy)} for lm in ex.landmarks]}
     try:
-        from .commands.synth import save_map_over_walls
+        from .pictures import save_map_over_walls
         save_map_over_walls(rd.path, m, world, f"{world.name} seed {rd.info['seed']}: explored ({summary['exit_reason']}, "
                                                f"{len(ex.steps)} moves), {mapper_kind} map over the true walls")
         from mhmap.viz.map_plot import save_map_png

@@ -120,7 +120,7 @@ def _write(rd: RunDir, nav: Navigator, body, world, run_dir: Path) -> dict:
            "believed_error": round(float(np.hypot(*(believed - target))), 4),
            "arrival_error": round(float(np.hypot(*(true_tip - target))), 4)}
     try:
-        from .commands.synth import save_map_over_walls
+        from .pictures import save_map_over_walls
         save_map_over_walls(rd.path, m, world, f"{world.name}: navigate to ({target[0]:.2f}, {target[1]:.2f}) — "
                                                f"{nav.exit_reason}, true tip error {res['arrival_error']:.2f} m")
     except Exception as exc:

@@ -41,6 +41,7 @@ from mhmap.io.experience import Experience, NodeRecord
 from .route import Leg, Track, most_room, start_track, straightest, toward
 from .truth import truth_of
 from .worlds import World, load_world
+from mhmap.errors import MhmapError
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +50,7 @@ SWEEP_JOINTS = (6, 8, 10, 8, 6)               # PokeWalls j_t sequence (section 
 CURL_DEG = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)
 
 
-class SyntheticError(RuntimeError):
+class SyntheticError(MhmapError, RuntimeError):
     pass
 
 

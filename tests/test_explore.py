@@ -49,7 +49,7 @@ def test_explores_a_dead_end_pipe_completely(dead_end_run):
 def test_the_online_map_is_the_offline_replay_of_its_experience(dead_end_run, tmp_path):
     from mhmap.config import MhmapConfig
     from mhmap.io.experience import Experience
-    from mhmap.mapping.pipeline import MappingPipeline
+    from mhmap.pipeline import MappingPipeline
     out, _ = dead_end_run
     exp = Experience.load(out)
     assert exp.meta["source"] == "kinematic" and exp.meta["exit_reason"] == "complete"

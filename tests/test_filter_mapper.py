@@ -17,7 +17,7 @@ from mhmap.geometry.gpac import gpac
 from mhmap.geometry.kinematics import joint_points
 from mhmap.geometry.poses import compose
 from mhmap.io.run_dir import write_json
-from mhmap.mapping.factory import make_mapper
+from mhmap.mappers import make_mapper
 
 import sim.synthetic as sim  # noqa: E402
 

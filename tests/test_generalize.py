@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-import sim.commands.explore as explore_cmd
-from experiments.generalize import _explore_world, explore_and_score, tasks_for
+import sim.exploration
+from experiments.generalize import explore_and_score, tasks_for
 from experiments.runner import run_task
 
 
@@ -16,25 +16,19 @@ def test_tasks_cover_classes_conditions_and_seeds():
     assert [t.world for t in tasks_for(6, 2000, [0], ["nominal"], "pf", "synth", classes=["curved"])] == ["gen_curved_2004"]
 
 
-def test_explore_source_missing_is_a_clear_error(monkeypatch):
-    monkeypatch.delattr(explore_cmd, "explore_world", raising=False)
-    with pytest.raises(RuntimeError, match="explore_world.*not on this branch yet"):
-        _explore_world()
-
-
-def test_explore_source_calls_the_lead_entry_point(monkeypatch, tmp_path):
+def test_explore_source_calls_the_exploration_job(monkeypatch, tmp_path):
     calls = []
 
     def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale, progress, max_steps):
         from mhmap.config import MhmapConfig
-        from mhmap.mapping.pipeline import MappingPipeline
+        from mhmap.pipeline import MappingPipeline
         from sim.synthetic import SyntheticSource
         calls.append((world.name, seed, body, mapper, joint_noise, motion_noise_scale))
         exp = SyntheticSource(world, seed=seed).run("explore", max_nodes=3)
         m = MappingPipeline(MhmapConfig(), mapper, seed, command="test").run(exp, out, progress=False)
         return {**m, "exit_reason": "budget"}
 
-    monkeypatch.setattr(explore_cmd, "explore_world", fake_explore_world, raising=False)
+    monkeypatch.setattr(sim.exploration, "explore_world", fake_explore_world)
     task = tasks_for(1, 2004, [0], ["noisy"], "junction", "explore")[0]
     row = run_task(explore_and_score, task, tmp_path)
     assert row["status"] == "done", row.get("traceback")

@@ -125,24 +125,49 @@ def _synthetic_nodes(seed=0, n=12, true_step=0.4):
     return nodes, np.array(truth)
 
 
+def _placed_axis(poses, nodes, join: float = 0.2) -> np.ndarray:
+    """Stand-in map axis from the placed curves alone (the shipped AxisMapper uses the skeleton
+    of the placed hulls): node 0's curve, extended at either end by later curves passing within
+    ``join`` of that end."""
+    from mhmap.mapping.icp import curve_arrays
+    chain = transform_points(poses[0], curve_arrays(nodes[0].curve)[0])
+    for p, n in zip(poses[1:], nodes[1:]):
+        c = transform_points(p, curve_arrays(n.curve)[0])
+        d = np.hypot(*(c - chain[-1]).T)
+        i = int(np.argmin(d))
+        if d[i] < join and i < len(c) - 1:
+            chain = np.vstack([chain, c[i + 1:]])
+        d = np.hypot(*(c - chain[0]).T)
+        i = int(np.argmin(d))
+        if d[i] < join and i > 0:
+            chain = np.vstack([c[:i], chain])
+    return chain
+
+
 def test_naive_and_axis_baselines_track_a_featured_pipe():
+    """Algorithms 7 and 8 node by node (naive_pose / axis_pose, which NaiveMapper / AxisMapper run)."""
     from mhmap.geometry.poses import relative
-    from mhmap.mapping.axis import axis_map
-    from mhmap.mapping.naive import naive_map
+    from mhmap.mapping.axis import axis_pose
+    from mhmap.mapping.naive import naive_pose
     nodes, truth = _synthetic_nodes()
-    naive = naive_map(nodes, start_pose=truth[0])
-    axis = axis_map(nodes, start_pose=truth[0])
-    assert naive.parents[:5] == [-1, 0, 0, 2, 2]          # in-place to k-1, step to the last same-sweep node
-    e_naive = np.hypot(*(naive.poses[:, :2] - truth[:, :2]).T)
-    e_axis = np.hypot(*(axis.poses[:, :2] - truth[:, :2]).T)
+    naive, axis, parents = [truth[0]], [truth[0]], [-1]
+    for k in range(1, len(nodes)):
+        x, _, j = naive_pose(nodes, naive, k)
+        naive.append(x)
+        parents.append(j)
+        axis.append(axis_pose(nodes, axis, k, _placed_axis(axis, nodes[:k]))[0])
+    naive, axis = np.array(naive), np.array(axis)
+    assert parents[:5] == [-1, 0, 0, 2, 2]                # in-place to k-1, step to the last same-sweep node
+    e_naive = np.hypot(*(naive[:, :2] - truth[:, :2]).T)
+    e_axis = np.hypot(*(axis[:, :2] - truth[:, :2]).T)
     assert e_naive.max() < 0.3                            # drifts along the pipe (6.2.4) but stays on it
     assert e_axis.mean() < 0.1
     for k in range(1, len(nodes), 2):                     # in-place constraints are tight
         rel_t = relative(truth[k - 1], truth[k])
-        rel_e = relative(naive.poses[k - 1], naive.poses[k])
+        rel_e = relative(naive[k - 1], naive[k])
         assert np.hypot(*(rel_t - rel_e)[:2]) < 0.04
-    again = naive_map(nodes, start_pose=truth[0])
-    np.testing.assert_array_equal(again.poses, naive.poses)
+    with pytest.raises(ICPError, match="node 3 needs nodes 0..2 placed"):
+        naive_pose(nodes, naive[:2], 3)
 
 
 # ---------------------------------------------------------------- Gauss-Newton (default) vs Nelder-Mead

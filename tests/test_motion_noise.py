@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mhmap.config import FilterConfig, LocalizeParams, MhmapConfig, MotionConfig
+from mhmap.config import FilterConfig, LocalizeConfig, MhmapConfig, MotionConfig
 from mhmap.io.experience import NodeRecord
 from mhmap.mapping.localize import Candidate, best
 from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, node_filter, node_params, node_sigma,
@@ -16,7 +16,7 @@ NOMINAL = MotionConfig().nominal_sigma
 
 
 def test_identity_at_nominal_sigma():
-    p, f = LocalizeParams(), FilterConfig()
+    p, f = LocalizeConfig(), FilterConfig()
     assert scaled_gate(p, NOMINAL) is p
     assert scaled_filter(f, list(NOMINAL)) is f
     # below nominal the factors are clamped at min_sigma_scale = 1: still the identity
@@ -24,7 +24,7 @@ def test_identity_at_nominal_sigma():
 
 
 def test_gate_widens_with_sigma():
-    p = LocalizeParams()
+    p = LocalizeConfig()
     prev = p
     for k in (1.5, 2.0, 3.0):
         q = scaled_gate(p, np.asarray(NOMINAL) * k)
@@ -38,8 +38,8 @@ def test_gate_widens_with_sigma():
 
 def test_per_axis_factors():
     # heading noise only: only the heading terms widen
-    q = scaled_gate(LocalizeParams(), (0.03, 0.01, 0.06))
-    p = LocalizeParams()
+    q = scaled_gate(LocalizeConfig(), (0.03, 0.01, 0.06))
+    p = LocalizeConfig()
     assert q.motion_gate_theta == pytest.approx(3 * p.motion_gate_theta)
     assert q.prior_sigma_theta == pytest.approx(3 * p.prior_sigma_theta)
     assert (q.motion_gate, q.motion_sigma, q.prior_sigma_arc) == (p.motion_gate, p.motion_sigma, p.prior_sigma_arc)
@@ -49,11 +49,11 @@ def test_per_axis_factors():
     f = scale_factors((0.09, 0.01, 0.02), NOMINAL)
     assert f == {"pos": pytest.approx(3.0), "y": 1.0, "theta": 1.0}
     # follow_axes "heading": the position terms keep their constants
-    h = scaled_gate(LocalizeParams(), np.asarray(NOMINAL) * 2, axes="heading")
+    h = scaled_gate(LocalizeConfig(), np.asarray(NOMINAL) * 2, axes="heading")
     assert (h.motion_gate, h.prior_sigma_arc) == (p.motion_gate, p.prior_sigma_arc)
     assert h.motion_gate_theta == pytest.approx(2 * p.motion_gate_theta)
     with pytest.raises(MotionNoiseError, match="follow_axes"):
-        scaled_gate(LocalizeParams(), NOMINAL, axes="x")
+        scaled_gate(LocalizeConfig(), NOMINAL, axes="x")
     # a lower clamp below 1 lets a quieter odometry narrow the gates
     assert scale_factors((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == {"pos": 0.5, "y": 0.5, "theta": 0.5}
 
@@ -78,7 +78,7 @@ def _cand(pos_dist, ang_dist, utility=1.0):
 def test_motion_gate_admits_fit_beyond_nominal_when_noisier():
     """A fit 0.09 rad from the prediction is refused by the nominal heading gate (0.06) and
     taken under twice the nominal σ; a fit 0.15 m away likewise by the position gate (0.12)."""
-    p = LocalizeParams()
+    p = LocalizeConfig()
     wide = scaled_gate(p, np.asarray(NOMINAL) * 2)
     turned, shifted = _cand(0.02, 0.09), _cand(0.15, 0.0)
     assert best([turned], p, motion=True) is None
@@ -97,16 +97,16 @@ def test_node_sigma_from_record_or_nominal():
     rec = NodeRecord(node=3, sweep="front", action="f", rest_phi=np.zeros(39), snapshots=np.zeros((1, 39)),
                      snapshot_poses=np.zeros((1, 3)), motion=np.zeros(3), extra={})
     assert np.array_equal(node_sigma(rec, cfg.motion), NOMINAL)            # no σ recorded: nominal
-    assert node_params(rec, cfg, cfg.localize) is cfg.localize
+    assert node_params(rec, cfg, cfg.mapping.localize) is cfg.mapping.localize
     assert node_filter(rec, cfg) is cfg.filter
     rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
-    assert node_params(rec, cfg, cfg.localize).motion_gate_theta == pytest.approx(0.12)
-    assert node_params(rec, cfg, cfg.localize).motion_gate == cfg.localize.motion_gate     # default: heading only
+    assert node_params(rec, cfg, cfg.mapping.localize).motion_gate_theta == pytest.approx(0.12)
+    assert node_params(rec, cfg, cfg.mapping.localize).motion_gate == cfg.mapping.localize.motion_gate     # default: heading only
     every = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_axes="all"))
-    assert node_params(rec, every, every.localize).motion_gate == pytest.approx(0.24)
+    assert node_params(rec, every, every.mapping.localize).motion_gate == pytest.approx(0.24)
     assert node_filter(rec, cfg).motion_sigma_ang == pytest.approx(0.30)
     off = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=False))
-    assert node_params(rec, off, off.localize) is off.localize
+    assert node_params(rec, off, off.mapping.localize) is off.mapping.localize
     rec.extra["motion_sigma"] = [0.06, -0.02, 0.04]
     with pytest.raises(MotionNoiseError, match="node 3"):
         node_sigma(rec, cfg.motion)
@@ -115,7 +115,7 @@ def test_node_sigma_from_record_or_nominal():
 @pytest.mark.parametrize("bad", [(0.1, 0.1), (0.1, math.nan, 0.1), (0.1, 0.1, -1.0), "abc", None])
 def test_bad_sigma_refused(bad):
     with pytest.raises(MotionNoiseError):
-        scaled_gate(LocalizeParams(), bad)
+        scaled_gate(LocalizeConfig(), bad)
 
 
 def test_bad_nominal_and_types_refused():
@@ -126,7 +126,7 @@ def test_bad_nominal_and_types_refused():
     with pytest.raises(TypeError):
         scaled_gate(FilterConfig(), NOMINAL)
     with pytest.raises(TypeError):
-        scaled_filter(LocalizeParams(), NOMINAL)
+        scaled_filter(LocalizeConfig(), NOMINAL)
 
 
 def test_synthetic_source_records_its_sigma():
@@ -184,7 +184,7 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
         m.add_node(r, _stand_in_sensed(r))
         nodes += [r.node] * (len(seen) - n0)
     assert seen, "no motion fit was made"
-    p, f = LocalizeParams(), FilterConfig()
+    p, f = LocalizeConfig(), FilterConfig()
     for node, (what, a, b, c) in zip(nodes, seen):
         k = 2.0 if node < 4 else 1.0
         # the default follow_axes "heading": heading terms ×k, position terms unchanged

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from mhmap.io.run_dir import read_trajectory
-from mhmap.mapping.factory import MapperError, make_mapper
-from mhmap.mapping.pipeline import CHECKPOINT, MappingPipeline
+from mhmap.mappers import MapperError, make_mapper
+from mhmap.pipeline import CHECKPOINT, MappingPipeline
 from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from mhmap.cli import main
 from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
-from mhmap.mapping.pipeline import MappingPipeline
+from mhmap.pipeline import MappingPipeline
 
 
 @pytest.fixture(scope="module")

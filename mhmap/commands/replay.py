@@ -2,19 +2,21 @@
 offline (no Bullet) and write the run artifacts of DESIGN.md.
 
 Given a run directory, its ``run.json`` says which mapper, seed and configuration recorded it;
-those are used (unless ``--mapper`` names another mapper than the default) so the replay gives the
-same map as the recording run. The experience is read and checked before anything is written.
+those are used (unless ``--mapper`` names another mapper than the default, or ``--config FILE``
+another configuration; ``--set`` overrides apply on top) so the replay gives the same map as the
+recording run. The experience is read and checked before anything is written.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 from pathlib import Path
 
-from ..cli import UserError
 from ..config import MhmapConfig, from_dict
-from ..io.experience import Experience, ExperienceError
+from ..config_io import apply_overrides, apply_set, load_toml
+from ..errors import UserError
+from ..io.experience import Experience
+from ..pipeline import MappingPipeline
 
 log = logging.getLogger(__name__)
 
@@ -35,20 +37,7 @@ def recorded_job(path: Path) -> dict:
     return {"mapper": cfg.get("mapper"), "seed": info.get("seed"), "mhmap": cfg.get("mhmap")}
 
 
-def apply_overrides(cfg: MhmapConfig, particles=None, n_jobs=None) -> MhmapConfig:
-    f = cfg.filter
-    if particles is not None:
-        if particles < 1:
-            raise UserError(f"--particles must be at least 1, got {particles}")
-        f = dataclasses.replace(f, n_particles=int(particles))
-    if n_jobs is not None:
-        f = dataclasses.replace(f, n_jobs=int(n_jobs))
-    return dataclasses.replace(cfg, filter=f)
-
-
 def run(args) -> int:
-    from ..mapping.factory import MapperError
-    from ..mapping.pipeline import MappingPipeline, PipelineError
     src = Path(args.experience)
     if not src.exists():
         raise UserError(f"{src}: no such experience file or run directory")
@@ -60,17 +49,18 @@ def run(args) -> int:
     seed = job.get("seed")
     if seed is None:
         seed = exp.meta.get("seed", 0)
-    try:
-        cfg = from_dict(MhmapConfig, job.get("mhmap")) if job.get("mhmap") else MhmapConfig()
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"{src}: recorded configuration not usable ({exc})") from None
+    if getattr(args, "config", None):
+        cfg = load_toml(args.config)
+    else:
+        try:
+            cfg = from_dict(MhmapConfig, job.get("mhmap")) if job.get("mhmap") else MhmapConfig()
+        except ValueError as exc:
+            raise UserError(f"{src}: recorded configuration not usable ({exc}); replay it with --config FILE") from None
+    for item in getattr(args, "set", None) or []:
+        cfg = apply_set(cfg, item)
     cfg = apply_overrides(cfg, getattr(args, "particles", None), getattr(args, "n_jobs", None))
     out = Path(args.out)
-    try:
-        pipe = MappingPipeline(cfg, mapper, int(seed or 0), command="replay")
-        m = pipe.run(exp, out, progress=True)
-    except (MapperError, PipelineError) as exc:
-        raise UserError(str(exc)) from None
+    m = MappingPipeline(cfg, mapper, int(seed or 0), command="replay").run(exp, out, progress=True)
     print(f"replayed {len(exp)} nodes of {src} with the {mapper} mapper: {len(m['skeletons'])} skeletons, "
           f"{len(m['junctions'])} junctions -> {out}")
     return 0

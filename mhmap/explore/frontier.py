@@ -23,9 +23,10 @@ from ..geometry.gpac import gpac_frame
 from ..geometry.kinematics import joint_points
 from ..geometry.poses import inverse, transform_points
 from ..mapping.skeleton import SkeletonError
+from ..errors import MhmapError
 
 
-class ExploreError(ValueError):
+class ExploreError(MhmapError, ValueError):
     pass
 
 

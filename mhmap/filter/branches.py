@@ -23,9 +23,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from ..errors import MhmapError
 
 
-class BranchGridError(ValueError):
+class BranchGridError(MhmapError, ValueError):
     pass
 
 

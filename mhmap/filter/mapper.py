@@ -41,11 +41,11 @@ import numpy as np
 from ..config import MhmapConfig
 from ..geometry.poses import compose, inverse, relative, transform_points
 from ..mapping.divergence import DIVERGING
-from ..mapping.localize import LocalizeParams, best, contained_fit, localize, motion_fit
+from ..mapping.localize import best, contained_fit, localize, motion_fit
 from ..mapping.motion_noise import node_filter, node_params
 from ..mapping.overlap import compare
 from ..mapping.skeleton import SkeletonError, polyline_length
-from ..mapping.skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
+from ..mapping.skeleton_map import SkeletonMap, node_geometry
 from . import decisions
 from .branches import branch_score, make_grid_from_bins, window
 from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta, to_curves
@@ -71,7 +71,6 @@ class ParticleFilterMapper:
     kind = "pf"
 
     def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
-                 map_params: SkeletonMapParams = SkeletonMapParams(), localize_params: LocalizeParams | None = None,
                  population_path=None):
         self.cfg = cfg
         self.fcfg = cfg.filter
@@ -79,10 +78,10 @@ class ParticleFilterMapper:
             raise ValueError(f"filter.n_particles must be >= 1, got {self.fcfg.n_particles}")
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.entropy = int(self.rng.integers(0, 2 ** 63 - 1))
-        self.map_params = map_params
-        # the 8.10 gates and priors of the configuration (MhmapConfig.localize; its fits in
-        # (x, y, θ) were measured in experiments/results/filter_table.md, round 3)
-        self.loc_params = localize_params or cfg.localize
+        self.map_params = cfg.mapping.skeleton_map
+        # the 8.10 gates and priors of the configuration (its fits in (x, y, θ) were measured in
+        # experiments/results/filter_table.md, round 3)
+        self.loc_params = cfg.mapping.localize
         self.origin = np.zeros(3)
         self.hyps: dict[int, Hypothesis] = {}
         self.next_hyp = 0
@@ -180,8 +179,8 @@ class ParticleFilterMapper:
         score = 0.0
         if g is not None and g.edges:
             pts = np.vstack(g.polylines)
-            ov = compare(host, pts, (0.0, 0.0, 0.0), self.cfg.icp, self.cfg.divergence)
-            score = branch_score(ov.n_matches, ov.overlap_mean, self.cfg.icp.match_dist)
+            ov = compare(host, pts, (0.0, 0.0, 0.0), self.cfg.mapping.icp, self.cfg.mapping.divergence)
+            score = branch_score(ov.n_matches, ov.overlap_mean, self.cfg.mapping.icp.match_dist)
         cache[b] = score
         return score
 
@@ -259,12 +258,12 @@ class ParticleFilterMapper:
         self._node_f = node_filter(record, self.cfg)
         self._node_lp = node_params(record, self.cfg, self.loc_params)
         if not self.hyps:
-            if f.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
+            if self.cfg.mapping.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
                 from ..mapping.junction import start_heading_offset
                 off = start_heading_offset(ng.curve)
                 self.origin = self.origin - np.array([0.0, 0.0, off])
                 rec["start_offset"] = round(float(off), 4)
-            m = SkeletonMap(self.cfg.divergence, self.cfg.icp, self.map_params)
+            m = SkeletonMap(self.cfg.mapping.divergence, self.cfg.mapping.icp, self.map_params)
             m.add_pose(k, self.origin, ng.curve, ng.hull)
             self.hyps[0] = Hypothesis(0, m, "root")
             self.next_hyp = 1
@@ -287,8 +286,8 @@ class ParticleFilterMapper:
             rec["in_place"] = True
         else:
             up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
-                             self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.icp, div=self.cfg.divergence,
-                             loc=self.cfg.localization)
+                             self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.mapping.icp, div=self.cfg.mapping.divergence,
+                             loc=self.cfg.mapping.localize)
             self.particles = up.particles
             self.log_w = self.log_w + up.log_lik
             self.log_w -= self.log_w.max()
@@ -314,7 +313,7 @@ class ParticleFilterMapper:
                 if res["kind"] == DIVERGING and res["new"] is not None:
                     self._fork(h, before, res, k, x, ng, idx, rec, degenerate)
                 else:
-                    if f.relocalize and res["kind"] == "contained":
+                    if self.cfg.mapping.relocalize and res["kind"] == "contained":
                         self._relocalize(h, k, x, ng, idx, rec)
                     h.map.regenerate(res["skeletons"])
                     h.map.merge_skeletons()
@@ -386,8 +385,8 @@ class ParticleFilterMapper:
         # the no-branch alternative: localize the node on the existing arms (8.10)
         alt = before
         try:
-            cands = localize(ng.curve, x, alt.global_splices(), icp=self.cfg.icp, div=self.cfg.divergence,
-                             loc=self.cfg.localization, params=self.loc_params, spaced=True, neighbourhood=True,
+            cands = localize(ng.curve, x, alt.global_splices(), icp=self.cfg.mapping.icp, div=self.cfg.mapping.divergence,
+                             loc=self.cfg.mapping.localize, params=self.loc_params, spaced=True, neighbourhood=True,
                              allow_extension=False)
         except SkeletonError:
             cands = []
@@ -507,7 +506,3 @@ class ParticleFilterMapper:
             seconds=time.perf_counter() - t0, update_seconds=t_update)
         self.population.append(rec)
 
-
-def make_pf_mapper(cfg: MhmapConfig | None = None, rng: np.random.Generator | None = None, **kw) -> ParticleFilterMapper:
-    """Factory hook used by :func:`mhmap.mapping.factory.make_mapper` ('pf')."""
-    return ParticleFilterMapper(cfg or MhmapConfig(), rng, **kw)

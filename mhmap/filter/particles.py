@@ -39,7 +39,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizationConfig
+from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, wrap_angle
 from ..mapping import kernels as K
@@ -205,7 +205,7 @@ class FitContext:
     filter: FilterConfig
     icp: ICPConfig
     div: DivergenceConfig
-    loc: LocalizationConfig
+    loc: LocalizeConfig
 
 
 def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
@@ -241,7 +241,7 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
 def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     """Steps 2–3 for one distinct start: ICP on the splice — in the (u, θ) form of 6.2.1, or in
     full (x, y, θ) with the pose projected back to (u, θ) when ``FilterConfig.icp_full_pose``
-    (opt-in; see ``LocalizeParams.full_pose``) — then :func:`evaluate_fit`.
+    (opt-in; see ``LocalizeConfig.full_pose``) — then :func:`evaluate_fit`.
     (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
     sp = ctx.splices[job.hyp][job.splice]
     f = ctx.filter
@@ -408,7 +408,7 @@ class PoseUpdate:
 
 def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
                 *, entropy: int, node: int, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
-                div: DivergenceConfig = DivergenceConfig(), loc: LocalizationConfig = LocalizationConfig(),
+                div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
                 n_jobs: int | None = None, backend: str | None = None) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
     ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts are

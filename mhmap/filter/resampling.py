@@ -13,9 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from ..errors import MhmapError
 
 
-class WeightError(ValueError):
+class WeightError(MhmapError, ValueError):
     pass
 
 

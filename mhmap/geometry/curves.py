@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import splev, splprep
+from ..errors import MhmapError
 
 
-class CurveError(ValueError):
+class CurveError(MhmapError, ValueError):
     pass
 
 

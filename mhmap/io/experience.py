@@ -19,12 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from ..errors import MhmapError
 
 SWEEPS = ("front", "back")
 ACTIONS = ("f", "b", "0")
 
 
-class ExperienceError(ValueError):
+class ExperienceError(MhmapError, ValueError):
     pass
 
 

@@ -4,21 +4,19 @@ Like the naive method (:mod:`mhmap.mapping.naive`), but a node after a step is f
 the step constraint (eq. 6.8) and then fitted by ICP in (u, θ) onto the map axis C_g (eq. 6.9);
 in-place nodes use the in-place constraint on the fitted node (eq. 6.10).
 
-The axis is made by the caller's ``make_axis(poses, nodes) -> (m, 2)``: given the map-frame poses
-of nodes 0..k−1 and those nodes, it returns the map-frame axis (6.3.1: the longest leaf-to-leaf
-path of the skeleton of the union of the placed posture-image hulls). This module does not build
-skeletons itself; :func:`placed_curves_axis` is a simple stand-in that needs only the curves.
+The axis is the caller's (6.3.1: the longest leaf-to-leaf path of the skeleton of the union of
+the placed posture-image hulls, :class:`~mhmap.mapping.baselines.AxisMapper`); this module does
+not build skeletons itself.
 """
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from ..config import ICPConfig
-from ..geometry.poses import transform_points
-from .icp import ICPError, ICPResult, as_curve, curve_arrays, icp_utheta
-from .naive import STEP_DISPLACEMENT, MapResult, NodeCurve, constraint_parent, overlap
+from .icp import ICPResult, as_curve, icp_utheta
+from .naive import STEP_DISPLACEMENT, NodeCurve, naive_pose
 
 
 def overlap_axis(x_guess, curve, axis, cfg: ICPConfig = ICPConfig()) -> tuple[np.ndarray, ICPResult]:
@@ -28,39 +26,12 @@ def overlap_axis(x_guess, curve, axis, cfg: ICPConfig = ICPConfig()) -> tuple[np
     return fit.pose, fit
 
 
-def placed_curves_axis(poses, nodes: Sequence[NodeCurve], join: float = 0.2) -> np.ndarray:
-    """Stand-in axis from the placed curves alone (all running tail → head): start with node 0's
-    curve; for each later placed curve, append its part beyond the chain's head end and prepend its
-    part before the chain's tail end, where it passes within ``join`` of that end."""
-    chain = transform_points(poses[0], curve_arrays(nodes[0].curve)[0])
-    for p, n in zip(poses[1:], nodes[1:]):
-        c = transform_points(p, curve_arrays(n.curve)[0])
-        d = np.hypot(*(c - chain[-1]).T)
-        i = int(np.argmin(d))
-        if d[i] < join and i < len(c) - 1:
-            chain = np.vstack([chain, c[i + 1:]])
-        d = np.hypot(*(c - chain[0]).T)
-        i = int(np.argmin(d))
-        if d[i] < join and i > 0:
-            chain = np.vstack([c[:i], chain])
-    return chain
-
-
-def axis_map(nodes: Sequence[NodeCurve], make_axis: Callable = placed_curves_axis, start_pose=(0.0, 0.0, 0.0),
-             cfg: ICPConfig = ICPConfig(), step: float = STEP_DISPLACEMENT) -> MapResult:
-    """Algorithm 8 over a node sequence (see module doc)."""
-    if len(nodes) == 0:
-        raise ICPError("axis_map: no nodes")
-    poses = [np.asarray(start_pose, float).reshape(3)]
-    fits, parents = [None], [-1]
-    for k in range(1, len(nodes)):
-        j = constraint_parent(nodes, k)
-        x, fit = overlap(poses[j], nodes[j].curve, nodes[k].curve, nodes[k].action, cfg, step)
-        if nodes[k].action != "0":
-            axis = np.asarray(make_axis(poses, nodes[:k]), float)
-            if len(axis) >= 2:
-                x, fit = overlap_axis(x, nodes[k].curve, axis, cfg)
-        poses.append(x)
-        fits.append(fit)
-        parents.append(j)
-    return MapResult(np.array(poses), fits, parents)
+def axis_pose(nodes: Sequence[NodeCurve], poses, k: int, axis, cfg: ICPConfig = ICPConfig(),
+              step: float = STEP_DISPLACEMENT) -> tuple[np.ndarray, ICPResult, int]:
+    """Algorithm 8, one node: the step-constraint guess of :func:`~mhmap.mapping.naive.naive_pose`
+    refined on the map ``axis`` (map frame, (m, 2); eq. 6.9) after a step; in-place nodes keep the
+    in-place constraint (eq. 6.10). ``axis`` None or shorter than 3 points keeps the guess."""
+    x, fit, j = naive_pose(nodes, poses, k, cfg, step)
+    if nodes[k].action != "0" and axis is not None and len(axis) >= 3:
+        x, fit = overlap_axis(x, nodes[k].curve, axis, cfg)
+    return x, fit, j

@@ -51,11 +51,12 @@ from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, inverse, wrap_angle
 from . import kernels as K
 from . import kernels_ref as KR
+from ..errors import MhmapError
 
 METHODS = ("gn", "gn_ref", "nm")
 
 
-class ICPError(ValueError):
+class ICPError(MhmapError, ValueError):
     pass
 
 

@@ -19,27 +19,16 @@ Per node k (Algorithm 10, one node at a time so it works for any sweep/action se
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..config import MhmapConfig
 from ..geometry.poses import compose
-from .localize import LocalizeParams, contained_fit, motion_fit
+from .localize import contained_fit, motion_fit
 from .motion_noise import node_params
-from .skeleton_map import SkeletonMap, SkeletonMapParams, node_geometry
+from .skeleton_map import SkeletonMap, node_geometry
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class JunctionParams:
-    skeleton_map: SkeletonMapParams = field(default_factory=SkeletonMapParams)
-    localize: LocalizeParams | None = None   # None: MhmapConfig.localize
-    relocalize: bool = True         # step 4 (8.10) for contained nodes
-    merge: bool = True              # step 5 (8.12)
-    motion_prior: bool = True       # MAP motion prior (8.6) inside the ICP of steps 2 and 4
-    align_start: bool = True        # first node's heading from its sensed curve's axis (start_heading_offset)
 
 
 def start_heading_offset(curve: np.ndarray, lo: float = 0.25, hi: float = 0.75) -> float:
@@ -69,14 +58,11 @@ class JunctionMapper:
 
     kind = "junction"
 
-    def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
-                 params: JunctionParams = JunctionParams()):
+    def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None):
         self.cfg = cfg
         self.rng = rng
-        if params.localize is None:          # the localization settings of the configuration
-            params = replace(params, localize=cfg.localize)
-        self.params = params
-        self.map = SkeletonMap(cfg.divergence, cfg.icp, params.skeleton_map)
+        self.params = cfg.mapping
+        self.map = SkeletonMap(cfg.mapping.divergence, cfg.mapping.icp, cfg.mapping.skeleton_map)
         self.origin = np.zeros(3)
         self.order: list[int] = []
         self.last: np.ndarray | None = None

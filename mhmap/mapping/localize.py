@@ -14,7 +14,7 @@ Decisions:
   one, those that differ at a nearby junction stay distinct.
 * **Initial poses (8.10.3).** On each splice, from the arc closest to the predicted pose, at
   spacing S_d = ``init_spacing`` while within D_n = ``init_radius`` of the prediction.
-* **Filter and utility (8.10.5)** exactly as listed there (LocalizationConfig). For motion
+* **Filter and utility (8.10.5)** exactly as listed there (LocalizeConfig). For motion
   estimation at the frontier every fit extends the map, so :func:`best` can accept extensions
   (``allow_extension``), still subject to the contiguity, distance and angle gates.
 """
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..config import DivergenceConfig, ICPConfig, LocalizationConfig, LocalizeParams  # noqa: F401 (re-exported)
+from ..config import DivergenceConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve
 from ..geometry.poses import wrap_angle
 from .divergence import compute_divergence
@@ -81,7 +81,7 @@ def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return max(float(da.mean()), float(db.mean())) < tol and abs(len(a) - len(b)) <= max(3, 0.1 * len(a))
 
 
-def choose_splices(splices, pose, params: LocalizeParams = LocalizeParams()) -> list[np.ndarray]:
+def choose_splices(splices, pose, params: LocalizeConfig = LocalizeConfig()) -> list[np.ndarray]:
     """Splices for localizing near ``pose`` under the neighbourhood rule (8.10.2)."""
     out: list[np.ndarray] = []
     for s in splices:
@@ -94,7 +94,7 @@ def choose_splices(splices, pose, params: LocalizeParams = LocalizeParams()) -> 
     return out
 
 
-def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeParams, spaced: bool = True) -> tuple[list[float], float]:
+def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeConfig, spaced: bool = True) -> tuple[list[float], float]:
     arc0, dth0 = utheta_from_pose(host, pred_pose, ref)
     if not spaced:
         return [arc0], dth0
@@ -107,7 +107,7 @@ def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeParams, spaced: bo
 
 
 def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
-             icp: ICPConfig, div: DivergenceConfig, loc: LocalizationConfig, allow_extension: bool,
+             icp: ICPConfig, div: DivergenceConfig, loc: LocalizeConfig, allow_extension: bool,
              bend_radius: float | None = None) -> Candidate:
     """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``; with
     ``bend_radius`` also the along/across split and host turn of the bend-aware gate."""
@@ -182,8 +182,8 @@ def split_offset(host: np.ndarray, pose, pred_pose) -> tuple[float, float]:
 
 
 def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
-             div: DivergenceConfig = DivergenceConfig(), loc: LocalizationConfig = LocalizationConfig(),
-             params: LocalizeParams = LocalizeParams(), spaced: bool = True, neighbourhood: bool = True,
+             div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
+             params: LocalizeConfig = LocalizeConfig(), spaced: bool = True, neighbourhood: bool = True,
              allow_extension: bool = False, motion_prior: bool = False) -> list[Candidate]:
     """ICP of ``curve`` (points in its own frame, the node's GPAC frame) on each splice (world)
     from initial poses near ``pred_pose`` (world); every result evaluated (8.10.5).
@@ -223,14 +223,14 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     return out
 
 
-def best(cands: list[Candidate], params: LocalizeParams | None = None, motion: bool = False) -> Candidate | None:
+def best(cands: list[Candidate], params: LocalizeConfig | None = None, motion: bool = False) -> Candidate | None:
     """Sort by utility and take the best unrejected result (8.10.5). With ``motion`` (motion
     estimation, 8.6) the utility is biased by a Gaussian of the distance from the motion
     prediction and fits beyond ``motion_gate`` are refused: along a featureless pipe ICP slides
     freely and the odometry is the better estimate."""
     ok = [c for c in cands if c.rejected is None]
     if motion:
-        p = params or LocalizeParams()
+        p = params or LocalizeConfig()
         bend = lambda c: p.bend_turn is not None and c.host_turn > p.bend_turn
 
         def gated(c) -> bool:
@@ -254,22 +254,22 @@ def best(cands: list[Candidate], params: LocalizeParams | None = None, motion: b
     return max(ok, key=lambda c: (c.utility, -c.pos_dist))
 
 
-def motion_fit(curve, pred_pose, splices, cfg, params: LocalizeParams = LocalizeParams(),
+def motion_fit(curve, pred_pose, splices, cfg, params: LocalizeConfig = LocalizeConfig(),
                motion_prior: bool = True) -> Candidate | None:
     """MOTIONONSKELETONS (Algorithm 11): one ICP of ``curve`` on every splice from the motion
     prediction ``pred_pose`` with the 8.6 prior, extensions allowed (at the frontier every fit
     extends the map), the best by :func:`best` with the motion gate; None if none passes.
     ``motion_prior`` False drops the 8.6 term inside the ICP (the gate stays). ``cfg`` is the :class:`~mhmap.config.MhmapConfig` (its icp / divergence / localization)."""
-    cands = localize(curve, pred_pose, splices, icp=cfg.icp, div=cfg.divergence, loc=cfg.localization,
+    cands = localize(curve, pred_pose, splices, icp=cfg.mapping.icp, div=cfg.mapping.divergence, loc=cfg.mapping.localize,
                      params=params, spaced=False, neighbourhood=True, allow_extension=True, motion_prior=motion_prior)
     return best(cands, params, motion=True)
 
 
-def contained_fit(curve, pose, splices, cfg, params: LocalizeParams = LocalizeParams(),
+def contained_fit(curve, pose, splices, cfg, params: LocalizeConfig = LocalizeConfig(),
                   motion_prior: bool = True) -> Candidate | None:
     """8.10 localization of a node contained in the map: ICP from spaced initial poses about
     ``pose`` with the 8.6 prior, extensions and divergences rejected, the best by :func:`best`
     with the motion gate; None if none passes."""
-    cands = localize(curve, pose, splices, icp=cfg.icp, div=cfg.divergence, loc=cfg.localization,
+    cands = localize(curve, pose, splices, icp=cfg.mapping.icp, div=cfg.mapping.divergence, loc=cfg.mapping.localize,
                      params=params, spaced=True, neighbourhood=True, allow_extension=False, motion_prior=motion_prior)
     return best(cands, params, motion=True)

@@ -2,7 +2,7 @@
 
 Section 8.6 biases the motion fit "with [a] Gaussian curve representing motion estimated from
 last best pose". Its width — and the gate beyond which a fit is refused, and the MAP prior
-inside ICP — are constants in :class:`~mhmap.config.LocalizeParams` and
+inside ICP — are constants in :class:`~mhmap.config.LocalizeConfig` and
 :class:`~mhmap.config.FilterConfig`, tuned on experiences whose odometry has the nominal σ
 ``MotionConfig.nominal_sigma`` = (0.03 m, 0.01 m, 0.02 rad) per gait step. An experience that
 knows its own σ per step (``NodeRecord.extra["motion_sigma"]``: the synthetic source, the
@@ -39,7 +39,8 @@ import math
 
 import numpy as np
 
-from ..config import FilterConfig, LocalizeParams, MotionConfig
+from ..config import FilterConfig, LocalizeConfig, MotionConfig
+from ..errors import MhmapError
 
 # (field, axis) of the scaled terms; axis 'pos' = max of x and y, 'y', 'theta'
 GATE_TERMS = (("motion_sigma", "pos"), ("motion_gate", "pos"), ("prior_sigma_arc", "pos"),
@@ -49,7 +50,7 @@ FILTER_TERMS = (("motion_sigma_pos", "pos"), ("icp_prior_sigma_arc", "pos"),
                 ("motion_sigma_ang", "theta"), ("icp_prior_sigma_theta", "theta"))
 
 
-class MotionNoiseError(ValueError):
+class MotionNoiseError(MhmapError, ValueError):
     """A motion σ that cannot scale the gates (wrong shape, negative, not finite)."""
 
 
@@ -90,12 +91,12 @@ def _scaled(obj, terms, sigma, nominal, min_scale, axes="all"):
     return dataclasses.replace(obj, **{name: getattr(obj, name) * f[axis] for name, axis in terms})
 
 
-def scaled_gate(params: LocalizeParams, sigma, nominal=MotionConfig.nominal_sigma,
-                min_scale: float = 1.0, axes: str = "all") -> LocalizeParams:
+def scaled_gate(params: LocalizeConfig, sigma, nominal=MotionConfig.nominal_sigma,
+                min_scale: float = 1.0, axes: str = "all") -> LocalizeConfig:
     """``params`` with its 8.6 motion bias σ, gates and ICP prior σ scaled by the node's motion
     σ relative to ``nominal`` (the σ they were tuned for); ``params`` itself at the nominal σ."""
-    if not isinstance(params, LocalizeParams):
-        raise TypeError(f"scaled_gate: expected LocalizeParams, got {type(params).__name__}")
+    if not isinstance(params, LocalizeConfig):
+        raise TypeError(f"scaled_gate: expected LocalizeConfig, got {type(params).__name__}")
     return _scaled(params, GATE_TERMS, sigma, nominal, min_scale, axes)
 
 
@@ -118,7 +119,7 @@ def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
     return _sigma3(s, f"node {getattr(record, 'node', '?')}: extra['motion_sigma']")
 
 
-def node_params(record, cfg, params: LocalizeParams) -> LocalizeParams:
+def node_params(record, cfg, params: LocalizeConfig) -> LocalizeConfig:
     """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion`` (``params``
     unchanged when ``MotionConfig.follow_sigma`` is off)."""
     m = cfg.motion

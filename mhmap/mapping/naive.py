@@ -2,8 +2,8 @@
 Algorithm 7), kept as a baseline.
 
 Inputs are plain: a sequence of :class:`NodeCurve` (the gait action before the node, its sweep
-side, its spatial curve in the node frame, tail → head). Outputs are node-frame poses in the map
-frame, node 0 at ``start_pose``.
+side, its spatial curve in the node frame, tail → head); :func:`naive_pose` places one node given
+the poses of the nodes before it (:class:`~mhmap.mapping.baselines.NaiveMapper` runs it online).
 
 Constraints (6.2.3): a node after no move (action ``'0'``) is constrained in place to the node
 before it; a node after a step (``'f'``/``'b'``) is constrained to the last earlier node with the
@@ -12,7 +12,7 @@ there is none.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -36,13 +36,6 @@ class NodeCurve:
         if self.action not in ("f", "b", "0"):
             raise ValueError(f"NodeCurve: action must be 'f', 'b' or '0', got {self.action!r}")
         curve_arrays(self.curve, "NodeCurve.curve")
-
-
-@dataclass
-class MapResult:
-    poses: np.ndarray                               # (n, 3) node-frame poses in the map frame
-    fits: list = field(default_factory=list)        # per node: ICPResult of its constraint (None for node 0)
-    parents: list = field(default_factory=list)     # per node: the node it was constrained to (-1 for node 0)
 
 
 def displacement(action: str, step: float = STEP_DISPLACEMENT) -> float:
@@ -75,17 +68,12 @@ def constraint_parent(nodes: Sequence[NodeCurve], k: int) -> int:
     return k - 1
 
 
-def naive_map(nodes: Sequence[NodeCurve], start_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig(),
-              step: float = STEP_DISPLACEMENT) -> MapResult:
-    """Algorithm 7: every node placed by the overlap function against its constraint parent."""
-    if len(nodes) == 0:
-        raise ICPError("naive_map: no nodes")
-    poses = [np.asarray(start_pose, float).reshape(3)]
-    fits, parents = [None], [-1]
-    for k in range(1, len(nodes)):
-        j = constraint_parent(nodes, k)
-        x, fit = overlap(poses[j], nodes[j].curve, nodes[k].curve, nodes[k].action, cfg, step)
-        poses.append(x)
-        fits.append(fit)
-        parents.append(j)
-    return MapResult(np.array(poses), fits, parents)
+def naive_pose(nodes: Sequence[NodeCurve], poses, k: int, cfg: ICPConfig = ICPConfig(),
+               step: float = STEP_DISPLACEMENT) -> tuple[np.ndarray, ICPResult, int]:
+    """Algorithm 7, one node: node k (k >= 1) placed by the overlap function against its constraint
+    parent j among the placed ``poses`` of nodes 0..k-1; returns (X_k, the fit, j)."""
+    if not 0 < k < len(nodes) or len(poses) < k:
+        raise ICPError(f"naive_pose: node {k} needs nodes 0..{k - 1} placed ({len(poses)} poses, {len(nodes)} nodes)")
+    j = constraint_parent(nodes, k)
+    x, fit = overlap(poses[j], nodes[j].curve, nodes[k].curve, nodes[k].action, cfg, step)
+    return x, fit, j

@@ -5,7 +5,7 @@ Steps (Algorithm 9 / 6.3.1):
 1. The alpha hulls of the posture images, already placed in one frame, are united (shapely
    ``unary_union``). The dissertation fills the hulls with points and takes the alpha shape of
    the point union; a morphological closing of the polygon union (buffer +r then −r, r =
-   ``SkeletonParams.closing``) is the same shape up to the alpha radius and needs no point fill.
+   ``SkeletonConfig.closing``) is the same shape up to the alpha radius and needs no point fill.
 2. The polygon is rasterized at the posture-image cell size (OpenCV ``fillPoly``) and thinned
    (scikit-image ``skeletonize``).
 3. The skeleton pixels become a graph (8-neighbours, networkx), reduced to its minimum spanning
@@ -36,27 +36,16 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 from shapely.ops import unary_union
 from skimage.morphology import skeletonize
 
+from ..config import SkeletonConfig
 from ..geometry.curves import resample_polyline
 from ..geometry.poses import transform_points
+from ..errors import MhmapError
 
 log = logging.getLogger(__name__)
 
 
-class SkeletonError(ValueError):
+class SkeletonError(MhmapError, ValueError):
     pass
-
-
-@dataclass(frozen=True)
-class SkeletonParams:
-    cell: float = 0.05            # raster cell = posture-image cell s_p
-    closing: float = 0.1          # alpha-shape closing radius [m]
-    min_branch: float = 0.6       # leaf spurs shorter than this are pruned [m]
-    spacing: float = 0.05         # polyline resampling step [m]
-    smooth: float = 4.0           # Gaussian smoothing of polylines [samples] (1.5 left 5 cm raster steps that ICP locks onto)
-    max_extrapolation: float = 0.6  # cap on tip extrapolation to the boundary [m]
-    tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
-    tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
-                                  # thinning of a rounded or square end bends towards a corner) [m]
 
 
 def as_polygon(hull) -> Polygon:
@@ -261,7 +250,7 @@ def prune_spurs(t: nx.Graph, min_branch: float) -> nx.Graph:
         t.remove_nodes_from(path[:-1])
 
 
-def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonParams) -> np.ndarray:
+def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.ndarray:
     """Extend a polyline (ending at its tip) along the tip tangent to the polygon boundary."""
     if len(tip_line) < 2:
         return tip_line
@@ -295,7 +284,7 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonParams) -> np.n
     return np.vstack([tip_line, ext])
 
 
-def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonParams = SkeletonParams()) -> SkeletonGeometry:
+def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
     """Key nodes, smoothed edge polylines (leaf tips extrapolated) and splices of a pixel tree."""
     if t.number_of_nodes() == 1 or t.number_of_edges() == 0:
         n0 = next(iter(t.nodes))
@@ -338,7 +327,7 @@ def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonParams = Sk
                             splices=tuple(splices), polygon=poly)
 
 
-def compute_splices(nodes, edges, leaves, p: SkeletonParams = SkeletonParams()) -> list:
+def compute_splices(nodes, edges, leaves, p: SkeletonConfig = SkeletonConfig()) -> list:
     """All leaf-to-leaf paths of the key-node tree (``computeSplices``), as smoothed polylines."""
     kg = nx.Graph()
     for k, (i, j, pl) in enumerate(edges):
@@ -359,7 +348,7 @@ def compute_splices(nodes, edges, leaves, p: SkeletonParams = SkeletonParams()) 
     return out
 
 
-def generate_skeleton(hulls: Sequence, params: SkeletonParams = SkeletonParams()) -> SkeletonGeometry:
+def generate_skeleton(hulls: Sequence, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
     """Algorithm 9: the skeleton tree and splices of the union of ``hulls`` (all in one frame)."""
     poly = union_shape(hulls, params.closing)
     img, origin = rasterize(poly, params.cell)

@@ -31,28 +31,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
-from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig
+from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig, SkeletonMapConfig
 from ..geometry.gpac import gpac
 from ..geometry.poses import compose, inverse, relative, transform_points, wrap_angle
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
-from .skeleton import (SkeletonGeometry, SkeletonParams, as_polygon, generate_skeleton, polyline_length,
+from .skeleton import (SkeletonGeometry, SkeletonConfig, as_polygon, generate_skeleton, polyline_length,
                        smooth_polyline, transform_polygon)
+from ..errors import MhmapError
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class SkeletonMapParams:
-    """Parameters of the skeleton map that the text leaves implicit (decisions, documented)."""
-    skeleton: SkeletonParams = field(default_factory=SkeletonParams)
-    member_dist: float = 0.2          # a skeleton is overlapped if one of its points is this close to the curve
-    terminal_contained: float = 0.3   # a terminal within this of another skeleton is not a global terminal
-    terminal_merge: float = 0.4       # terminals closer than this are one terminal
-    min_diverge_len: float = 0.15     # the far (> DIV_DIST) run at a diverging tip must be this long [m]
-    contained_frac: float = 0.9       # 8.12: a child with this fraction of its points near its parent merges
-    sibling_frac: float = 0.6         # 8.12: siblings whose off-parent parts overlap this much merge
-    junction_cluster: float = 0.4     # branch points closer than this are reported as one junction
-    min_arm: float = 1.0              # a branch node inside one skeleton is a junction if 3 arms reach this far
 
 
 @dataclass(frozen=True)
@@ -126,7 +113,7 @@ class SkeletonMap:
     """A set of skeletons with parent/child branch points and members (7.2.1)."""
 
     def __init__(self, div: DivergenceConfig = DivergenceConfig(), icp: ICPConfig = ICPConfig(),
-                 params: SkeletonMapParams = SkeletonMapParams()):
+                 params: SkeletonMapConfig = SkeletonMapConfig()):
         self.div = div
         self.icp = icp
         self.params = params
@@ -625,7 +612,7 @@ class SkeletonMap:
 # GPAC (the body lies in the pipe it senses), ties to the longest.
 
 
-class NodeInputError(ValueError):
+class NodeInputError(MhmapError, ValueError):
     pass
 
 

@@ -25,9 +25,10 @@ from ..config import PostureImageConfig, RobotConfig
 from ..geometry.kinematics import joint_points, segment_poses, segment_rectangles
 from ..geometry.poses import compose
 from .raster_kernel import FILLERS
+from ..errors import MhmapError
 
 
-class SensingError(ValueError):
+class SensingError(MhmapError, ValueError):
     """Input the sensing pipeline cannot use, with what and where."""
 
 

@@ -71,7 +71,7 @@ def save_png(path: Path, seconds: np.ndarray, update: np.ndarray, title: str) ->
 
 def main(args) -> int:
     from mhmap.config import MhmapConfig
-    from mhmap.mapping.pipeline import MappingPipeline
+    from mhmap.pipeline import MappingPipeline
     from ..synthetic import SyntheticSource
 
     quick = bool(getattr(args, "quick", False))

@@ -13,5 +13,5 @@ def run(args) -> int:
                 continue
             raise
         return int(mod.main(args) or 0)
-    from mhmap.cli import UserError
+    from mhmap.errors import UserError
     raise UserError(f"no benchmark named {args.what!r} in this build")

@@ -3,15 +3,11 @@ from __future__ import annotations
 
 import json
 
-from mhmap.cli import UserError
-from sim.evaluate import RunError, evaluate
+from sim.evaluate import evaluate
 
 
 def run(args) -> int:
-    try:
-        res = evaluate(args.run_dir, args.world)
-    except RunError as exc:
-        raise UserError(str(exc)) from None
+    res = evaluate(args.run_dir, args.world)
     if args.json:
         print(json.dumps(res, indent=1, default=str))
     else:

@@ -16,13 +16,14 @@ import time
 
 import numpy as np
 
+from mhmap.config import to_dict
+from mhmap.config_io import config_from_args
 from mhmap.errors import UserError
-from mhmap.config import MhmapConfig, to_dict
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.kinematics import segment_rectangles
 from mhmap.io.experience import Experience, NodeRecord
 from mhmap.io.run_dir import RunDir
-from sim.exploration import explore_world  # noqa: F401  (the job behind this command; experiments call it)
+from sim.exploration import explore_world
 
 log = logging.getLogger(__name__)
 
@@ -76,8 +77,7 @@ def save_robot_png(path, world, segment_poses, est_frame=None, true_frame=None, 
 def run(args) -> int:
     if getattr(args, "hold", None) is not None:
         return hold(args)
-    from mhmap.commands.replay import apply_overrides
-    cfg = apply_overrides(MhmapConfig(), getattr(args, "particles", None), getattr(args, "n_jobs", None))
+    cfg = config_from_args(args)
     t0 = time.perf_counter()
     s = explore_world(args.world, int(args.seed), args.out, body=args.body, mapper=args.mapper, cfg=cfg,
                       joint_noise=float(args.joint_noise or 0.0),
@@ -98,7 +98,7 @@ def hold(args) -> int:
         raise UserError(f"--hold must be a finite number of seconds >= 0, got {seconds}")
     seed = int(getattr(args, "seed", 0))
     world = load_world(args.world)
-    cfg = MhmapConfig()
+    cfg = config_from_args(args)
     rd = RunDir(args.out, command="explore", world=world.name, seed=seed, config=to_dict(cfg))
     try:
         t0 = time.perf_counter()

@@ -33,7 +33,7 @@ DEFAULT_BULLET_STEPS = 3
 
 
 def _experience(args):
-    from mhmap.cli import UserError
+    from mhmap.errors import UserError
     from sim.worlds import load_world
     source = getattr(args, "source", "synthetic") or "synthetic"
     if source not in ("synthetic", "bullet"):

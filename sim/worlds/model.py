@@ -7,9 +7,10 @@ from typing import Any
 
 import numpy as np
 from shapely.geometry import Polygon
+from mhmap.errors import MhmapError
 
 
-class WorldError(ValueError):
+class WorldError(MhmapError, ValueError):
     """A world that cannot be used; the message says which file, what and where."""
 
 

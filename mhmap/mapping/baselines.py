@@ -1,49 +1,18 @@
-"""Mapper factory and the common Mapper protocol.
+"""The baseline mappers of chapter 6: naive (Algorithm 7) and axis (Algorithm 8), online.
 
-Every mapper is incremental:
-
-* ``set_origin(pose)`` — the first node's GPAC-frame pose in the world (the only prior);
-* ``add_node(record, sensed) -> pose`` — one NodeRecord and its SensedNode; returns X_k, the
-  node's GPAC-frame pose in the world;
-* ``poses`` — (n, 3) current estimates of all nodes so far, in order; ``node_ids``;
-* ``to_map_dict()`` — DESIGN.md's map.json (world frame).
-
-Kinds: ``naive`` (Algorithm 7), ``axis`` (Algorithm 8), ``junction`` (Algorithms 10–12) and
-``pf`` (the particle filter of issue 6, looked up in :mod:`mhmap.filter.mapper` when present).
+Both place nodes one by one (:func:`~mhmap.mapping.naive.naive_pose`,
+:func:`~mhmap.mapping.axis.axis_pose`) and draw the map as the skeleton of the union of the
+placed hulls; they have no junctions. The registry of all mappers is :mod:`mhmap.mappers`.
 """
 from __future__ import annotations
-
-import importlib
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..config import MhmapConfig
-from ..geometry.poses import transform_points
-from .axis import overlap_axis
-from .naive import NodeCurve, constraint_parent, overlap
+from .axis import axis_pose
+from .naive import NodeCurve, naive_pose
 from .skeleton import SkeletonError, generate_skeleton, longest_splice, transform_polygon
 from .skeleton_map import node_geometry
-
-MAPPER_KINDS = ("naive", "axis", "junction", "pf")
-
-
-class MapperError(ValueError):
-    pass
-
-
-@runtime_checkable
-class Mapper(Protocol):
-    kind: str
-
-    def set_origin(self, pose) -> None: ...
-
-    def add_node(self, record, sensed) -> np.ndarray: ...
-
-    @property
-    def poses(self) -> np.ndarray: ...
-
-    def to_map_dict(self) -> dict: ...
 
 
 class _BaselineMapper:
@@ -111,9 +80,7 @@ class NaiveMapper(_BaselineMapper):
     kind = "naive"
 
     def _place(self, k):
-        j = constraint_parent(self.nodes, k)
-        x, _ = overlap(self._poses[j], self.nodes[j].curve, self.nodes[k].curve, self.nodes[k].action, self.cfg.icp)
-        return x
+        return naive_pose(self.nodes, self._poses, k, self.cfg.mapping.icp)[0]
 
 
 class AxisMapper(_BaselineMapper):
@@ -123,36 +90,13 @@ class AxisMapper(_BaselineMapper):
     kind = "axis"
 
     def _place(self, k):
-        j = constraint_parent(self.nodes, k)
-        x, _ = overlap(self._poses[j], self.nodes[j].curve, self.nodes[k].curve, self.nodes[k].action, self.cfg.icp)
+        axis = None
         if self.nodes[k].action != "0":
             try:
                 axis = longest_splice(self.skeleton(k))
             except SkeletonError:
-                axis = None
-            if axis is not None and len(axis) >= 3:
-                x, _ = overlap_axis(x, self.nodes[k].curve, axis, self.cfg.icp)
-        return x
+                pass
+        return axis_pose(self.nodes, self._poses, k, axis, self.cfg.mapping.icp)[0]
 
     def _lines(self, sk):
         return [longest_splice(sk)]
-
-
-def make_mapper(kind: str, cfg: MhmapConfig | None = None, rng: np.random.Generator | None = None):
-    """A mapper of ``kind`` ('naive' | 'axis' | 'junction' | 'pf')."""
-    cfg = cfg or MhmapConfig()
-    if kind == "naive":
-        return NaiveMapper(cfg, rng)
-    if kind == "axis":
-        return AxisMapper(cfg, rng)
-    if kind == "junction":
-        from .junction import JunctionMapper
-        return JunctionMapper(cfg, rng)
-    if kind == "pf":
-        try:
-            mod = importlib.import_module("mhmap.filter.mapper")
-        except ModuleNotFoundError:
-            raise MapperError("mapper 'pf' (the particle filter, issue 6) is not available in this build yet; "
-                              "use --mapper junction, axis or naive") from None
-        return mod.make_pf_mapper(cfg, rng)
-    raise MapperError(f"unknown mapper {kind!r}; expected one of {MAPPER_KINDS}")

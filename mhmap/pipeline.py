@@ -25,17 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import MhmapConfig, to_dict
-from ..io.experience import Experience
-from ..io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
-from .factory import make_mapper
+from .config import MhmapConfig, to_dict
+from .errors import MhmapError
+from .io.experience import Experience
+from .io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
+from .mappers import make_mapper
 
 log = logging.getLogger(__name__)
 
 CHECKPOINT = "checkpoint.pkl"
 
 
-class PipelineError(ValueError):
+class PipelineError(MhmapError, ValueError):
     pass
 
 
@@ -77,7 +78,7 @@ class MappingPipeline:
     @property
     def sensor(self):
         if self._sensor is None:
-            from ..sensing.pipeline import SpatialSensor
+            from .sensing.pipeline import SpatialSensor
             self._sensor = SpatialSensor(self.cfg)
         return self._sensor
 
@@ -138,7 +139,7 @@ class MappingPipeline:
         if hasattr(mapper, "write_artifacts"):      # e.g. the particle filter's population.jsonl
             mapper.write_artifacts(rd.path)
         try:
-            from ..viz.map_plot import save_map_png
+            from .viz.map_plot import save_map_png
             save_map_png(rd.file("map.png"), map_dict, poses=poses,
                          title=f"{experience.meta.get('world', '?')} — {self.mapper_kind} mapper, {len(poses)} nodes")
         except Exception as exc:  # a picture must never lose a finished map
