@@ -109,6 +109,15 @@ class StabilityConfig:
 
 
 @dataclass(frozen=True)
+class AnchorConfig:
+    """Adaptive anchoring, Algorithm 5 (section 5.4)."""
+    contact_error: float = 0.3      # joint error that flags contact [rad]
+    amp_step: float = 0.04          # δA initial
+    amp_min_step: float = 0.01
+    amp_tol: float = 0.001
+
+
+@dataclass(frozen=True)
 class ICPConfig:
     """Curve ICP, chapter 6 (eqs. 6.4–6.5)."""
     match_dist: float = 0.2                 # D
@@ -346,6 +355,7 @@ class MhmapConfig:
     gpac: GPACConfig = field(default_factory=GPACConfig)
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
+    anchor: AnchorConfig = field(default_factory=AnchorConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     mapping: MappingConfig = field(default_factory=MappingConfig)

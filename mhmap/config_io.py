@@ -87,7 +87,7 @@ def apply_set(cfg: MhmapConfig, item: str) -> MhmapConfig:
     try:
         value = _nones(tomllib.loads(f"v = {text.strip()}")["v"])
     except tomllib.TOMLDecodeError:
-        value = text.strip()                 # a bare word is a string: --set filter.backend=threading
+        value = _nones(text.strip())         # a bare word is a string (--set filter.backend=threading) or none
     nested: dict = {}
     d = nested
     parts = key.split(".")

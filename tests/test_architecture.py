@@ -68,3 +68,48 @@ def test_importing_every_brain_module_loads_no_pybullet():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "", f"brain modules pulled in: {out.stdout.strip()}"
+
+
+# ---------------------------------------------------------------- layers point one way
+
+def _graph():
+    from experiments.code_metrics import import_graph
+    return import_graph(ROOT)
+
+
+def test_no_import_cycles_between_packages():
+    from experiments.code_metrics import package_cycles
+    g = _graph()
+    assert g.has_edge("mhmap.mappers", "mhmap.filter.mapper")          # the scan sees the registry's imports
+    assert package_cycles(g) == []
+
+
+def test_mapping_never_imports_the_filter():
+    bad = [(a, b) for a, b in _graph().edges if a.startswith("mhmap.mapping") and b.startswith("mhmap.filter")]
+    assert bad == []
+
+
+def test_no_command_imports_another_command_or_the_cli():
+    cmd = ("mhmap.commands.", "sim.commands.")
+    g = _graph()
+    commands = [m for m in g if m.startswith(cmd)]
+    assert len(commands) >= 9
+    bad = [(a, b) for a in commands for b in g.successors(a) if b.startswith(cmd) or b == "mhmap.cli"]
+    assert bad == []
+
+
+def test_every_project_error_derives_from_mhmap_error():
+    """One base, caught once in mhmap/cli.py: every exception class defined in mhmap/ or sim/."""
+    import importlib
+    import inspect
+
+    from mhmap.errors import MhmapError
+    mods = [".".join(p.relative_to(ROOT).with_suffix("").parts) for pkg in ("mhmap", "sim")
+            for p in sorted((ROOT / pkg).rglob("*.py")) if "__pycache__" not in p.parts]
+    errors = []
+    for m in mods:
+        mod = importlib.import_module(m[:-len(".__init__")] if m.endswith(".__init__") else m)
+        errors += [c for _, c in inspect.getmembers(mod, inspect.isclass)
+                   if issubclass(c, BaseException) and c.__module__ == mod.__name__]
+    assert len(errors) >= 15
+    assert [c.__qualname__ for c in errors if not issubclass(c, MhmapError)] == []

@@ -1,6 +1,5 @@
 """``mhmap explore`` with the kinematic body: the online loop end to end, budgets, resume after a
 kill (a real SIGKILL of a subprocess), navigation from the final state, bad input."""
-import argparse
 import json
 import os
 import pickle
@@ -68,6 +67,7 @@ def test_budget_then_resume_with_a_larger_one_gives_the_same_map(dead_end_run, t
     assert (part / "map.json").read_bytes() == (out / "map.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_killed_with_sigkill_at_a_random_step_resumes_to_the_same_map(dead_end_run, tmp_path):
     out, s = dead_end_run
     k = int(np.random.default_rng(13).integers(3, s["moves"] - 3))

@@ -4,47 +4,24 @@ The sensed nodes here are a *test stand-in* for mhmap.sensing: the union of the 
 capsules (the region the posture image marks free) and the rest posture's GPAC as the spatial
 curve — so these tests exercise the filter, not the sensing pipeline."""
 import json
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from shapely.geometry import LineString
-from shapely.ops import unary_union
+from conftest import body_sensed, synthetic_experience as experience
 
 from mhmap.config import FilterConfig, MhmapConfig
 from mhmap.filter.mapper import Hypothesis, ParticleFilterMapper
-from mhmap.geometry.gpac import gpac
-from mhmap.geometry.kinematics import joint_points
 from mhmap.geometry.poses import compose
 from mhmap.io.run_dir import write_json
 from mhmap.mappers import make_mapper
 
-import sim.synthetic as sim  # noqa: E402
 
-
-def body_sensed(r, width=0.18):
-    polys = [LineString(joint_points(phi, 0.15, root=20, root_pose=pose)).buffer(width, quad_segs=4)
-             for phi, pose in zip(list(r.snapshots) + [r.rest_phi], list(r.snapshot_poses) + [np.zeros(3)])]
-    return SimpleNamespace(curves=[gpac(r.rest_phi).points], hull=unary_union(polys).buffer(0))
-
-
-_EXP = {}
-
-
-def experience(world, seed=0, n=None):
-    key = (world, seed, n)
-    if key not in _EXP:
-        src = sim.SyntheticSource(world, seed=seed, motion_noise=sim.DEFAULT_MOTION_NOISE)
-        _EXP[key] = src.run(max_nodes=n)
-    return _EXP[key]
-
-
-def run(exp, n_particles=10, n_jobs=1, seed=0, n=None, hook=None):
+def run(exp, n_particles=10, n_jobs=1, seed=0, n=None, hook=None, sensed=body_sensed):
     cfg = MhmapConfig(filter=FilterConfig(n_particles=n_particles, n_jobs=n_jobs))
     m = ParticleFilterMapper(cfg, np.random.default_rng(seed))
     m.set_origin(np.asarray(exp.meta["start"], float))
     for i, r in enumerate(exp.nodes[:n]):
-        m.add_node(r, body_sensed(r))
+        m.add_node(r, sensed(r))
         if hook:
             hook(m, i)
     return m
@@ -117,6 +94,7 @@ def test_wrong_initial_hypothesis_is_dropped():
     assert dropped and "kept" not in dropped[0]
 
 
+@pytest.mark.slow
 def test_t_junction_traversed_twice_has_one_junction_near_truth():
     """The explore route of the synthetic T passes the junction on the way in, again on the way
     back from the side arm and once more into the far arm. Sensed by the real pipeline

@@ -1,6 +1,5 @@
 """experiments.generalize: its tasks, and the seam for the closed-loop exploration source."""
 import numpy as np
-import pytest
 
 import sim.exploration
 from experiments.generalize import explore_and_score, tasks_for

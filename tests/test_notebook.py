@@ -1,5 +1,4 @@
 """The hypotheses notebook runs headless on a small run made here (fails if any cell fails)."""
-import json
 import os
 from pathlib import Path
 
@@ -10,7 +9,7 @@ from nbclient import NotebookClient
 from mhmap.config import FilterConfig, MhmapConfig
 from mhmap.filter.mapper import ParticleFilterMapper
 from mhmap.io.run_dir import RunDir
-from tests.test_filter_mapper import body_sensed, experience
+from conftest import body_sensed, synthetic_experience as experience
 
 NB = Path(__file__).resolve().parents[1] / "notebooks" / "hypotheses.ipynb"
 

@@ -1,7 +1,5 @@
 """synth → replay reproduces the recorded map byte for byte; bad input is one clean line and
 loses nothing already written."""
-import subprocess
-import sys
 
 import pytest
 

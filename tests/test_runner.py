@@ -54,6 +54,7 @@ def test_passed():
     assert not passed({**ok, "topology_ok": False}) and not passed({**ok, "status": "error"})
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_joblib_rows(tmp_path):
     distributed = pytest.importorskip("distributed")
     local = run_sweep(TINY, synth_task, tmp_path / "joblib" / "t.jsonl", n_jobs=2, progress=False)

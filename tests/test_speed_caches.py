@@ -291,6 +291,7 @@ def _square(ctx, item, rng):
     return ctx * item * item
 
 
+@pytest.mark.slow
 def test_parallel_pool_coexists_with_joblib_and_keeps_order():
     """The filter's own pool runs beside joblib's loky backend (a joblib.Parallel call after it
     still works) and returns the items' results in order for any n_jobs."""

@@ -1,6 +1,5 @@
 """World loading, validation (every bad-world case) and ground truth."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +8,6 @@ from mhmap.cli import main as cli_main
 from sim.truth import truth_of
 from sim.worlds import BUILTIN_WORLDS, WorldError, builder, load_world
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "worlds"
-SHARED_FILES = sorted(SHARED.glob("*.json")) if SHARED.is_dir() else []
 
 T_WALLS = [[[-5.0, -0.2], [8.0, -0.2]],
            [[8.0, -0.2], [8.0, 0.2], [2.4, 0.2], [2.4, 5.2], [2.0, 5.2], [2.0, 0.2], [-5.0, 0.2]],
@@ -29,15 +26,15 @@ def test_builtin_worlds_load(name):
     assert w.free_space.contains(__import__("shapely").geometry.Point(*w.start[:2]))
 
 
-def test_shared_worlds_present_and_load():
-    assert len(SHARED_FILES) == 6, f"expected the six study worlds in {SHARED}"
-    for f in SHARED_FILES:
+def test_shared_worlds_present_and_load(shared_worlds):
+    assert len(shared_worlds) == 6, f"expected the six study worlds, got {[f.name for f in shared_worlds]}"
+    for f in shared_worlds:
         w = load_world(f)
         assert w.name == f.stem
 
 
-def test_builtins_match_shared_geometry():
-    for f in SHARED_FILES:
+def test_builtins_match_shared_geometry(shared_worlds):
+    for f in shared_worlds:
         a, b = load_world(f), load_world(f.stem)
         assert a.free_space.symmetric_difference(b.free_space).area < 1e-9
         np.testing.assert_allclose(a.start, b.start)
@@ -120,8 +117,8 @@ def test_pinch_narrower_than_robot_is_located(tmp_path):
         load_world(p)
 
 
-def test_check_world_accepts_shared_and_builtin(capsys):
-    for f in SHARED_FILES:
+def test_check_world_accepts_shared_and_builtin(capsys, shared_worlds):
+    for f in shared_worlds:
         assert cli_main(["check-world", str(f)]) == 0
     assert cli_main(["check-world", "straight"]) == 0
     out = capsys.readouterr().out

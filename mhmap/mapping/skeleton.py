@@ -32,7 +32,7 @@ import cv2
 import networkx as nx
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.ops import unary_union
 from skimage.morphology import skeletonize
 

@@ -19,11 +19,10 @@ parent, and two siblings that are the same arm).
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Iterable
 
 import networkx as nx
@@ -35,7 +34,7 @@ from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig, Skele
 from ..geometry.gpac import gpac
 from ..geometry.poses import compose, inverse, relative, transform_points, wrap_angle
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
-from .skeleton import (SkeletonGeometry, SkeletonConfig, as_polygon, generate_skeleton, polyline_length,
+from .skeleton import (SkeletonGeometry, as_polygon, generate_skeleton, polyline_length,
                        smooth_polyline, transform_polygon)
 from ..errors import MhmapError
 

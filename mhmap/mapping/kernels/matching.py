@@ -1,0 +1,266 @@
+"""Matching kernels: closest points, gated bidirectional matches and the cost of eq. 6.4–6.5
+(the conventions are in :mod:`mhmap.mapping.kernels`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def wrap_period(d, period):
+    """``d`` wrapped to [−period/2, period/2)."""
+    return d - period * math.floor(d / period + 0.5)
+
+
+@njit(cache=True)
+def closest_indices(a, b):
+    """For every point of ``a`` the index of its closest point of ``b`` and that distance."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    idx = np.empty(na, np.int64)
+    dist = np.empty(na, np.float64)
+    for i in range(na):
+        best = np.inf
+        bj = 0
+        for j in range(nb):
+            dx = a[i, 0] - b[j, 0]
+            dy = a[i, 1] - b[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                bj = j
+        idx[i] = bj
+        dist[i] = math.sqrt(best)
+    return idx, dist
+
+
+@njit(cache=True)
+def _within_brute(a, b, max_dist):
+    """:func:`closest_within` by brute force (:func:`closest_indices`, then the distance gate)."""
+    idx, dist = closest_indices(a, b)
+    for i in range(a.shape[0]):
+        if not dist[i] <= max_dist:
+            idx[i] = -1
+            dist[i] = np.inf
+    return idx, dist
+
+
+GRID_MARGIN = 1e-6        # cell = max_dist (1 + margin): points within max_dist are in adjacent cells
+
+
+@njit(cache=True)
+def closest_within(a, b, max_dist):
+    """For every point of ``a`` its closest point of ``b`` and that distance when it is within
+    ``max_dist`` (else −1 and inf): the index and distance :func:`closest_indices` gives (ties
+    to the lowest index), found among the points of ``b`` in the 3 × 3 grid cells (cell ≥
+    ``max_dist``) around each point — every point within ``max_dist`` is among them."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    if nb == 0 or not (max_dist > 0.0) or not math.isfinite(max_dist):
+        return _within_brute(a, b, max_dist)
+    for j in range(nb):
+        if not (math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])):
+            return _within_brute(a, b, max_dist)
+    h = max_dist * (1.0 + GRID_MARGIN)
+    # only the points of b within h of a's bounding box can be within max_dist of a point of a
+    lx = np.inf
+    ly = np.inf
+    ux = -np.inf
+    uy = -np.inf
+    for i in range(na):
+        if math.isfinite(a[i, 0]) and math.isfinite(a[i, 1]):
+            lx = min(lx, a[i, 0])
+            ly = min(ly, a[i, 1])
+            ux = max(ux, a[i, 0])
+            uy = max(uy, a[i, 1])
+    lx -= h
+    ly -= h
+    ux += h
+    uy += h
+    near = np.empty(nb, np.int64)
+    nn = 0
+    x0 = np.inf
+    y0 = np.inf
+    for j in range(nb):
+        if lx <= b[j, 0] <= ux and ly <= b[j, 1] <= uy:
+            near[nn] = j
+            nn += 1
+            x0 = min(x0, b[j, 0])
+            y0 = min(y0, b[j, 1])
+    idx = np.full(na, -1, np.int64)
+    dist = np.full(na, np.inf)
+    if nn == 0:
+        return idx, dist
+    gx = np.empty(nn, np.int64)
+    gy = np.empty(nn, np.int64)
+    mx = 0
+    my = 0
+    for q in range(nn):
+        j = near[q]
+        gx[q] = int(math.floor((b[j, 0] - x0) / h))
+        gy[q] = int(math.floor((b[j, 1] - y0) / h))
+        mx = max(mx, gx[q])
+        my = max(my, gy[q])
+    ncell = (mx + 1) * (my + 1)
+    if ncell > 8 * (na + nb) + 1024:     # sparse: far-apart points, few pairs to test
+        return _within_brute(a, b, max_dist)
+    # bucket the nearby points of b by cell (counting sort, stable: ascending index in a cell)
+    start = np.zeros(ncell + 1, np.int64)
+    for q in range(nn):
+        start[gx[q] * (my + 1) + gy[q] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:ncell].copy()
+    members = np.empty(nn, np.int64)
+    for q in range(nn):
+        c = gx[q] * (my + 1) + gy[q]
+        members[fill[c]] = near[q]
+        fill[c] += 1
+    for i in range(na):
+        ax = a[i, 0]
+        ay = a[i, 1]
+        if not (math.isfinite(ax) and math.isfinite(ay)):
+            continue
+        fx = math.floor((ax - x0) / h)
+        fy = math.floor((ay - y0) / h)
+        if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+            continue                      # no point of b within max_dist
+        cx = int(fx)
+        cy = int(fy)
+        best = np.inf
+        bj = -1
+        for col in range(max(cx - 1, 0), min(cx + 1, mx) + 1):
+            for row in range(max(cy - 1, 0), min(cy + 1, my) + 1):
+                c = col * (my + 1) + row
+                for r in range(start[c], start[c + 1]):
+                    j = members[r]
+                    dx = ax - b[j, 0]
+                    dy = ay - b[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < best or (d2 == best and j < bj):
+                        best = d2
+                        bj = j
+        if bj >= 0:
+            d = math.sqrt(best)
+            if d <= max_dist:
+                idx[i] = bj
+                dist[i] = d
+    return idx, dist
+
+
+@njit(cache=True)
+def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """Closest point of ``b`` to each point of ``a`` (:func:`closest_within`), kept (else −1)
+    when within ``max_dist`` and the tangent gate."""
+    idx, _ = closest_within(a, b, max_dist)
+    out = np.full(a.shape[0], -1, np.int64)
+    for i in range(a.shape[0]):
+        j = idx[i]
+        if j >= 0 and abs(wrap_period(ang_a[i] - ang_b[j], period)) <= angle_gate:
+            out[i] = j
+    return out
+
+
+@njit(cache=True)
+def _gated_brute(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """:func:`_gated` by brute force (the equivalence reference of the grid search)."""
+    idx, dist = closest_indices(a, b)
+    out = np.full(a.shape[0], -1, np.int64)
+    for i in range(a.shape[0]):
+        if dist[i] <= max_dist and abs(wrap_period(ang_a[i] - ang_b[idx[i]], period)) <= angle_gate:
+            out[i] = idx[i]
+    return out
+
+
+@njit(cache=True)
+def match_pairs(a, ang_a, b, ang_b, max_dist, angle_gate, period):
+    """Gated closest-point pairs A→B then the new ones of B→A, as an (m, 2) int array (i_a, i_b)."""
+    ab = _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    ba = _gated(b, ang_b, a, ang_a, max_dist, angle_gate, period)
+    out = np.empty((a.shape[0] + b.shape[0], 2), np.int64)
+    k = 0
+    for i in range(a.shape[0]):
+        if ab[i] >= 0:
+            out[k, 0] = i
+            out[k, 1] = ab[i]
+            k += 1
+    for j in range(b.shape[0]):
+        i = ba[j]
+        if i >= 0 and ab[i] != j:
+            out[k, 0] = i
+            out[k, 1] = j
+            k += 1
+    return out[:k].copy()
+
+
+@njit(cache=True)
+def _pair_info(ang_ai, ang_bj, th, cov_along, cov_across):
+    """(m11, m12, m22, det) of C_a + R(θ) C_b R(θ)ᵀ for one pair (eq. 6.4 covariances)."""
+    dal = cov_along - cov_across
+    ca = math.cos(ang_ai)
+    sa = math.sin(ang_ai)
+    eb = ang_bj + th
+    cb = math.cos(eb)
+    sb = math.sin(eb)
+    m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
+    m22 = cov_along * sa * sa + cov_across * ca * ca + cov_along * sb * sb + cov_across * cb * cb
+    m12 = dal * ca * sa + dal * cb * sb
+    return m11, m12, m22, m11 * m22 - m12 * m12
+
+
+@njit(cache=True)
+def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
+    """Eq. 6.5: Σ dᵢᵀ (C_aᵢ + R C_bᵢ Rᵀ)⁻¹ dᵢ, dᵢ = a_i − T(b_j), with the point covariances of
+    eq. 6.4 (diag(along, across) rotated to the tangent, R Σ Rᵀ). ``pose`` = (x, y, θ) of T."""
+    x = pose[0]
+    y = pose[1]
+    th = pose[2]
+    c = math.cos(th)
+    s = math.sin(th)
+    total = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        bx = x + c * b[j, 0] - s * b[j, 1]
+        by = y + s * b[j, 0] + c * b[j, 1]
+        dx = a[i, 0] - bx
+        dy = a[i, 1] - by
+        m11, m12, m22, det = _pair_info(ang_a[i], ang_b[j], th, cov_along, cov_across)
+        total += (m22 * dx * dx - 2.0 * m12 * dx * dy + m11 * dy * dy) / det
+    return total
+
+
+# ---------------------------------------------------------------- closest sample of a curve to one point
+
+@njit(cache=True)
+def closest_sample(points, x, y):
+    """Index of the point of ``points`` closest to (x, y) — the argmin of (pₓ − x)² + (p_y − y)²
+    as :meth:`mhmap.geometry.curves.Curve.closest` takes it (first of equal ones; the first NaN
+    if any, as numpy's argmin)."""
+    best = np.inf
+    bi = 0
+    for i in range(points.shape[0]):
+        dx = points[i, 0] - x
+        dy = points[i, 1] - y
+        d = dx * dx + dy * dy
+        if d != d:
+            return i
+        if d < best:
+            best = d
+            bi = i
+    return bi
+
+
+@njit(cache=True)
+def min_distance(points, x, y):
+    """min over the points of hypot(pₓ − x, p_y − y) (NaN if any distance is NaN, as np.min)."""
+    best = np.inf
+    for i in range(points.shape[0]):
+        d = math.hypot(points[i, 0] - x, points[i, 1] - y)
+        if d != d:
+            return d
+        if d < best:
+            best = d
+    return best
