@@ -120,7 +120,7 @@ def evaluate(world, exp, sensor=None) -> list[dict]:
     rows = []
     for rec in exp.nodes:
         sn = sensor.process(rec)
-        robot = sensor.cfg.robot
+        robot = sensor.robot
         m = node_metrics(rec, sn, truth, arc, robot)
         arec = replace(rec, snapshot_poses=anchor_aligned_poses(rec, robot))
         am = node_metrics(arec, sensor.process(arec), truth, arc, robot)

@@ -42,21 +42,28 @@ def _add_filter(p):
     p.add_argument("--n-jobs", type=int, default=None, help="shorthand for --set filter.n_jobs=N")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="mhmap", description="Proprioceptive multi-hypothesis mapping of pipe networks with a snake robot.")
-    ap.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-v info, -vv debug)")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+# mhmap.mappers.MAPPER_KINDS, pf first (the default); a literal so that the CLI starts without
+# loading the mappers (tests/test_pipeline.py checks they agree)
+MAPPER_NAMES = ["pf", "junction", "axis", "naive"]
 
+
+def _config_command(sub) -> None:
     p = sub.add_parser("config", help="print the configuration tree as TOML (defaults, or a file with overrides)")
     add_config_arguments(p)
 
+
+def _worlds_command(sub) -> None:
     p = sub.add_parser("worlds", help="list the built-in worlds")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
+
+def _check_world_command(sub) -> None:
     p = sub.add_parser("check-world", help="validate a world file or built-in world and print its summary")
     p.add_argument("world", metavar="PATH_OR_NAME")
     p.add_argument("--json", action="store_true")
 
+
+def _explore_command(sub) -> None:
     p = sub.add_parser("explore", help="the robot explores a world on its own; writes a run directory")
     _add_world(p)
     p.add_argument("--body", choices=["kinematic", "bullet"], default="kinematic",
@@ -73,6 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instead: the Bullet robot holds its start posture this many simulated seconds")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI (with --hold)")
 
+
+def _navigate_command(sub) -> None:
     p = sub.add_parser("navigate", help="drive an explored robot to a place on its map")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a finished `mhmap explore` run directory")
     p.add_argument("--to", nargs=2, type=float, metavar=("X", "Y"), help="target in the map (world) frame [m]")
@@ -82,11 +91,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=60)
     p.add_argument("--out", help="navigation run directory to write")
 
+
+def _bench_command(sub) -> None:
     p = sub.add_parser("bench", help="benchmarks that print ratios measured in one run")
     p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait", "growth"])
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--quick", action="store_true", help="smaller sizes (for tests)")
 
+
+def _walk_command(sub) -> None:
     p = sub.add_parser("walk", help="K concertina gait steps in Bullet (chapter 5)")
     _add_world(p)
     p.add_argument("--steps", type=int, default=10)
@@ -97,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
 
+
+def _sense_command(sub) -> None:
     p = sub.add_parser("sense", help="sweep along a route and write spatial curves (chapter 2)")
     _add_world(p)
     p.add_argument("--seed", type=int, default=0)
@@ -105,26 +120,48 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=3, help="gait steps with sweeps (bullet source)")
     p.add_argument("--no-pictures", action="store_true")
 
-    mappers = ["pf", "junction", "axis", "naive"]
+
+def _synth_command(sub) -> None:
     p = sub.add_parser("synth", help="map a synthetic experience along a route visiting every arm")
     _add_world(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
-    p.add_argument("--mapper", choices=mappers, default="pf")
+    p.add_argument("--mapper", choices=MAPPER_NAMES, default="pf")
     _add_filter(p)
     p.add_argument("--joint-noise", type=float, default=None, help="σ of joint-angle noise [rad]")
     p.add_argument("--motion-noise-scale", type=float, default=None, help="multiplier of the motion-estimate noise")
 
+
+def _replay_command(sub) -> None:
     p = sub.add_parser("replay", help="map a recorded experience offline")
     p.add_argument("experience", metavar="EXPERIENCE_OR_RUN_DIR")
     p.add_argument("--out", required=True)
-    p.add_argument("--mapper", choices=mappers, default="pf")
+    p.add_argument("--mapper", choices=MAPPER_NAMES, default="pf")
     _add_filter(p)
 
+
+def _evaluate_command(sub) -> None:
     p = sub.add_parser("evaluate", help="score a run directory against a world's ground truth")
     p.add_argument("run_dir", metavar="RUN_DIR")
     _add_world(p)
     p.add_argument("--json", action="store_true")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="mhmap", description="Proprioceptive multi-hypothesis mapping of pipe networks with a snake robot.")
+    ap.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-v info, -vv debug)")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    _config_command(sub)
+    _worlds_command(sub)
+    _check_world_command(sub)
+    _explore_command(sub)
+    _navigate_command(sub)
+    _bench_command(sub)
+    _walk_command(sub)
+    _sense_command(sub)
+    _synth_command(sub)
+    _replay_command(sub)
+    _evaluate_command(sub)
     return ap
 
 

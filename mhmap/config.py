@@ -174,11 +174,9 @@ RASTERIZERS = ("numba", "numpy", "opencv")
 
 @dataclass(frozen=True)
 class SensingConfig:
-    """Sensing pipeline (chapter 2, section 3.6): the robot and posture-image settings plus the
-    medial-axis and feature parameters the dissertation leaves implicit. Inside ``MhmapConfig``
-    its ``robot``/``posture`` are overridden by the project-wide ones."""
-    robot: RobotConfig = field(default_factory=RobotConfig)
-    posture: PostureImageConfig = field(default_factory=PostureImageConfig)
+    """Sensing pipeline (chapter 2, section 3.6): the medial-axis and feature parameters the
+    dissertation leaves implicit (the robot and posture image are the tree's ``robot`` and
+    ``posture`` sections)."""
     raster: str = "numba"               # posture-image rasterizer: numba | numpy | opencv
     stabilize: bool = False             # reference stabilization of the origin (2.5.2)
     # medial axis (2.4.3)
@@ -205,15 +203,14 @@ class SensingConfig:
                 raise ValueError(f"SensingConfig.{name} must be positive, got {getattr(self, name)!r}")
 
     @classmethod
-    def from_any(cls, cfg=None) -> "SensingConfig":
-        """Accept ``None``, a ``SensingConfig`` or the project-wide ``MhmapConfig``."""
+    def sections(cls, cfg=None) -> tuple["SensingConfig", RobotConfig, PostureImageConfig]:
+        """(sensing, robot, posture image) of ``None``, a ``SensingConfig`` or an ``MhmapConfig``."""
         if cfg is None:
-            return cls()
+            return cls(), RobotConfig(), PostureImageConfig()
         if isinstance(cfg, SensingConfig):
-            return cfg
+            return cfg, RobotConfig(), PostureImageConfig()
         if isinstance(cfg, MhmapConfig):
-            # the project-wide robot and posture-image settings always win
-            return dataclasses.replace(cfg.sensing, robot=cfg.robot, posture=cfg.posture)
+            return cfg.sensing, cfg.robot, cfg.posture
         raise TypeError(f"expected SensingConfig or MhmapConfig, got {type(cfg).__name__}")
 
 

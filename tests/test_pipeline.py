@@ -65,3 +65,9 @@ def test_baselines_map_without_junctions(experience, tmp_path, kind):
 def test_unknown_mapper_is_refused():
     with pytest.raises(MapperError, match="unknown mapper"):
         make_mapper("magic")
+
+
+def test_the_cli_offers_every_registered_mapper():
+    from mhmap.cli import MAPPER_NAMES
+    from mhmap.mappers import MAPPER_KINDS
+    assert sorted(MAPPER_NAMES) == sorted(MAPPER_KINDS) and MAPPER_NAMES[0] == "pf"

@@ -56,11 +56,13 @@ class SensedNode:
 
 
 class SpatialSensor:
-    """One pipeline object for the sensing job; ``cfg`` is a SensingConfig or MhmapConfig."""
+    """One pipeline object for the sensing job; ``cfg`` is the project-wide MhmapConfig (its
+    robot, posture-image and sensing sections) or a SensingConfig (with the default robot and
+    posture image)."""
 
     def __init__(self, cfg=None):
-        self.cfg = SensingConfig.from_any(cfg)
-        self.grid = Grid.from_config(self.cfg.robot, self.cfg.posture)
+        self.cfg, self.robot, self.posture = SensingConfig.sections(cfg)
+        self.grid = Grid.from_config(self.robot, self.posture)
 
     def process(self, record) -> SensedNode:
         """Sense one NodeRecord (anything with node, sweep, snapshots, snapshot_poses)."""
@@ -75,24 +77,24 @@ class SpatialSensor:
             raise SensingError(f"{where}: {exc}") from None
 
     def process_snapshots(self, snapshots, poses, sweep: str = "front", node: int = -1) -> SensedNode:
-        cfg = self.cfg
+        cfg, robot = self.cfg, self.robot
         t = {}
         t0 = time.perf_counter()
         snapshots = np.asarray(snapshots, float)
-        if snapshots.ndim != 2 or snapshots.shape[1] != cfg.robot.n_joints:
-            raise SensingError(f"snapshots must have shape (S, {cfg.robot.n_joints}), got {snapshots.shape}")
+        if snapshots.ndim != 2 or snapshots.shape[1] != robot.n_joints:
+            raise SensingError(f"snapshots must have shape (S, {robot.n_joints}), got {snapshots.shape}")
         poses = np.asarray(poses, float).reshape(-1, 3)
         if len(snapshots) == 0:
             raise SensingError("the sweep has no snapshots")
         if cfg.stabilize:
-            poses = stabilize_poses(snapshots, poses, sweep, cfg.robot)
-        pim = posture_image(snapshots, poses, cfg.robot, cfg.posture, cfg.raster)
+            poses = stabilize_poses(snapshots, poses, sweep, robot)
+        pim = posture_image(snapshots, poses, robot, self.posture, cfg.raster)
         t["image"] = time.perf_counter() - t0
         if pim.n_free == 0:
             empty = np.zeros_like(pim.image)
             return SensedNode(node, sweep, "empty", pim, alpha_hull(np.zeros((0, 2)), 1.0), empty, None, [], [], t, poses)
         t1 = time.perf_counter()
-        geom = alpha_hull(pim.free_points(), cfg.posture.alpha_radius)
+        geom = alpha_hull(pim.free_points(), self.posture.alpha_radius)
         himg = hull_image(geom, self.grid, free=pim.image)
         t["hull"] = time.perf_counter() - t1
         t2 = time.perf_counter()
@@ -106,7 +108,7 @@ class SpatialSensor:
         t["features"] = time.perf_counter() - t3
         t["total"] = time.perf_counter() - t0
         # the sweep added less than one body width of cells beyond the rest posture's body
-        moved = pim.swept_beyond_footprint() > cfg.robot.n_segments * 0.5
+        moved = pim.swept_beyond_footprint() > robot.n_segments * 0.5
         status = "ok" if moved else "footprint"
         if not curves:
             status = "no-axis"
