@@ -338,6 +338,8 @@ class ExploreConfig:
     look_from: float = 0.5         # [m] route beyond the tip giving the outgoing direction ...
     look_to: float = 1.5           # [m] ... up to here
     arrive_tol: float = 0.3        # [m] navigation: the leading tip this close (along the route) has arrived
+    junction_near: float = 0.4     # [m] a junction this far behind the leading tip is still one it turns at
+    junction_clear: float = 0.6    # [m] the hub of a junction: its arms start this far from it (room behind a turn)
     backoff_after: int = 2         # consecutive stalls before one step back (5.11.1, control.backoff)
     backoff_max: int = 2           # back-offs per place before a stall is a dead end
 

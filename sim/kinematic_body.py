@@ -80,8 +80,9 @@ class KinematicBody(SyntheticSource):
         return self._felt("ok", move.direction, move.label())
 
     def _rechoose(self, direction: str, chooser) -> None:
-        """A leading tip standing in a junction's mouth (within half a pipe width of the
-        junction node, either side) may still take another arm: re-route the track there."""
+        """A junction the leading tip reaches in this move (its node from half a pipe width
+        behind the tip to one step ahead of it) lets the tip take the arm the steer asks for,
+        even if the track was laid through it before: re-route the track there."""
         st = self.state_
         track: Track = st["track"]
         tail_s, head_s, _, _ = self._tips(track, st["phi"], st["pose"])
@@ -89,12 +90,12 @@ class KinematicBody(SyntheticSource):
         g = track.graph
         head = direction == "f"
         tip_s = head_s if head else tail_s
-        idx = [i for i, a in enumerate(track.node_arc) if abs(a - tip_s) <= mouth and 0 < i < len(track.nodes) - 1]
+        lo, hi = (tip_s - mouth, tip_s + self.step) if head else (tip_s - self.step, tip_s + mouth)
+        idx = [i for i, a in enumerate(track.node_arc)
+               if lo <= a <= hi and 0 < i < len(track.nodes) - 1 and g.degree(track.nodes[i]) >= 3]
         if not idx:
             return
-        i = idx[-1] if head else idx[0]
-        if g.degree(track.nodes[i]) < 3:
-            return
+        i = idx[0] if head else idx[-1]            # the first junction in the direction of travel
         keep = track.nodes[:i + 1] if head else track.nodes[i:]
         cands = [n for n in g.neighbors(track.nodes[i]) if n not in keep]
         alt = Track(g, keep)

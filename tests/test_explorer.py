@@ -162,3 +162,33 @@ def test_a_tip_at_a_felt_dead_end_blocks_that_direction():
     assert ex.blocked_directions() == {"f"}
     c = ex.choose(hypotheses(ex.mapper))
     assert c.plan.move.direction == "b"
+
+
+def test_no_turn_into_an_arm_with_too_little_room_behind():
+    """Room behind a junction (mhmap.explore.planner): the tail stands at an X's junction with
+    the head in a 5.8 m dead-end arm (less than the 5.85 m body). Turning the tail into the north
+    or south arm now could catch the body in two short arms for good; it backs straight into the
+    long west arm first. With an open east arm behind it, it turns at once."""
+    west, north, south = [(-8.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (2.0, 3.0)], [(2.0, 0.0), (2.0, -3.0)]
+    pose = (5.025, 0.0, 0.0)                 # tail at x = 2.1, head at x = 7.95
+    short = FakeMap([west, [(2.0, 0.0), (7.8, 0.0)], north, south],
+                    [(-8.0, 0.0), (7.8, 0.0), (2.0, 3.0), (2.0, -3.0)], node_pose=pose)
+    ex = explorer_at(FakeMapper([(short, 1.0)]))
+    ex.landmarks += [dead(-8.0, 0.0, pose), dead(7.8, 0.0, pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.frontier.xy[0] == pytest.approx(2.0) and abs(c.frontier.xy[1]) == pytest.approx(3.0)
+    assert c.plan.kind == "clear-head" and (c.plan.move.direction, c.plan.move.steer) == ("b", "straight")
+    # the same junction with an open east arm: room enough behind, the tail turns into the arm
+    open_east = FakeMap([west, [(2.0, 0.0), (12.0, 0.0)], north, south],
+                        [(-8.0, 0.0), (12.0, 0.0), (2.0, 3.0), (2.0, -3.0)], node_pose=pose)
+    ex = explorer_at(FakeMapper([(open_east, 1.0)]))
+    ex.landmarks += [dead(-8.0, 0.0, pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.kind == "behind" and c.plan.move.direction == "b" and c.plan.move.steer in ("left", "right")
+    # ... and with no arm that has the room (a short west arm too), it turns anyway
+    cramped = FakeMap([[(-3.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (7.8, 0.0)], north, south],
+                      [(-3.0, 0.0), (7.8, 0.0), (2.0, 3.0), (2.0, -3.0)], node_pose=pose)
+    ex = explorer_at(FakeMapper([(cramped, 1.0)]))
+    ex.landmarks += [dead(-3.0, 0.0, pose), dead(7.8, 0.0, pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.plan.kind == "behind" and c.plan.move.steer in ("left", "right")

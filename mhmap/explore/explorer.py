@@ -216,10 +216,11 @@ class Explorer:
             planners = {}
             body = self.body_local()
             scored = []
+            opens = [f.xy for f in fronts]
             for f in fronts:
                 if f.owner not in planners:
                     view = next(v for v in views if v.id == f.owner)
-                    planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg)
+                    planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg, opens)
                 plan = planners[f.owner].plan(f.xy)
                 cost = plan.travel - (self.ecfg.dispute_bonus if f.disputed else 0.0)
                 if plan.kind == "behind" and plan.travel <= self.ecfg.tip_zone:

@@ -13,6 +13,16 @@ networkx shortest path). Where the route leaves the body decides the move:
 
 A turn that starts closer than ``turn_clearance`` beyond the leading tip still counts as under
 the body: the head must be behind the mouth of the arm to be able to turn into it.
+
+**Room behind a junction.** A tip that turns into an arm at junction J can come back to J only if
+the other end of the body can then lie a whole body length beyond J on the side it trails from.
+If that side (the arms behind J the route comes from, as far as the map knows them: a frontier
+counts as endless) is shorter than the body, and the new arm turns out short too, the body is
+caught in the two arms for good — it can reach neither J nor anything else (seen on the built-in
+X: the tail taken from the east dead end into the south arm, 5.5 m + 5 m of pipe for a 6 m body).
+So when the trailing side lacks the room and the arm straight on at J has it, the tip does not
+turn: it goes on straight (a clearing move) until the other tip has passed J, and leads from
+there. When no such arm has the room either, it turns anyway.
 """
 from __future__ import annotations
 
@@ -33,6 +43,7 @@ class Route:
     """A route on one hypothesis' graph from the body midpoint to ``target``."""
     points: np.ndarray          # (n, 2) world polyline, midpoint end first, target last
     length: float               # [m] along the graph (plus the straight gaps at both ends)
+    nodes: tuple = ()           # the graph nodes it passes, in order
 
 
 @dataclass(frozen=True)
@@ -52,8 +63,9 @@ class RoutePlanner:
     """Shortest routes on one hypothesis' skeleton graph from a fixed body posture (one per
     hypothesis and node: the graph search runs once, every target reuses it)."""
 
-    def __init__(self, view, node: int, body_local: np.ndarray, cfg):
+    def __init__(self, view, node: int, body_local: np.ndarray, cfg, opens=()):
         self.cfg = cfg
+        self.opens = np.asarray(list(opens), float).reshape(-1, 2)    # open frontiers (world)
         self.pose = np.asarray(view.map.node_pose(node), float)
         self.body = transform_points(self.pose, body_local)          # (N+1, 2) world, tail → head
         seg = np.linalg.norm(np.diff(self.body, axis=0), axis=1)
@@ -87,7 +99,7 @@ class RoutePlanner:
         j = int(reach[int(np.argmin(gap))])
         pts = np.vstack([mid, self.P[self.paths[j]], t])
         length = float(np.hypot(*(self.P[self.src] - mid)) + self.dist[j] + np.min(gap))
-        return Route(pts, length)
+        return Route(pts, length, tuple(self.paths[j]))
 
     # ------------------------------------------------------------------ body geometry
     def _project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -136,13 +148,13 @@ class RoutePlanner:
             rem = float(s[-1] - s[k])
             if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:
                 # the tip already points where the route goes (in the arm, or round the corner)
-                return Plan(Move(direction, "straight"), kind, rt, rem, rem)
+                return self._with_room(Plan(Move(direction, "straight"), kind, rt, rem, rem), q, s, s[k], L)
             steer = "left" if turn > cfg.steer_angle else "right" if turn < -cfg.steer_angle else "straight"
             # the tip must point along the route (a head that backed down a side arm to the
             # junction points up that arm, not along the pipe the route follows)
             aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
             if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
-                return Plan(Move(direction, steer), kind, rt, rem, rem)
+                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), q, s, s[k], L)
             b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
         # clearing: the tip nearer the branch backs over it, then leads from there; the route
         # from the midpoint already runs (b_exit − L/2) along the body to the branch
@@ -151,6 +163,71 @@ class RoutePlanner:
             return Plan(Move("b", "straight"), "clear-head", rt, float("nan"), travel=float(travel))
         travel = b_exit + rt.length - (0.5 * L - b_exit)
         return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"), travel=float(travel))
+
+
+    # ------------------------------------------------------------------ room behind a junction
+    def _with_room(self, plan: Plan, q: np.ndarray, s: np.ndarray, s_tip: float, L: float) -> Plan:
+        """``plan``, or a straight clearing move the same way when its leading tip would turn at a
+        junction whose trailing side has less than a body length ``L`` of room while another of
+        its arms has it (see the module docstring)."""
+        nodes = plan.route.nodes
+        if len(nodes) < 3:
+            return plan
+        at = cKDTree(q).query(self.P[list(nodes)])[1]            # each route node's place on q
+        tgt = nodes[-1]
+        for k in range(len(nodes) - 2, 0, -1):                  # the last junction before the target
+            n = nodes[k]
+            if s[at[k]] < s_tip - self.cfg.junction_near:
+                return plan                                     # behind the leading tip: no turn ahead
+            if self.graph.degree(n) < 3:
+                continue
+            arms = self._arms(n)
+            if len(arms) < 3:
+                continue
+            back = [m for m in nodes[:k] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
+            if not back:
+                return plan
+            trailing = next((r for comp, r, _ in arms if back[-1] in comp), None)
+            if trailing is None or trailing >= L:
+                return plan
+            # the arm a straight clearing move goes into: the one straight on from the trailing arm
+            come = self.P[n] - self.P[back[-1]]
+            ahead = [(float(np.dot(come, d) / (np.hypot(*come) * np.hypot(*d) + 1e-12)), r)
+                     for comp, r, d in arms if back[-1] not in comp and tgt not in comp]
+            if not ahead or max(ahead)[1] < L:
+                return plan                                     # the straight arm has no room either: go anyway
+            kind = "clear-head" if plan.move.direction == "b" else "clear-tail"
+            return Plan(Move(plan.move.direction, "straight"), kind, plan.route, float("nan"), travel=plan.travel + L)
+        return plan
+
+    def _arms(self, hub_node: int) -> list[tuple[set, float, np.ndarray]]:
+        """The arms of a junction at graph node ``hub_node``: the graph with the nodes within
+        ``junction_clear`` of it removed, per component attached to that hub its nodes, its
+        room — the farthest graph distance from the hub into it, endless (inf) when it holds an
+        open frontier — and its direction from the hub. A node of the merged graph where overlapping skeletons join has only two
+        arms (the pipe before and after it)."""
+        cache = self.__dict__.setdefault("_arm_cache", {})
+        if hub_node in cache:
+            return cache[hub_node]
+        dJ = np.hypot(*(self.P - self.P[hub_node]).T)
+        hub = set(np.nonzero(dJ <= self.cfg.junction_clear)[0].tolist())
+        rest = self.graph.subgraph([n for n in self.graph if n not in hub])
+        out = []
+        for comp in nx.connected_components(rest):
+            entry = [n for n in comp if any(m in hub for m in self.graph[n])]
+            if not entry:
+                continue
+            pts = self.P[list(comp)]
+            e = min(entry, key=lambda n: dJ[n])
+            direction = self.P[e] - self.P[hub_node]
+            if len(self.opens) and np.min(np.hypot(*(pts[:, None, :] - self.opens[None]).transpose(2, 0, 1))) \
+                    <= self.cfg.same:
+                out.append((set(comp), float("inf"), direction))
+                continue
+            far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
+            out.append((set(comp), float(dJ[e] + max(far.values())), direction))
+        cache[hub_node] = out
+        return out
 
 
 def _resample(p: np.ndarray, ds: float) -> np.ndarray:
