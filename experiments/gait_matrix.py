@@ -53,6 +53,18 @@ def _progress(step):
 
 
 GAIT = None       # GaitConfig overrides from --gait (None = the defaults)
+
+
+def gait_with(over: dict):
+    """GaitConfig with ``over`` = {section: {field: value}} applied (JSON lists become tuples)."""
+    from dataclasses import replace
+
+    from mhmap.control.params import GaitConfig
+    base = GaitConfig()
+    return replace(base, **{sec: replace(getattr(base, sec), **{k: tuple(v) if isinstance(v, list) else v
+                                                              for k, v in kw.items()})
+                            for sec, kw in over.items()})
+
 START_SHIFT = 0.0  # --start-shift: the junction worlds' start moved this far along its heading [m]
 
 
@@ -134,7 +146,7 @@ def case_junction(out, name, n):
     last3 = sum(st["travel_true"] for st in steps[-3:])
     at_end = [dead_end_stall(st, t.dead_ends, w.pipe_width) for st in steps]
     # a stall with the true head tip at a dead end is the correct outcome, not a failure; with the
-    # back-off before a dead end (GaitConfig.stall_backoff) the run may end inside the back-off
+    # back-off before a dead end (RecoveryConfig.backoff) the run may end inside the back-off
     # cycle at it (stall, stall, back, approach): a dead-end stall within the last 4 steps
     unrec = not any(at_end[-4:]) and (steps[-1]["status"] != "ok" or last3 < 0.1)
     return {"case": name, "steps": f"{n}f", "passed": bool(passed), "where": where,
@@ -195,8 +207,7 @@ def case_dead_end(out, n, ahead=1.2):
 
 def case_slip(out, n, scale=0.4):
     """Provoked slip: every front anchor at ``scale`` × the amplitude Algorithm 5 found."""
-    from mhmap.control.params import GaitConfig
-    s = walk(load_world("straight"), "f" * n, seed=0, out=out / "slip", gait=GaitConfig(anchor_amp_scale=scale),
+    s = walk(load_world("straight"), "f" * n, seed=0, out=out / "slip", gait=gait_with({"anchor": {"amp_scale": scale}}),
              progress=_progress)
     st = s["steps"]
     return {"case": "slip_weak_anchor", "steps": f"{n}f", "amp_scale": scale,
@@ -234,7 +245,7 @@ def main(argv=None):
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--md", default=None, help="also write the table as markdown to this file")
     ap.add_argument("--gait", default=None,
-                    help='GaitConfig overrides as JSON, e.g. \'{"extend_retry_biases": [0.2], "extend_retry_move": Infinity}\'')
+                    help='GaitConfig overrides by section as JSON, e.g. \'{"recovery": {"curl_biases": [0.2], "curl_move": null}}\'')
     ap.add_argument("--start-shift", type=float, default=0.0,
                     help="move the junction worlds' start this far along its heading [m]")
     ap.add_argument("--label", default="", help="suffix of the case names in the table (e.g. the variant)")
@@ -242,9 +253,7 @@ def main(argv=None):
     global GAIT, START_SHIFT
     START_SHIFT = float(a.start_shift)
     if a.gait:
-        from mhmap.control.params import GaitConfig
-        over = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(a.gait).items()}
-        GAIT = GaitConfig(**over)
+        GAIT = gait_with(json.loads(a.gait))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / "matrix.json"

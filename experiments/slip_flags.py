@@ -5,8 +5,8 @@
 Reads each ``run.json`` written by ``mhmap walk`` / ``experiments/gait_matrix.py`` (its steps hold
 the gait's stage log and, from the harness, ``true_anchor_slide``: how far the front anchor's
 segments moved while they were meant to hold). For the ok-or-slipped steps with a front anchor it
-prints, per threshold of the weak-contact ratio (``GaitConfig.slip_weak_anchor``, section 4.2) and
-of the reference spread (``slip_spread``): how many steps it flags, how many of those slid more
+prints, per threshold of the weak-contact ratio (``SlipConfig.weak_anchor``, section 4.2) and
+of the logged reference spread (``reference_spread``): how many steps it flags, how many of those slid more
 than ``--slide`` metres, and how many slides it misses. Hook anchors are left out (their
 amplitude is a curl, not a width)."""
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mhmap.control.step import weak_contact_ratio  # noqa: E402
+from mhmap.control.slip import weak_contact_ratio  # noqa: E402
 
 
 def steps_of(paths):

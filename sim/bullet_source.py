@@ -26,7 +26,7 @@ import numpy as np
 
 from mhmap.config import MhmapConfig
 from mhmap.control.backoff import StallBackoff
-from mhmap.control.gait import Side
+from mhmap.control.side import Side
 from mhmap.control.params import GaitConfig
 from mhmap.control.sweep import PokeWalls
 from mhmap.geometry.gpac import gpac_frame
@@ -117,7 +117,7 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
 
         t0 = time.time()
         pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
-        status = driver.run(pw, gait.step_max_ticks)
+        status = driver.run(pw, gait.settle.step_max_ticks)
         reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot, cfg.motion.still_joint_tol)
         times.append(time.time() - t0)
         end_drift = relative(true_rest, probe.true_body_pose())

@@ -32,8 +32,9 @@ class StallBackoff:
 
     @classmethod
     def from_gait(cls, gait) -> "StallBackoff":
-        """The policy ``GaitConfig.stall_backoff`` / ``_max`` / ``_reset`` describe."""
-        return cls(gait.stall_backoff, gait.stall_backoff_max, gait.stall_backoff_reset)
+        """The policy ``RecoveryConfig.backoff`` / ``backoff_max`` / ``backoff_reset`` describe."""
+        rc = gait.recovery
+        return cls(rc.backoff, rc.backoff_max, rc.backoff_reset)
 
     def action(self, planned: str) -> str:
         """The action to take for the planned one ('f' or 'b')."""

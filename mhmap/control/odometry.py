@@ -22,7 +22,7 @@ import numpy as np
 from ..config import MhmapConfig, RobotConfig
 from ..geometry.gpac import step_transform
 from ..motion.estimate import MotionTracker, still_half_pose
-from .gait import Side
+from .side import Side
 from .params import GaitConfig
 from .step import StepResult, concertina_step, initial_anchor
 
@@ -74,7 +74,7 @@ class AnchorOdometry:
         phi0, body0 = self._start
         phi1 = np.asarray(self.d.phi, float).copy()
         fa = result.stages.get("front_anchor", {})
-        c_to = int(self.gait.slide_c_to)
+        c_to = int(self.gait.extend.slide_c_to)
         if self._handover is not None and "merge" in fa:
             front, rear = anchor_segments(self.d.n, result.forward, int(fa["merge"]), c_to)
             body_h = still_half_pose(phi0, body0, self._handover, rear, self.robot)

@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from ..geometry.kinematics import joint_points
-from .gait import Side, Stage
+from .side import Side
+from .stage import Stage
 
 
 class PokeWalls(Stage):
@@ -28,8 +29,8 @@ class PokeWalls(Stage):
         self.on_snapshot = on_snapshot
 
     def tops(self):
-        c = self.cfg
-        up = list(range(c.curl_top_from, c.curl_top_to + 1, c.curl_top_step))
+        c = self.cfg.sweep
+        up = list(range(c.top_from, c.top_to + 1, c.top_step))
         return up + up[-2::-1]
 
     def _tip(self, phi):
@@ -37,7 +38,7 @@ class PokeWalls(Stage):
         return pts[-1] if self.side.forward else pts[0]
 
     def run(self):
-        side, cfg = self.side, self.cfg
+        side, cfg, sw = self.side, self.cfg, self.cfg.sweep
         # the whole swept half keeps its control bits set for the whole sweep, so none of its
         # references re-activate between curls with poses taken while it moved compliantly; the
         # still half carries the reference poses (5.13, 4.3.2)
@@ -45,13 +46,13 @@ class PokeWalls(Stage):
         for top in self.tops():
             js = side.joints(0, top)
             self.owned[js] = True
-            trq = np.full(side.n, cfg.torque_high)
-            trq[js] = cfg.torque_compliant
+            trq = np.full(side.n, cfg.torque.high)
+            trq[js] = cfg.torque.compliant
             tip_25 = None
-            for deg in cfg.curl_angles_deg:
+            for deg in sw.curl_angles_deg:
                 target = self.cmd.copy()
                 target[js] = math.radians(deg)
-                yield from self.move(target, torque=trq, steps=cfg.curl_steps, settle_joints=js)
+                yield from self.move(target, torque=trq, steps=sw.steps, settle_joints=js)
                 snap = self.phi.copy()
                 self.snapshots.append(snap)
                 if self.on_snapshot:
@@ -59,8 +60,8 @@ class PokeWalls(Stage):
                 if abs(deg) == 25.0:
                     tip_25 = self._tip(self.phi)
                 elif abs(deg) == 30.0 and tip_25 is not None:
-                    self.contacts.append(bool(np.linalg.norm(self._tip(self.phi) - tip_25) < cfg.curl_contact_eps))
-        yield from self.move(self.rest, torque=np.full(side.n, cfg.torque_high))
+                    self.contacts.append(bool(np.linalg.norm(self._tip(self.phi) - tip_25) < sw.contact_eps))
+        yield from self.move(self.rest, torque=np.full(side.n, cfg.torque.high))
         self.flags["snapshots"] = len(self.snapshots)
         self.flags["tip_contacts"] = int(sum(self.contacts))
         return "ok"

@@ -8,7 +8,7 @@ import numpy as np
 
 def main(args) -> int:
     from mhmap.control.driver import Driver
-    from mhmap.control.gait import Side
+    from mhmap.control.side import Side
     from mhmap.control.params import GaitConfig
     from mhmap.control.step import concertina_step, initial_anchor
     from mhmap.control.sweep import PokeWalls
@@ -28,7 +28,7 @@ def main(args) -> int:
             concertina_step(d, True, cfg)
             st.append(time.time() - t0); ticks.append(d.ticks - k0)
         t0, k0 = time.time(), d.ticks
-        d.run(PokeWalls(d, Side(d.n, True), cfg), cfg.step_max_ticks)
+        d.run(PokeWalls(d, Side(d.n, True), cfg), cfg.settle.step_max_ticks)
         t_sweep, k_sweep = time.time() - t0, d.ticks - k0
     finally:
         probe.close()

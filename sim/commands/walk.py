@@ -36,7 +36,7 @@ def anchor_slide(stage_truth, stages, forward: bool, n_joints: int, gait: GaitCo
     p0 = stage_truth[0][1]
     pfa = stage_truth[names.index("front_anchor")][1]
     pend = stage_truth[-1][1]
-    front, rear = anchor_segments(n_joints, forward, int(stages["front_anchor"]["merge"]), int(gait.slide_c_to))
+    front, rear = anchor_segments(n_joints, forward, int(stages["front_anchor"]["merge"]), int(gait.extend.slide_c_to))
 
     def stat(a, b, segs):
         d = b[segs] - a[segs]
