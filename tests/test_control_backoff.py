@@ -47,3 +47,13 @@ def test_bad_arguments_are_refused():
         StallBackoff(2, reset=0.0)
     with pytest.raises(ValueError, match="planned action"):
         StallBackoff(2).action("x")
+
+
+def test_from_gait_reads_the_recovery_section():
+    from mhmap.control.params import GaitConfig, RecoveryConfig
+    p = StallBackoff.from_gait(GaitConfig())
+    assert (p.after, p.max_here, p.reset) == (2, 2, 1.0)
+    p = StallBackoff.from_gait(GaitConfig(recovery=RecoveryConfig(backoff=1, backoff_max=3, backoff_reset=0.5)))
+    assert (p.after, p.max_here, p.reset) == (1, 3, 0.5)
+    assert run(p, ["stalled", "ok"] * 4) == "fbfbfbff"
+    assert StallBackoff.from_gait(GaitConfig(recovery=RecoveryConfig(backoff=None))).after is None

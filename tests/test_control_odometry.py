@@ -43,7 +43,7 @@ def test_anchor_odometry_hands_the_pose_over_from_the_rear_to_the_front_anchor(f
     rng = np.random.default_rng(5)
     g = GaitConfig()
     merge = 9
-    front, rear = anchor_segments(39, forward, merge, int(g.slide_c_to))
+    front, rear = anchor_segments(39, forward, merge, int(g.extend.slide_c_to))
     assert (front.max() == 39 and rear.min() == 0) if forward else (front.min() == 0 and rear.max() == 39)
     phi0 = 0.3 * np.sin(np.arange(39) * 0.8)
     body0 = np.array([0.5, -0.2, 0.3])
@@ -53,7 +53,7 @@ def test_anchor_odometry_hands_the_pose_over_from_the_rear_to_the_front_anchor(f
     # Front-Extend / Front-Anchor: only joints 0..c_to+1 from the front change
     t_from_front = (38 - np.arange(39)) if forward else np.arange(39)
     phi_h = phi0.copy()
-    moved_front = t_from_front <= int(g.slide_c_to) + 1
+    moved_front = t_from_front <= int(g.extend.slide_c_to) + 1
     phi_h[moved_front] += rng.uniform(-0.3, 0.3, moved_front.sum())
     d.stage("front_extend", phi_h)
     d.stage("front_anchor", phi_h)
@@ -81,7 +81,7 @@ def test_anchor_odometry_of_a_stall_keeps_the_rear_anchor():
     phi1[30:] += 0.2                                  # the front moved, never anchored
     d.stage("front_extend", phi1)
     got = odo.finish(StepResult("stalled", True, 0, {}))
-    _, rear = anchor_segments(39, True, 0, int(g.slide_c_to))
+    _, rear = anchor_segments(39, True, 0, int(g.extend.slide_c_to))
     assert got == pytest.approx(_body_keeping(phi0, np.zeros(3), phi1, rear[0]), abs=1e-9)
     with pytest.raises(ValueError, match="without begin"):
         odo.finish(StepResult("ok", True, 0, {}))
