@@ -27,9 +27,7 @@ class SettleConfig:
     settle_max: int = 150                # bound on waiting for local stability after a move
     rest_max: int = 300                  # bound on waiting for whole-body stability at Rest
     step_max_ticks: int = 30000          # hard bound on one gait step (300 s simulated)
-    # references (Algorithm 3) need a stricter stability than settling: S_v = 1e-3 let joints
-    # still turning at 0.5 rad/s create references that carried their motion into the estimate
-    ref_var_threshold: float = 1e-4      # rad²
+    ref_var_threshold: float = 1e-4      # rad²: references (Alg. 3) at S_v 1e-3 carried a 0.5 rad/s motion
 
 
 @dataclass(frozen=True)
@@ -54,9 +52,7 @@ class ExtendConfig:
 @dataclass(frozen=True)
 class RecoveryConfig:
     """Recoveries of an obstructed Front-Extend (5.11.1) and the walk's back-off, in their order."""
-    # curled retries: ±bias rad per lead joint, first on the side the walls deflected the lead to;
-    # (0.2, 0.4, 0.8) passed neither T_side nor L_left, (0.2,) passed T_side; () = no retries
-    curl_biases: tuple = (0.2,)
+    curl_biases: tuple = (0.2,)          # rad per lead joint of the curled retries; (0.2, 0.4, 0.8) lost T_side
     curl_gain: float = 0.15              # m of extra tip-from-rear distance for a retry to count
     curl_turn: float = 6.4               # rad of total curl: the whole lead (1.6 left L_left at the end wall)
     curl_move: float | None = 0.42       # m a fitting curled head must move to count as a turn (dead end 0.29-0.33)
@@ -114,9 +110,7 @@ class SweepConfig:
 @dataclass(frozen=True)
 class SlipConfig:
     """Slip flags (4.2 failure modes)."""
-    # front amplitude below this fraction of the largest back amplitude -> "slipped" (weak
-    # contact); over 1097 Bullet steps: 32 of 52 slides > 0.2 m caught, 16 of 1045 false; None = off
-    weak_anchor: float | None = 0.4
+    weak_anchor: float | None = 0.4      # front/back amplitude ratio: caught 32 of 52 slides, 16 of 1045 false
 
 
 @dataclass(frozen=True)
