@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 @dataclass(frozen=True)
 class TorqueConfig:
     """Maximum torques [N·m] (5.9): high for active motion, low for compliant motion."""
-    high: float = 75.0
-    compliant: float = 3.0
+    high: float = 75.0                   # active motion and anchors: the actuators' limit (5.9)
+    compliant: float = 3.0               # compliant joints yield to the walls instead of pushing (5.9)
 
 
 @dataclass(frozen=True)
@@ -101,8 +101,8 @@ class SweepConfig:
     """PokeWalls / Curl (5.13)."""
     curl_angles_deg: tuple = (0.0, 25.0, 30.0, 0.0, -25.0, -30.0, 0.0)   # the Curl sequence (5.13)
     top_from: int = 6                    # top joints j_t 6, 8, 10, 8, 6 (5.13)
-    top_to: int = 10
-    top_step: int = 2
+    top_to: int = 10                     # ... up to 10 joints from the tip (5.13)
+    top_step: int = 2                    # ... in steps of 2 (5.13)
     steps: int = 40                      # ticks per curl move
     contact_eps: float = 0.02            # m: tip moved less than this from 25° to 30° -> contact
 
