@@ -4,7 +4,7 @@ behind :class:`mhmap.body.Body`.
 ``start()`` runs the initial anchor and the first sweep pair; ``move(Move)`` one adaptive
 concertina step (``mhmap.control.odometry.WalkOdometer``: the gait of chapter 5 and the anchor
 odometry of chapter 4) followed by the front and back PokeWalls sweeps of section 5.13
-(:func:`sim.bullet_source.sweep_pair`). The move's steer becomes a curl bias of the head's lead
+(:func:`sweep_pair`, shared with :class:`sim.bullet_source.BulletSource`). The move's steer becomes a curl bias of the head's lead
 joints during the first Front-Extend (``steer_bias`` rad per joint; left is negative forward and
 positive backward in the joint convention of eq. 4.12, θ_{j+1} = θ_j − φ_j). Whether the
 compliant head really takes the arm is measured, not assumed.
@@ -25,8 +25,12 @@ from mhmap.config import MhmapConfig
 from mhmap.control.driver import Driver
 from mhmap.control.odometry import WalkOdometer
 from mhmap.control.params import GaitConfig
-
-from .bullet_source import sweep_pair
+from mhmap.control.side import Side
+from mhmap.control.stability import segment_prescriptive_stable
+from mhmap.control.sweep import PokeWalls
+from mhmap.geometry.gpac import gpac_frame
+from mhmap.geometry.poses import relative
+from mhmap.motion.estimate import node_record, reseed_after_sweep, still_half_pose
 
 log = logging.getLogger(__name__)
 
@@ -126,3 +130,44 @@ class BulletBody:
         for d, steer in s["moves"]:
             self.move(Move(d, steer))
         log.info("Bullet body: replayed %d moves", len(s["moves"]))
+
+
+def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
+               forward: bool, step_status: str) -> list[float]:
+    """Front then back PokeWalls sweep (5.13) from the current rest posture; appends two
+    NodeRecords to ``nodes`` and returns the wall time of each sweep. Used by
+    :class:`BulletBody` (so by :class:`sim.bullet_source.BulletSource` and ``mhmap walk --sweep``).
+
+    The brain's snapshot poses align the still half with its rest shape (joint angles only);
+    after each sweep the reference poses are re-seeded from the held half
+    (``reseed_after_sweep``). Ground truth (harness only) is read at the rest posture before
+    the sweep, which is the node frame."""
+    times = []
+    for name, half in (("front", forward), ("back", not forward)):
+        rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
+        true_rest = probe.true_body_pose()
+        true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
+        bodies, true_snaps = [], []
+        side = Side(driver.n, half)
+        swept = np.zeros(driver.n, bool)
+        swept[side.joints(0, side.n // 2)] = True
+        still = np.nonzero(segment_prescriptive_stable(swept))[0]
+
+        def on_snapshot(s):
+            bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot, cfg.motion.still_joint_tol))
+            true_snaps.append(relative(true_rest, probe.true_body_pose()))
+
+        t0 = time.time()
+        pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
+        status = driver.run(pw, gait.settle.step_max_ticks)
+        reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot, cfg.motion.still_joint_tol)
+        times.append(time.time() - t0)
+        end_drift = relative(true_rest, probe.true_body_pose())
+        extra = {"sweep_status": status, "step_status": step_status,
+                 "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(times[-1], 2),
+                 "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
+                 "true_end_drift": np.round(end_drift, 5).tolist()}
+        nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
+                                 pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
+                                 truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
+    return times

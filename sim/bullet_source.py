@@ -2,11 +2,12 @@
 
 The physics counterpart of :mod:`sim.synthetic` (issue 4): the robot of :mod:`sim.bullet_probe`
 is driven by the brain's control stack (:mod:`mhmap.control`: ``initial_anchor``,
-``concertina_step``, the PokeWalls/Curl sweep of section 5.13) and every sweep becomes one
+``concertina_step``, the PokeWalls/Curl sweep of section 5.13, run by
+:class:`sim.bullet_body.BulletBody`) and every sweep becomes one
 ``NodeRecord`` (:func:`mhmap.motion.estimate.node_record`): joint-angle snapshots, the brain's
 snapshot poses (reference-pose body estimates, section 2.5.1, expressed in the node frame) and the
 GPAC motion estimate (section 4.4.3). ``mhmap walk --sweep`` uses the same sweeps
-(:func:`sweep_pair`); both are written against the control API only.
+(:func:`sim.bullet_body.sweep_pair`); both are written against the control API only.
 
 Ground truth (harness only, for evaluation) is taken at the **rest posture at the start of each
 sweep** — the node frame — not after the sweep:
@@ -25,21 +26,16 @@ import time
 import numpy as np
 
 from mhmap.config import MhmapConfig
+from mhmap.errors import UserError
 from mhmap.control.backoff import StallBackoff
-from mhmap.control.side import Side
 from mhmap.control.params import GaitConfig
-from mhmap.control.sweep import PokeWalls
-from mhmap.geometry.gpac import gpac_frame
-from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
-from mhmap.control.stability import segment_prescriptive_stable
-from mhmap.motion.estimate import node_record, reseed_after_sweep, still_half_pose
 
 log = logging.getLogger(__name__)
 
 
-class BulletSourceError(RuntimeError):
-    pass
+class BulletSourceError(UserError):
+    """A bad request to the Bullet source (a plan that is not a string of 'f' and 'b')."""
 
 
 class BulletSource:
@@ -88,47 +84,6 @@ class BulletSource:
         meta = dict(body.meta(), plan=plan, initial_anchor=first.info["initial_anchor"], steps=step_log,
                     bullet_seconds=round(time.time() - t_start, 1))
         return Experience(nodes, meta=meta)
-
-
-def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
-               forward: bool, step_status: str) -> list[float]:
-    """Front then back PokeWalls sweep (5.13) from the current rest posture; appends two
-    NodeRecords to ``nodes`` and returns the wall time of each sweep. Shared by
-    :class:`BulletSource` and ``mhmap walk --sweep``.
-
-    The brain's snapshot poses align the still half with its rest shape (joint angles only);
-    after each sweep the reference poses are re-seeded from the held half
-    (``reseed_after_sweep``). Ground truth (harness only) is read at the rest posture before
-    the sweep, which is the node frame."""
-    times = []
-    for name, half in (("front", forward), ("back", not forward)):
-        rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
-        true_rest = probe.true_body_pose()
-        true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
-        bodies, true_snaps = [], []
-        side = Side(driver.n, half)
-        swept = np.zeros(driver.n, bool)
-        swept[side.joints(0, side.n // 2)] = True
-        still = np.nonzero(segment_prescriptive_stable(swept))[0]
-
-        def on_snapshot(s):
-            bodies.append(still_half_pose(rest_phi, rest_body, s, still, cfg.robot, cfg.motion.still_joint_tol))
-            true_snaps.append(relative(true_rest, probe.true_body_pose()))
-
-        t0 = time.time()
-        pw = PokeWalls(driver, side, gait, on_snapshot=on_snapshot)
-        status = driver.run(pw, gait.settle.step_max_ticks)
-        reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot, cfg.motion.still_joint_tol)
-        times.append(time.time() - t0)
-        end_drift = relative(true_rest, probe.true_body_pose())
-        extra = {"sweep_status": status, "step_status": step_status,
-                 "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(times[-1], 2),
-                 "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
-                 "true_end_drift": np.round(end_drift, 5).tolist()}
-        nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
-                                 pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
-                                 truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
-    return times
 
 
 def true_snapshot_poses(rec) -> np.ndarray | None:

@@ -52,7 +52,7 @@ def run(args) -> int:
     world = load_world(args.world)
     steps = int(args.steps)
     if steps < 0:
-        from mhmap.cli import UserError
+        from mhmap.errors import UserError
         raise UserError(f"--steps must be >= 0, got {steps}")
     first = "b" if args.backward else "f"
     plan = first * steps
