@@ -59,7 +59,7 @@ def gait_with(over: dict):
     """GaitConfig with ``over`` = {section: {field: value}} applied (JSON lists become tuples)."""
     from dataclasses import replace
 
-    from mhmap.control.params import GaitConfig
+    from mhmap.config.gait import GaitConfig
     base = GaitConfig()
     return replace(base, **{sec: replace(getattr(base, sec), **{k: tuple(v) if isinstance(v, list) else v
                                                               for k, v in kw.items()})

@@ -1,4 +1,4 @@
-"""Issue 15's generalization table: generated worlds (``sim.worlds.generator``) × seeds ×
+"""Issue 15's generalization table: generated worlds (``sim.generator``) × seeds ×
 conditions, each explored and mapped, scored by ``sim.evaluate``, grouped by world class.
 
     python -m experiments.generalize --out runs/generalize [--n 60 --seed0 2000] [--seeds 1]
@@ -27,7 +27,7 @@ import shutil
 from pathlib import Path
 
 from experiments.runner import Task, add_backend_args, passed, run_sweep, save_summary_figure, summary_markdown
-from sim.worlds.generator import CLASSES, generate_world
+from sim.generator import CLASSES, generate_world
 
 CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
               "noisy": dict(joint_noise=0.01, motion_scale=2.0)}

@@ -1,4 +1,4 @@
-"""Write generated worlds (``sim.worlds.generator``) as world files, optionally with pictures.
+"""Write generated worlds (``sim.generator``) as world files, optionally with pictures.
 
     python -m experiments.make_worlds --n 60 --seed0 1000 --out DIR [--cls curved] [--png]
 
@@ -12,7 +12,7 @@ import argparse
 import math
 from pathlib import Path
 
-from sim.worlds.generator import CLASSES, generated_worlds
+from sim.generator import CLASSES, generated_worlds
 
 
 def save_world_png(world, path) -> None:

@@ -109,6 +109,7 @@ def _walk_command(sub) -> None:
     p.add_argument("--sweep", action="store_true", help="front and back sweep after each step")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
+    add_config_arguments(p)
 
 
 def _sense_command(sub) -> None:

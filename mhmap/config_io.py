@@ -4,7 +4,7 @@
   :func:`load_toml` reads a file back (partial files keep the defaults of what they leave out).
   TOML has no null: an unset optional knob is written as the string ``"none"``.
 * The commands take ``--config FILE`` and ``--set SECTION.KEY=VALUE`` (repeatable, the value in
-  TOML syntax: ``--set filter.n_particles=80``, ``--set gait.extend.retry_biases=[0.2,0.4]``),
+  TOML syntax: ``--set filter.n_particles=80``, ``--set gait.recovery.curl_biases=[0.2,0.4]``),
   applied in that order, then the older shorthands ``--particles`` / ``--n-jobs``.
 """
 from __future__ import annotations

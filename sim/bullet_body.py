@@ -24,7 +24,7 @@ from mhmap.body import STATUSES, Felt, Move
 from mhmap.config import MhmapConfig
 from mhmap.control.driver import Driver
 from mhmap.control.odometry import WalkOdometer
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.control.side import Side
 from mhmap.control.stability import segment_prescriptive_stable
 from mhmap.control.sweep import PokeWalls
@@ -38,12 +38,12 @@ log = logging.getLogger(__name__)
 class BulletBody:
     """The physical body in Bullet (see the module docstring)."""
 
-    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None,
+    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None,
                  steer_bias: float = 0.2, first_forward: bool = True, sweeps: bool = True):
         from sim.bullet_probe import BulletProbe
         self.world, self.seed = world, int(seed)
         self.cfg = MhmapConfig() if cfg is None else cfg
-        self.gait = GaitConfig() if gait is None else gait
+        self.gait = self.cfg.gait
         self.steer_bias = float(steer_bias)
         self.first_forward = bool(first_forward)      # the initial anchor's direction
         self.sweeps = bool(sweeps)                    # False: steps only (``mhmap walk`` without --sweep)

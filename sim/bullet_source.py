@@ -28,7 +28,6 @@ import numpy as np
 from mhmap.config import MhmapConfig
 from mhmap.errors import UserError
 from mhmap.control.backoff import StallBackoff
-from mhmap.control.params import GaitConfig
 from mhmap.io.experience import Experience
 
 log = logging.getLogger(__name__)
@@ -45,11 +44,11 @@ class BulletSource:
     of sweeps is taken from the initial anchored rest posture (action '0'). The loop is the
     brain's :func:`mhmap.explore.plan.follow_plan` over :class:`sim.bullet_body.BulletBody`."""
 
-    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None, gait: GaitConfig | None = None):
+    def __init__(self, world, seed: int = 0, cfg: MhmapConfig | None = None):
         self.world = world
         self.seed = int(seed)
         self.cfg = MhmapConfig() if cfg is None else cfg
-        self.gait = GaitConfig() if gait is None else gait
+        self.gait = self.cfg.gait
 
     def run(self, steps: int = 3, plan: str | None = None, progress=None) -> Experience:
         from mhmap.explore.plan import follow_plan
@@ -59,7 +58,7 @@ class BulletSource:
         if any(c not in "fb" for c in plan):
             raise BulletSourceError(f"plan must be a string of 'f' and 'b', got {plan!r}")
         t_start = time.time()
-        body = BulletBody(self.world, self.seed, self.cfg, self.gait, first_forward=plan[:1] != "b")
+        body = BulletBody(self.world, self.seed, self.cfg, first_forward=plan[:1] != "b")
         nodes, step_log = [], []
         try:
             first = body.start()

@@ -3,7 +3,7 @@ import numpy as np
 
 from mhmap.control.anchors import BackAnchor, BackExtend, FrontAnchor, period_start_amp
 from mhmap.control.driver import Driver
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.control.side import Side
 from mhmap.control.testing import FakeProbe, HeldJointsProbe
 from mhmap.control.testing import gait_with as gait
@@ -22,6 +22,18 @@ def test_front_anchor_amplitude_search_finds_contact():
     assert 0.02 < fa.flags["amplitude"] < 0.6
     # front joints bent, rear untouched
     assert np.max(np.abs(probe.phi[30:])) > 0.1 and np.allclose(probe.phi[:20], 0.0)
+
+
+def test_amplitude_search_settings_bound_the_search():
+    """Algorithm 5's settings (anchor.contact_error, amp_step, amp_min_step, amp_tol): a coarser
+    search brackets the contact amplitude more loosely; a contact threshold the walls never
+    reach finds no contact at all."""
+    fine = _anchor(FakeProbe(wall=0.8), GaitConfig())[1]
+    coarse = _anchor(FakeProbe(wall=0.8), gait(anchor=dict(amp_step=0.16, amp_min_step=0.08, amp_tol=0.05)))[1]
+    assert fine.flags["amplitudes"] == [0.15] and coarse.flags["amplitudes"] == [0.08]
+    numb = FrontAnchor(Driver(FakeProbe(wall=0.5)), Side(39, True),
+                       gait(anchor=dict(contact_error=10.0, amp_limit=0.3, front_retries=0)))
+    assert numb.d.run(numb, 30000) == "anchor_failed" and numb.flags["last_failure"] == "too_wide"
 
 
 def test_too_wide_pipe_fails_bounded():

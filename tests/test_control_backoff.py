@@ -50,7 +50,7 @@ def test_bad_arguments_are_refused():
 
 
 def test_from_gait_reads_the_recovery_section():
-    from mhmap.control.params import GaitConfig, RecoveryConfig
+    from mhmap.config.gait import GaitConfig, RecoveryConfig
     p = StallBackoff.from_gait(GaitConfig())
     assert (p.after, p.max_here, p.reset) == (2, 2, 1.0)
     p = StallBackoff.from_gait(GaitConfig(recovery=RecoveryConfig(backoff=1, backoff_max=3, backoff_reset=0.5)))

@@ -6,7 +6,7 @@ import numpy as np
 
 from mhmap.control.driver import Driver
 from mhmap.control.front_extend import FrontExtend, followed_shape
-from mhmap.control.params import ExtendConfig, GaitConfig, RecoveryConfig, SettleConfig, TorqueConfig
+from mhmap.config.gait import ExtendConfig, GaitConfig, RecoveryConfig, SettleConfig, TorqueConfig
 from mhmap.control.side import Side
 from mhmap.control.stage import Rest, Stage
 from mhmap.control.step import concertina_step, initial_anchor

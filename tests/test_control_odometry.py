@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mhmap.control.odometry import AnchorOdometry, anchor_segments
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.control.step import StepResult
 from mhmap.geometry.kinematics import segment_poses
 from mhmap.geometry.poses import compose, inverse

@@ -7,7 +7,7 @@ import numpy as np
 
 from mhmap.config import RobotConfig
 from mhmap.control.driver import Driver
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.control.recovery import (ENDINGS, RECOVERIES, CatchUp, CurlRetries, PartialStep, Retreat, ShortExtension,
                                     StraightRetry, catch_up_corner, partial_allowed, retry_accepted, retry_biases,
                                     short_accepted)

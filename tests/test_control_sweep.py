@@ -2,7 +2,7 @@
 import numpy as np
 
 from mhmap.control.driver import Driver
-from mhmap.control.params import GaitConfig, SweepConfig
+from mhmap.config.gait import GaitConfig, SweepConfig
 from mhmap.control.side import Side
 from mhmap.control.sweep import PokeWalls
 from mhmap.control.testing import FakeProbe

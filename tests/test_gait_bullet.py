@@ -7,7 +7,7 @@ import pybullet  # noqa: F401  (a missing body is a failure, not a skip)
 
 from mhmap.control.driver import Driver
 from mhmap.control.odometry import AnchorOdometry
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.control.step import concertina_step, initial_anchor
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative

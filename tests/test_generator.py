@@ -1,15 +1,13 @@
 """The seeded pipe-network generator (issue 15): valid, reproducible, each class as promised."""
 import json
-import math
 
 import numpy as np
 import pytest
-from shapely.geometry import Point
 
 from mhmap.cli import main as cli_main
 from sim.truth import truth_of
-from sim.worlds import WorldError, builder, load_world, world_from_dict
-from sim.worlds.generator import ARM, CLASSES, MAX_PIPE, WIDTH, _Net, _overlap, generate_world
+from sim.worlds import WorldError, load_world, world_from_dict
+from sim.generator import ARM, CLASSES, MAX_PIPE, WIDTH, _Net, _overlap, generate_world, generated_worlds
 
 SEEDS = range(1000, 1024)          # four of each class
 
@@ -35,7 +33,7 @@ def test_reproducible_from_seed(worlds):
     for s in (1000, 1003, 1005):
         assert json.dumps(generate_world(s).to_dict()) == json.dumps(worlds[s].to_dict())
     assert json.dumps(generate_world(1001).to_dict()) != json.dumps(worlds[1007].to_dict())
-    assert [w.name for w in builder.generated_worlds(3, 1000)] == ["gen_junction3_1000", "gen_widths_1001", "gen_curved_1002"]
+    assert [w.name for w in generated_worlds(3, 1000)] == ["gen_junction3_1000", "gen_widths_1001", "gen_curved_1002"]
 
 
 def test_truth_matches_drawn_topology(worlds):

@@ -13,7 +13,7 @@ import numpy as np
 from ..config import RobotConfig, StabilityConfig
 from ..motion.reference import ReferencePoses
 from .behaviour import Behaviour
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 from .stability import StabilityMonitor, segment_prescriptive_stable
 
 

@@ -23,7 +23,7 @@ from ..config import MhmapConfig, RobotConfig
 from ..geometry.gpac import step_transform
 from ..motion.estimate import MotionTracker, still_half_pose
 from .side import Side
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 from .step import StepResult, concertina_step, initial_anchor
 
 

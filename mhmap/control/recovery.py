@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 from .shape import corner_centre, front_turn, rear_to_front
 from .side import Side
 from .stage import Retract, tip_from_rear

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion.reference import largest_contiguous_run, pose_from
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 
 
 def reference_spread(driver) -> float:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..geometry.kinematics import joint_points
 from .behaviour import GenBehaviour, HoldTransition, Output
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 from .side import Side
 
 
@@ -103,7 +103,7 @@ class Stage(GenBehaviour):
         or "too_wide" (no contact below the amplitude limit). ``relative``: contact is flagged on
         the joint error in excess of the one each joint had when the search started. ``log`` (a
         list, diagnosis only): one ``_search_entry`` per amplitude tried."""
-        a_cfg = self.d_anchor
+        a_cfg = self.cfg.anchor
         a_hat, a_min, a_max, da = start_amp, start_amp, math.inf, a_cfg.amp_step
         result = "ok"
         e0 = np.abs(self.phi - self.cmd) if (relative and self.phi is not None) else None
@@ -135,11 +135,6 @@ class Stage(GenBehaviour):
             yield from self.move(posture, settle_joints=joints_of(a_min))
         self.flags.setdefault("amplitudes", []).append(round(a_min, 4))
         return result, a_min
-
-    @property
-    def d_anchor(self):
-        from ..config import AnchorConfig
-        return getattr(self.d, "anchor_cfg", AnchorConfig())
 
     def tip_from_rear(self, phi) -> np.ndarray:
         """The front tip's position in the frame of the rear segment (kinematics only)."""

@@ -15,7 +15,7 @@ import numpy as np
 
 from .anchors import BackAnchor, BackExtend, FrontAnchor
 from .front_extend import FrontExtend, followed_shape
-from .params import GaitConfig
+from ..config.gait import GaitConfig
 from .recovery import ENDINGS, RECOVERIES
 from .side import Side
 from .slip import judge_slip

@@ -98,6 +98,6 @@ def gait_with(**sections):
     """A GaitConfig with some fields of some sections changed: ``gait_with(extend=dict(lead=4))``."""
     from dataclasses import replace
 
-    from .params import GaitConfig
+    from ..config.gait import GaitConfig
     g = GaitConfig()
     return replace(g, **{s: replace(getattr(g, s), **kw) for s, kw in sections.items()})

@@ -9,7 +9,7 @@ import numpy as np
 def main(args) -> int:
     from mhmap.control.driver import Driver
     from mhmap.control.side import Side
-    from mhmap.control.params import GaitConfig
+    from mhmap.config.gait import GaitConfig
     from mhmap.control.step import concertina_step, initial_anchor
     from mhmap.control.sweep import PokeWalls
     from sim.bullet_probe import BulletProbe

@@ -7,15 +7,17 @@ with ``"steps": [{"index", "status", "travel_est", "travel_true", ...}]`` and, w
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 
 import numpy as np
 
 from mhmap.config import MhmapConfig, to_dict
+from mhmap.config_io import config_from_args
 from mhmap.control.backoff import StallBackoff
 from mhmap.control.odometry import anchor_segments
-from mhmap.control.params import GaitConfig
+from mhmap.config.gait import GaitConfig
 from mhmap.geometry.gpac import gpac_frame
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
@@ -58,14 +60,14 @@ def run(args) -> int:
     plan = first * steps
     if getattr(args, "return_trip", False):      # `--return`: the same number of steps back
         plan += ("f" if args.backward else "b") * steps
-    summary = walk(world, plan, seed=args.seed, out=args.out, sweep=bool(args.sweep))
+    summary = walk(world, plan, seed=args.seed, out=args.out, sweep=bool(args.sweep), cfg=config_from_args(args))
     print(f"walk: {len(plan)} steps, true travel {summary['travel_true']:.3f} m, estimated {summary['travel_est']:.3f} m, "
           f"statuses {summary['statuses']}")
     return 0
 
 
 def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: GaitConfig | None = None,
-         progress=None, stop_on_stall: bool = False, on_stage=None) -> dict:
+         progress=None, stop_on_stall: bool = False, on_stage=None, cfg: MhmapConfig | None = None) -> dict:
     """Run the gait steps of ``plan`` (a string of 'f'/'b', one letter per step) in ``world``;
     writes the run directory ``out`` and returns the summary (also in run.json). With
     ``stop_on_stall`` the plan ends at the first "stalled" step (a dead end ahead). ``on_stage``
@@ -78,10 +80,12 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
 
     if any(c not in "fb" for c in plan):
         raise ValueError(f"walk plan must be a string of 'f' and 'b', got {plan!r}")
-    cfg = MhmapConfig()
-    gait = GaitConfig() if gait is None else gait
-    rd = RunDir(out, "walk", world.name, seed, {"mhmap": to_dict(cfg), "gait": to_dict(gait), "plan": plan})
-    body = BulletBody(world, seed, cfg, gait, first_forward=plan[:1] != "b", sweeps=sweep)
+    cfg = cfg or MhmapConfig()
+    if gait is not None:                      # experiments: a gait variant on the given configuration
+        cfg = dataclasses.replace(cfg, gait=gait)
+    gait = cfg.gait
+    rd = RunDir(out, "walk", world.name, seed, {"mhmap": to_dict(cfg), "plan": plan})
+    body = BulletBody(world, seed, cfg, first_forward=plan[:1] != "b", sweeps=sweep)
     probe, driver, odom = body.probe, body.driver, body.odom
     rows, step_log, nodes = [], [], []
     try:

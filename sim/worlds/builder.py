@@ -101,6 +101,3 @@ def curved_pipe(seed: int = 0, length: float = 16.0, width: float = 0.4, max_cur
     return world_from_pipes(name or f"curved_{seed}", [pts], width, generator="curved_pipe",
                             params={"seed": seed, "length": length, "width": width, "max_curvature": max_curvature})
 
-
-# the seeded pipe-network generator of issue 15 (its own module: one idea per file)
-from .generator import CLASSES as GENERATED_CLASSES, generate_world, generated_worlds  # noqa: E402,F401

@@ -32,8 +32,8 @@ from shapely.geometry import LineString, Point
 from shapely.ops import unary_union
 
 from mhmap.config import RobotConfig
-from .model import World, WorldError
-from .validate import world_from_dict
+from .truth import truth_of
+from .worlds import World, WorldError, world_from_dict
 
 CLASSES = ("curved", "bend", "junction1", "junction2", "junction3", "widths")
 ARM = (2.0, 8.0)                 # arm length range [m]
@@ -254,7 +254,6 @@ def generate_world(seed: int, cls: str | None = None) -> World:
     """The generated world of ``seed`` (class ``cls``, or ``CLASSES[seed % 6]``), named
     ``gen_<class>_<seed>``, with extra keys ``class``, ``seed``, ``junctions``, ``dead_ends``,
     ``pipe_length`` and ``junction_kinds``. Deterministic: the same seed gives the same JSON."""
-    from sim.truth import truth_of     # sim.truth imports sim.worlds: import when used
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise WorldError(f"generate_world: seed must be a non-negative integer, got {seed!r}")
     cls = CLASSES[int(seed) % len(CLASSES)] if cls is None else cls

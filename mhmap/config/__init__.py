@@ -14,8 +14,8 @@ import math
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Mapping, TypeVar
 
-from .control.params import GaitConfig
-from .errors import MhmapError
+from .gait import GaitConfig
+from ..errors import MhmapError
 
 T = TypeVar("T")
 
@@ -106,15 +106,6 @@ class StabilityConfig:
     window: int = 20                # K samples
     var_threshold: float = 0.001    # S_v
     hold_time: float = 0.05         # S_t [s]
-
-
-@dataclass(frozen=True)
-class AnchorConfig:
-    """Adaptive anchoring, Algorithm 5 (section 5.4)."""
-    contact_error: float = 0.3      # joint error that flags contact [rad]
-    amp_step: float = 0.04          # δA initial
-    amp_min_step: float = 0.01
-    amp_tol: float = 0.001
 
 
 @dataclass(frozen=True)
@@ -354,7 +345,6 @@ class MhmapConfig:
     gpac: GPACConfig = field(default_factory=GPACConfig)
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
-    anchor: AnchorConfig = field(default_factory=AnchorConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     mapping: MappingConfig = field(default_factory=MappingConfig)

@@ -94,6 +94,11 @@ class AnchoringConfig:
     bent_skip: int = 0                   # tip joints kept as measured, curve behind them; superseded by the hook
     bent_hook: float | None = 0.8        # rad: a front turned this much is held as a rigid hook (bend set A)
     hook_curl: bool = True               # curl the hook tighter until contact: slides <= 0.62 -> 0.02-0.08 m
+    # the amplitude search (Algorithm 5, 5.4)
+    contact_error: float = 0.3           # rad: a joint error beyond this flags contact
+    amp_step: float = 0.04               # m: the first amplitude increment δA
+    amp_min_step: float = 0.01           # m: the search stops below this increment ...
+    amp_tol: float = 0.001               # m: ... or once the contact bracket is this narrow
 
 
 @dataclass(frozen=True)
