@@ -2,6 +2,7 @@
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from sim.bench.growth import growth_ratio, network
 
@@ -18,6 +19,7 @@ def test_growth_ratio_needs_90_nodes():
     assert growth_ratio(s) == 2.0
 
 
+@pytest.mark.slow
 def test_bench_growth_quick(capsys):
     from sim.bench.growth import main
     assert main(SimpleNamespace(quick=True)) == 0

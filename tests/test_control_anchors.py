@@ -1,5 +1,6 @@
 """Front-Anchor, Back-Extend and Back-Anchor (5.11.2-4, Algorithm 5) against tiny kinematic probes."""
 import numpy as np
+import pytest
 
 from mhmap.control.anchors import BackAnchor, BackExtend, FrontAnchor, period_start_amp
 from mhmap.control.driver import Driver
@@ -202,6 +203,7 @@ def test_back_anchor_keeps_the_tail_compliant_when_asked():
     assert np.allclose(d.torque[29], keep.torque.high) and np.max(np.abs(d.alpha[20:30])) > 0.01
 
 
+@pytest.mark.slow
 def test_back_period_sets_how_many_back_anchors_fit():
     counts = {}
     for period in (0.7, 1.2):
@@ -225,6 +227,7 @@ def test_period_start_amp_only_before_the_corner():
         raise AssertionError("period_start_amp accepted a negative amplitude")
 
 
+@pytest.mark.slow
 def test_back_anchor_min_amp_forces_the_periods_before_the_corner():
     """A BackAnchor period whose search flags contact at once (a joint the walls hold) keeps 0 m;
     with min_amp it starts there, and only the periods before ``min_amp_before``."""

@@ -3,6 +3,7 @@ the shape of GaitConfig."""
 import dataclasses
 
 import numpy as np
+import pytest
 
 from mhmap.control.driver import Driver
 from mhmap.control.front_extend import FrontExtend, followed_shape
@@ -35,6 +36,7 @@ def test_side_numbering_is_reversible():
     assert f.front_segment == 39 and b.front_segment == 0
 
 
+@pytest.mark.slow
 def test_full_step_runs_and_is_bounded_both_directions():
     for forward in (True, False):
         probe = FakeProbe(wall=0.6)
@@ -47,6 +49,7 @@ def test_full_step_runs_and_is_bounded_both_directions():
         assert set(res.stages) >= {"front_extend", "front_anchor"}
 
 
+@pytest.mark.slow
 def test_step_max_ticks_bounds_a_step():
     probe = FakeProbe(wall=0.6)
     d = Driver(probe)
@@ -242,6 +245,7 @@ def test_obstructed_step_retries_the_extension_both_ways_then_stalls():
     assert "front_extend_retries" not in res.stages and res.status == "stalled"
 
 
+@pytest.mark.slow
 def test_initial_anchor_forms_both_anchors():
     d = Driver(FakeProbe(wall=0.5))
     res = initial_anchor(d, True, GaitConfig())

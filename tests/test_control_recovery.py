@@ -4,6 +4,7 @@ probes; and the slip signs (control.slip)."""
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from mhmap.config import RobotConfig
 from mhmap.control.driver import Driver
@@ -233,6 +234,7 @@ def _stepped(after, cfg, probe=None):
 PARTIAL = dict(curl_biases=(), partial_gain=0.2, partial_min_turn=None, short_reach=None)
 
 
+@pytest.mark.slow
 def test_partial_step_anchors_what_was_extended():
     stalled = _stepped(150, gait(recovery=dict(curl_biases=())))
     assert stalled.status == "stalled" and stalled.stages["front_extend"]["obstructed"]
@@ -250,6 +252,7 @@ def test_partial_step_anchors_what_was_extended():
     assert early.status == "stalled" and not early.stages["partial"]
 
 
+@pytest.mark.slow
 def test_partial_step_refused_when_the_front_did_not_turn():
     part = _stepped(150, gait(recovery=PARTIAL))
     turn = part.stages["partial_turn"]
@@ -261,6 +264,7 @@ def test_partial_step_refused_when_the_front_did_not_turn():
     assert abs(no.stages["partial_turn"] - turn) < 1e-9
 
 
+@pytest.mark.slow
 def test_catch_up_runs_the_back_half_only_round_a_corner():
     """An obstructed extension with the body round a corner (joints 15..20, 18..23 from the tip)
     runs Front-Anchor, Back-Extend, Back-Anchor instead of retracting and ending; a straight body
@@ -294,6 +298,7 @@ def test_weak_contact_ratio_compares_front_and_back_amplitudes():
     assert weak_contact_ratio({}, [0.2]) is None
 
 
+@pytest.mark.slow
 def test_weak_front_anchor_flags_the_step_slipped():
     """The same kinematic step is "ok" at the default ratio (front and back anchors meet the
     same walls) and "slipped" when the threshold lies above the ratio it logged."""

@@ -45,6 +45,7 @@ def test_explores_a_dead_end_pipe_completely(dead_end_run):
     assert (out / "map_over_walls.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_the_online_map_is_the_offline_replay_of_its_experience(dead_end_run, tmp_path):
     from mhmap.config import MhmapConfig
     from mhmap.io.experience import Experience
@@ -56,6 +57,7 @@ def test_the_online_map_is_the_offline_replay_of_its_experience(dead_end_run, tm
     assert (tmp_path / "map.json").read_bytes() == (out / "map.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_budget_then_resume_with_a_larger_one_gives_the_same_map(dead_end_run, tmp_path):
     out, s = dead_end_run
     part = tmp_path / "part"
@@ -101,6 +103,7 @@ def test_killed_with_sigkill_at_a_random_step_resumes_to_the_same_map(dead_end_r
     assert (run / "map.json").read_bytes() == (out / "map.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_navigates_from_the_final_state_to_the_far_end(dead_end_run, tmp_path):
     out, _ = dead_end_run
     terms = map_terminals(out)

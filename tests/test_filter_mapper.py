@@ -53,6 +53,7 @@ def _map_bytes(m, path):
     return path.read_bytes()
 
 
+@pytest.mark.slow
 def test_same_seed_byte_identical_and_n_jobs_agree(tmp_path):
     exp = experience("straight", 1, 8)
     a = _map_bytes(run(exp, 8, n_jobs=1), tmp_path / "a.json")

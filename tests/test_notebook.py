@@ -4,6 +4,7 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import pytest
 from nbclient import NotebookClient
 
 from mhmap.config import FilterConfig, MhmapConfig
@@ -14,6 +15,7 @@ from conftest import body_sensed, synthetic_experience as experience
 NB = Path(__file__).resolve().parents[1] / "notebooks" / "hypotheses.ipynb"
 
 
+@pytest.mark.slow
 def test_hypotheses_notebook_executes(tmp_path):
     exp = experience("straight", 3, 6)
     m = ParticleFilterMapper(MhmapConfig(filter=FilterConfig(n_particles=6)), np.random.default_rng(0))

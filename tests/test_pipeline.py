@@ -32,6 +32,7 @@ def test_pipeline_writes_the_run_artifacts(experience, tmp_path):
     assert not (tmp_path / CHECKPOINT).exists()
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill_gives_the_identical_result(experience, tmp_path):
     full = tmp_path / "full"
     MappingPipeline(mapper_kind="junction", seed=1, checkpoint_every=4).run(experience, full, progress=False)
