@@ -5,7 +5,8 @@ from mhmap.geometry.gpac import gpac_frame, step_transform
 from mhmap.geometry.kinematics import segment_poses
 from mhmap.geometry.poses import compose, relative
 from mhmap.motion.estimate import MotionTracker, node_record
-from mhmap.motion.reference import ReferencePoses, largest_contiguous_run, pose_from
+from mhmap.geometry.runs import longest_run_indices
+from mhmap.motion.reference import ReferencePoses, pose_from
 
 
 def _posture(rng):
@@ -21,12 +22,12 @@ def test_kinematics_round_trip_eqs_4_12_4_13():
     assert back == pytest.approx(p0, abs=1e-12)
 
 
-def test_largest_contiguous_run():
+def test_longest_run_indices():
     m = np.zeros(16, bool)
     m[0:10] = True
     m[13:16] = True
-    assert list(largest_contiguous_run(m)) == list(range(10))
-    assert largest_contiguous_run(np.zeros(4, bool)).size == 0
+    assert list(longest_run_indices(m)) == list(range(10))
+    assert longest_run_indices(np.zeros(4, bool)).size == 0
 
 
 def test_references_track_a_rigidly_anchored_back():

@@ -9,7 +9,8 @@ from mhmap.geometry.curves import resample_polyline
 from mhmap.geometry.poses import inverse, transform_points
 from mhmap.mapping.divergence import (CONTAINED, DIVERGING, EXTENDING, compute_divergence, default_terminals,
                                       point_soup_divergence)
-from mhmap.mapping.overlap import compare, longest_run
+from mhmap.geometry.runs import leading_run, longest_run, true_runs
+from mhmap.mapping.overlap import compare
 
 HOST = resample_polyline([[0.0, 0.0], [5.0, 0.0]], 101)          # straight host, 5 cm spacing
 
@@ -28,6 +29,8 @@ def test_longest_run():
     assert longest_run([0, 1, 1, 0, 1, 1, 1, 0]) == 3
     assert longest_run([0, 0]) == 0
     assert longest_run([1, 1, 1]) == 3
+    assert true_runs([1, 0, 1, 1]) == [(0, 1), (2, 4)] and true_runs([]) == []
+    assert leading_run([1, 1, 0, 1]) == 2 and leading_run([0, 1]) == 0
 
 
 def test_compare_identical_curve():

@@ -215,7 +215,8 @@ def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
     from mhmap.config import DivergenceConfig, ICPConfig
     from mhmap.mapping import kernels as K
     from mhmap.mapping import kernels_ref as R
-    from mhmap.mapping.overlap import _wrap, contiguity, longest_run
+    from mhmap.geometry.runs import longest_run
+    from mhmap.mapping.overlap import _wrap, contiguity
     from mhmap.mapping.icp import tangent_period
     rng = np.random.default_rng(seed)
     icp, div = ICPConfig(), DivergenceConfig()

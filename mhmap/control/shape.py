@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.kinematics import joint_points
+from ..geometry.runs import true_runs
 from .side import Side
 
 
@@ -51,22 +52,15 @@ def bend_joints(phi, window: int, min_turn: float) -> np.ndarray:
     return out
 
 
-def _runs(b) -> list[tuple[int, int]]:
-    """(first, last) indices of the runs of True in the bool sequence ``b``."""
-    b = np.concatenate(([False], np.asarray(b, bool), [False])).astype(np.int8)
-    d = np.diff(b)
-    return list(zip(np.nonzero(d == 1)[0].tolist(), (np.nonzero(d == -1)[0] - 1).tolist()))
-
-
 def corner_runs(flags, side: Side, min_len: int = 3) -> np.ndarray:
     """The ``bend_joints`` flags (absolute joint index) kept only in runs of at least ``min_len``
     neighbouring joints: a corner flags a run, an anchor wave's crest 1-2 joints."""
     f = np.asarray(flags, bool)
     order = side.joints(0, side.n - 1)
     out = np.zeros(f.size, bool)
-    for t, e in _runs(f[order]):
-        if e - t + 1 >= min_len:
-            out[t:e + 1] = True
+    for t, e in true_runs(f[order]):
+        if e - t >= min_len:
+            out[t:e] = True
     res = np.zeros_like(f)
     res[order] = out
     return res
@@ -84,8 +78,8 @@ def corner_centre(phi, side: Side, window: int, min_turn: float, lo: int, hi: in
     # runs of >= 3 flagged joints (corner_runs), ordered from the tip; a run that began before
     # lo (the head's curl) is skipped unless ``centred`` and its centre lies at or beyond lo
     b = corner_runs(bend_joints(phi, window, min_turn), side)[side.joints(0, side.n - 1)]
-    for t, e in _runs(b):
-        c = 0.5 * (t + e)
+    for t, stop in true_runs(b):
+        c = 0.5 * (t + stop - 1)
         if (c if centred else t) >= lo:
             return c if c <= hi else None
     return None

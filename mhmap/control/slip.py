@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion.reference import largest_contiguous_run, pose_from
+from ..geometry.runs import longest_run_indices
+from ..motion.reference import pose_from
 from ..config.gait import GaitConfig
 
 
 def reference_spread(driver) -> float:
     """Largest distance between body-frame estimates of the active references of the largest
     contiguous run (a slip indicator computed from joint data only; logged)."""
-    run = largest_contiguous_run(driver.refs.active)
+    run = longest_run_indices(driver.refs.active)
     if run.size < 2:
         return 0.0
     l = driver.robot.seg_length

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import DivergenceConfig, ICPConfig
+from ..geometry.runs import longest_run
 from . import kernels as K
 from .icp import curve_arrays, match, tangent_period, transform
 
@@ -43,16 +44,6 @@ class Overlap:
 
 def _wrap(d, period):
     return d - period * np.floor(d / period + 0.5)
-
-
-def longest_run(mask) -> int:
-    """Length of the longest run of True in a boolean sequence."""
-    m = np.asarray(mask, bool)
-    if not m.any():
-        return 0
-    padded = np.concatenate([[False], m, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    return int(np.max(edges[1::2] - edges[0::2]))
 
 
 def _arc_length(p) -> float:

@@ -33,6 +33,7 @@ from shapely.geometry import Polygon
 from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig, SkeletonMapConfig
 from ..geometry.gpac import gpac
 from ..geometry.poses import compose, inverse, relative, transform_points, wrap_angle
+from ..geometry.runs import leading_run
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
 from .skeleton import (SkeletonGeometry, as_polygon, generate_skeleton, polyline_length,
                        smooth_polyline, transform_polygon)
@@ -393,11 +394,8 @@ class SkeletonMap:
         return sorted(s - anc)
 
     def _far_run(self, div, tip: str, spacing: float) -> float:
-        far = div.far if tip == "start" else div.far[::-1]
-        n = 0
-        while n < len(far) and far[n]:
-            n += 1
-        return n * spacing
+        """Length of the far (> DIV_DIST) run at the diverging ``tip`` of the curve [m]."""
+        return leading_run(div.far if tip == "start" else div.far[::-1]) * spacing
 
     def add_pose(self, k: int, world_pose, curve: np.ndarray, hull, *, regenerate: bool = True,
                  force_member: bool = False) -> dict:

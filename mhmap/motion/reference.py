@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.kinematics import segment_poses
+from ..geometry.runs import longest_run_indices
 
 
 def pose_from(phi, k: int, pose_k, i: int, seg_length: float) -> np.ndarray:
@@ -27,24 +28,6 @@ def circular_mean_pose(poses) -> np.ndarray:
     poses = np.asarray(poses, float).reshape(-1, 3)
     return np.array([poses[:, 0].mean(), poses[:, 1].mean(),
                      np.arctan2(np.sin(poses[:, 2]).mean(), np.cos(poses[:, 2]).mean())])
-
-
-def largest_contiguous_run(mask) -> np.ndarray:
-    """Indices of the longest run of True in ``mask`` (the first one on ties); empty if none."""
-    mask = np.asarray(mask, bool)
-    best = (0, 0)
-    i, n = 0, mask.size
-    while i < n:
-        if mask[i]:
-            j = i
-            while j < n and mask[j]:
-                j += 1
-            if j - i > best[1] - best[0]:
-                best = (i, j)
-            i = j
-        else:
-            i += 1
-    return np.arange(best[0], best[1])
 
 
 def reject_outliers(ests, tol: float | None) -> np.ndarray:
@@ -147,7 +130,7 @@ class ReferencePoses:
         set of active references (section 2.5.1); falls back on the last best reference."""
         phi = np.asarray(phi, float)
         target = self.body if target is None else target
-        run = largest_contiguous_run(self.active)
+        run = longest_run_indices(self.active)
         if run.size == 0:
             p = self._parent(target, phi)
             if p is None:
