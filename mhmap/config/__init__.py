@@ -203,6 +203,7 @@ class ExploreConfig:
     target_moves: int = 40         # a target not reached in this many moves is given up
     reclears: int = 1              # oscillating: this many times it clears reclear_moves further, then gives up
     reclear_moves: int = 2
+    keep_turns: int = 1            # a steered move is repeated this often before a clearing back is believed
     follow_tol: float = 0.35       # [m] a route within this of the body still runs along it
     steer_angle: float = 0.35      # [rad] route turn at the leading tip that asks for left / right
     turn_clearance: float = -0.3   # [m] a turn must start this far beyond the tip to be steered into

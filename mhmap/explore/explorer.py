@@ -70,6 +70,7 @@ class Explorer:
         self.target_since: int = 0
         self.clearing: str | None = None         # the clearing move chosen for the current target
         self.reclears = 0                        # extra clearings made for the current target
+        self.turns_kept = 0                      # steered moves repeated for the current target
         self.forced: list[str] = []              # extra clearing moves still to make
         self.backoff = self._new_backoff()
         self.exit_reason: str | None = None
@@ -236,6 +237,7 @@ class Explorer:
                 if d[j] <= self.ecfg.same_target and scored[j][0] <= best_cost + self.ecfg.switch_margin:
                     best_cost, best, plan = scored[j]
             self._retarget(best)
+            plan = self._keep_turning(plan)
             plan = self.avoiding(plan, self.blocked_directions(views))
             if plan is not None:
                 return Choice(best, float(best_cost), plan)
@@ -248,6 +250,7 @@ class Explorer:
             self.target_since = len(self.steps)
             self.clearing = None
             self.reclears = 0
+            self.turns_kept = 0
         self.target = xy
 
     def blocked_directions(self, views=None, near: float | None = None) -> set:
@@ -276,6 +279,21 @@ class Explorer:
                     return Plan(Move(d, "straight"), "clear-tail" if d == "f" else "clear-head", plan.route, plan.remaining)
             return None
         return plan if plan.move.direction not in blocked else None
+
+    def _keep_turning(self, plan: Plan) -> Plan:
+        """A tip that was just steered into an arm is not called back at once: right after the
+        turn, a map that places the body a little too far along the pipe sees the tip past the
+        junction and asks to clear it, and the next turn lands in the same place (the cross's
+        seed 4: back and forth at the mouth until given up). The steered move is made once more
+        (``keep_turns`` per target) before a clearing the other way is believed."""
+        last = self.steps[-1] if self.steps else None
+        if last is None or not plan.kind.startswith("clear") or self.turns_kept >= self.ecfg.keep_turns:
+            return plan
+        if last["plan"] not in ("ahead", "behind") or last["steer"] == "straight" or last["status"] != "ok" \
+                or last.get("backoff") or last["step"] < self.target_since or plan.move.direction == last["action"]:
+            return plan
+        self.turns_kept += 1
+        return Plan(Move(last["action"], last["steer"]), last["plan"], plan.route, plan.remaining, plan.travel)
 
     def _give_up(self, f: Frontier, views) -> None:
         self.landmarks.append(self._here("gave_up", next(v for v in views if v.id == f.owner), f.xy))
