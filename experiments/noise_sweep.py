@@ -1,17 +1,16 @@
 """Issue 15 "Noise": mapping and sensing against joint-angle noise and motion-noise scale.
 
     python -m experiments.noise_sweep map --out runs/noise [--mapper pf] [--seeds 0,1,2]
-        [--worlds straight,...] [--conditions j0_m1,j0.01_m2,...] [--variants follow,fixed]
+        [--worlds straight,...] [--conditions j0_m1,j0.01_m2,...]
     python -m experiments.noise_sweep sensing [--sigmas 0,0.005,0.01,0.02] [--seed 0]
     python -m experiments.noise_sweep figure --out runs/noise --fig experiments/results/noise.png
 
 ``map``: condition ``j{σ}_m{k}`` = joint-angle noise σ [rad] on every recorded joint angle and
 the synthetic motion noise ``k × DEFAULT_MOTION_NOISE`` per gait step (``sim.synthetic``); each
-(condition, world, seed) experience is made once (``--out``/exp) and mapped by each variant:
-``follow`` (all the 8.6 gates and priors scaled by the node's recorded motion σ,
-``MotionConfig.follow_axes = "all"``), ``heading`` (only the heading terms follow the σ,
-``follow_axes = "heading"``, the default) and ``fixed`` (``follow_sigma`` False: the constants,
-as before).
+(condition, world, seed) experience is made once (``--out``/exp) and mapped with the shipped
+configuration (the heading terms of 8.6 follow the node's recorded motion σ; the variants
+``follow`` — every term follows — and ``fixed`` — the constants — were measured worse and
+deleted, their rows stay in experiments/results/noise.md).
 Runs go through ``experiments.runner`` (finished rows reused); scored by ``sim.evaluate``.
 
 ``sensing``: the spatial-curve error under joint noise — every node of the explore route sensed
@@ -22,7 +21,6 @@ no junction) per joint σ.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import logging
 import os
 import re
@@ -34,7 +32,7 @@ from experiments.runner import PASS_CENTRELINE, PASS_COVERAGE, Task, _mean, pass
 
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction",
           "L_left_junction", "60_left_junction"]
-VARIANTS = ("follow", "fixed", "heading")
+VARIANTS = ("heading",)
 _COND = re.compile(r"^j(?P<j>[0-9.]+)_m(?P<m>[0-9.]+)$")
 
 
@@ -69,8 +67,6 @@ def map_task(task: Task, run_dir: Path) -> dict:
     cond, variant = task.condition.rsplit("__", 1)
     exp = experience(task.world, task.seed, cond, Path(task.params["out"]) / "exp")
     cfg = MhmapConfig()
-    cfg = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=(variant != "fixed"),
-                                                              follow_axes="heading" if variant == "heading" else "all"))
     MappingPipeline(cfg, task.mapper, task.seed, command="noise_sweep").run(exp, run_dir, progress=False)
     r = evaluate(run_dir, task.world)
     r.pop("run", None)
@@ -107,7 +103,7 @@ def figure(rows, path) -> Path:
         for var, ls in zip(VARIANTS, ("-", "--", ":")):
             pts = dict((jk, rs) for (jk, v), rs in by.items() if v == var and jk[1 - axis] == (1.0 if axis == 0 else 0.0))
             if pts and (0.0, 1.0) not in pts and ((0.0, 1.0), "follow") in by:
-                pts[(0.0, 1.0)] = by[((0.0, 1.0), "follow")]   # nominal σ: every variant is the same map
+                pts[(0.0, 1.0)] = by[((0.0, 1.0), "heading")]   # nominal σ: every variant is the same map
             pts = sorted(pts.items())
             if not pts:
                 continue
@@ -181,7 +177,7 @@ def main(argv=None) -> int:
     m.add_argument("--seeds", default="0,1,2")
     m.add_argument("--worlds", default=",".join(WORLDS))
     m.add_argument("--conditions", default="j0_m1,j0.01_m2")
-    m.add_argument("--variants", default="follow,fixed")
+    m.add_argument("--variants", default="heading")
     m.add_argument("--n-jobs", type=int, default=1)
     s = sub.add_parser("sensing")
     s.add_argument("--sigmas", default="0,0.005,0.01,0.02")

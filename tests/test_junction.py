@@ -46,8 +46,7 @@ def test_filter_and_motion_gate():
 
 
 def test_full_pose_frontier_fit_moves_towards_the_true_pose():
-    """Frontier motion fit (8.6 prior, extension allowed) in the full (x, y, θ) form
-    (LocalizeConfig.full_pose): the node's curve runs round the bend and 0.5 m past the map's
+    """Frontier motion fit (8.6 prior, extension allowed) in the full (x, y, θ) form: the node's curve runs round the bend and 0.5 m past the map's
     end; from a prediction 4.5 cm / 0.03 rad off, the fit lands within 1.5 cm / 0.012 rad of
     the true pose (the prior pulls it a little towards the prediction), and from the true pose
     it stays there."""
@@ -55,7 +54,7 @@ def test_full_pose_frontier_fit_moves_towards_the_true_pose():
     true = np.array([-0.5, 0.03, 0.02])
     ext = np.column_stack([np.full(10, 0.8), np.linspace(3.85, 4.3, 10)])
     curve = transform_points(inverse(true), np.vstack([host[60:], ext]))
-    p = LocalizeConfig(full_pose=True)
+    p = LocalizeConfig()
     for err, tol_xy, tol_th in (([0.04, -0.02, 0.03], 0.015, 0.012), ([0.0, 0.0, 0.0], 0.002, 0.002)):
         pred = compose(true, err)
         b = best(localize(curve, pred, [host[:130]], params=p, spaced=False, allow_extension=True, motion_prior=True),
@@ -80,8 +79,8 @@ def test_localization_settings_come_from_the_configuration():
     assert cfg.mapping.localize.motion_gate_theta == 0.12 and cfg.mapping.localize.prior_sigma_theta == 0.08
     assert cfg.mapping.localize.motion_gate == MhmapConfig().mapping.localize.motion_gate   # the rest keep their defaults
     assert JunctionMapper(cfg).params.localize == cfg.mapping.localize
-    loc = dataclasses.replace(cfg.mapping.localize, full_pose=False)
+    loc = dataclasses.replace(cfg.mapping.localize, motion_gate=0.2)
     pf = ParticleFilterMapper(dataclasses.replace(cfg, mapping=dataclasses.replace(cfg.mapping, localize=loc)))
-    assert pf.loc_params.motion_gate_theta == 0.12 and pf.loc_params.full_pose is False
+    assert pf.loc_params.motion_gate_theta == 0.12 and pf.loc_params.motion_gate == 0.2
     with pytest.raises(ValueError, match="motion_gate_thet"):
         from_dict(MhmapConfig, {"mapping": {"localize": {"motion_gate_thet": 0.1}}})

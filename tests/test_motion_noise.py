@@ -8,8 +8,8 @@ import pytest
 from mhmap.config import FilterConfig, LocalizeConfig, MhmapConfig, MotionConfig
 from mhmap.io.experience import NodeRecord
 from mhmap.mapping.localize import Candidate, best
-from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, node_filter, node_params, node_sigma,
-                                        scale_factors, scaled_filter, scaled_gate)
+from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, heading_scale, node_filter, node_params,
+                                        node_sigma, scaled_filter, scaled_gate)
 from mhmap.filter.particles import motion_log_lik
 
 NOMINAL = MotionConfig().nominal_sigma
@@ -28,45 +28,37 @@ def test_gate_widens_with_sigma():
     prev = p
     for k in (1.5, 2.0, 3.0):
         q = scaled_gate(p, np.asarray(NOMINAL) * k)
-        for name, _ in GATE_TERMS:
+        for name in GATE_TERMS:
             assert getattr(q, name) == pytest.approx(getattr(p, name) * k)
             assert getattr(q, name) > getattr(prev, name)
-        # what the gates do not cover is left alone
-        assert (q.init_spacing, q.crop_radius, q.bend_turn) == (p.init_spacing, p.crop_radius, p.bend_turn)
+        # the position terms and what the gates do not cover are left alone
+        assert (q.motion_gate, q.motion_sigma, q.prior_sigma_arc, q.init_spacing, q.crop_radius) == \
+            (p.motion_gate, p.motion_sigma, p.prior_sigma_arc, p.init_spacing, p.crop_radius)
         prev = q
 
 
-def test_per_axis_factors():
-    # heading noise only: only the heading terms widen
+def test_only_the_heading_sigma_scales():
+    # heading noise ×3: the heading terms widen ×3
     q = scaled_gate(LocalizeConfig(), (0.03, 0.01, 0.06))
     p = LocalizeConfig()
     assert q.motion_gate_theta == pytest.approx(3 * p.motion_gate_theta)
     assert q.prior_sigma_theta == pytest.approx(3 * p.prior_sigma_theta)
-    assert (q.motion_gate, q.motion_sigma, q.prior_sigma_arc) == (p.motion_gate, p.motion_sigma, p.prior_sigma_arc)
-    # lateral noise ×2 (y): the Euclidean position terms take the larger of the x, y ratios
-    f = scale_factors((0.03, 0.02, 0.02), NOMINAL)
-    assert f == {"pos": 2.0, "y": 2.0, "theta": 1.0}
-    f = scale_factors((0.09, 0.01, 0.02), NOMINAL)
-    assert f == {"pos": pytest.approx(3.0), "y": 1.0, "theta": 1.0}
-    # follow_axes "heading": the position terms keep their constants
-    h = scaled_gate(LocalizeConfig(), np.asarray(NOMINAL) * 2, axes="heading")
-    assert (h.motion_gate, h.prior_sigma_arc) == (p.motion_gate, p.prior_sigma_arc)
-    assert h.motion_gate_theta == pytest.approx(2 * p.motion_gate_theta)
-    with pytest.raises(MotionNoiseError, match="follow_axes"):
-        scaled_gate(LocalizeConfig(), NOMINAL, axes="x")
+    # position noise only: nothing changes (the odometry stays the better along-pipe estimate)
+    assert scaled_gate(p, (0.09, 0.03, 0.02)) is p
+    assert heading_scale((0.09, 0.03, 0.02), NOMINAL) == 1.0
     # a lower clamp below 1 lets a quieter odometry narrow the gates
-    assert scale_factors((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == {"pos": 0.5, "y": 0.5, "theta": 0.5}
+    assert heading_scale((0.015, 0.005, 0.01), NOMINAL, min_scale=0.0) == pytest.approx(0.5)
 
 
 def test_filter_terms_scale_and_bias_follows():
     f = FilterConfig()
     g = scaled_filter(f, np.asarray(NOMINAL) * 2)
-    assert (g.motion_sigma_pos, g.motion_sigma_ang) == pytest.approx((2 * f.motion_sigma_pos, 2 * f.motion_sigma_ang))
+    assert (g.motion_sigma_pos, g.motion_sigma_ang) == pytest.approx((f.motion_sigma_pos, 2 * f.motion_sigma_ang))
     assert (g.icp_prior_sigma_arc, g.icp_prior_sigma_theta) == pytest.approx(
-        (2 * f.icp_prior_sigma_arc, 2 * f.icp_prior_sigma_theta))
+        (f.icp_prior_sigma_arc, 2 * f.icp_prior_sigma_theta))
     assert (g.move_sigma_arc, g.move_sigma_theta, g.n_particles) == (f.move_sigma_arc, f.move_sigma_theta, f.n_particles)
-    # the particles' motion bias of a 0.2 m, 0.1 rad jump is 4× milder at twice the σ
-    pose, pred = np.array([0.2, 0.0, 0.1]), np.zeros(3)
+    # the particles' heading bias of a 0.1 rad turn is 4× milder at twice the σ
+    pose, pred = np.array([0.0, 0.0, 0.1]), np.zeros(3)
     assert motion_log_lik(pose, pred, g) == pytest.approx(motion_log_lik(pose, pred, f) / 4)
 
 
@@ -77,14 +69,14 @@ def _cand(pos_dist, ang_dist, utility=1.0):
 
 def test_motion_gate_admits_fit_beyond_nominal_when_noisier():
     """A fit 0.09 rad from the prediction is refused by the nominal heading gate (0.06) and
-    taken under twice the nominal σ; a fit 0.15 m away likewise by the position gate (0.12)."""
+    taken under twice the nominal σ; a fit 0.15 m away stays refused by the position gate (0.12)."""
     p = LocalizeConfig()
     wide = scaled_gate(p, np.asarray(NOMINAL) * 2)
     turned, shifted = _cand(0.02, 0.09), _cand(0.15, 0.0)
     assert best([turned], p, motion=True) is None
     assert best([turned], wide, motion=True) is turned
     assert best([shifted], p, motion=True) is None
-    assert best([shifted], wide, motion=True) is shifted
+    assert best([shifted], wide, motion=True) is None
     # and the bias prefers the prediction less: a better-fitting 0.05 rad candidate beats one at
     # the prediction only when the σ is wide
     near, far = _cand(0.0, 0.0, utility=1.0), _cand(0.0, 0.05, utility=2.0)
@@ -101,12 +93,12 @@ def test_node_sigma_from_record_or_nominal():
     assert node_filter(rec, cfg) is cfg.filter
     rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
     assert node_params(rec, cfg, cfg.mapping.localize).motion_gate_theta == pytest.approx(0.12)
-    assert node_params(rec, cfg, cfg.mapping.localize).motion_gate == cfg.mapping.localize.motion_gate     # default: heading only
-    every = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_axes="all"))
-    assert node_params(rec, every, every.mapping.localize).motion_gate == pytest.approx(0.24)
+    assert node_params(rec, cfg, cfg.mapping.localize).motion_gate == cfg.mapping.localize.motion_gate     # heading only
     assert node_filter(rec, cfg).motion_sigma_ang == pytest.approx(0.30)
-    off = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, follow_sigma=False))
-    assert node_params(rec, off, off.mapping.localize) is off.mapping.localize
+    quiet = dataclasses.replace(cfg, motion=dataclasses.replace(cfg.motion, min_sigma_scale=0.0))
+    rec.extra["motion_sigma"] = [0.03, 0.01, 0.01]
+    assert node_params(rec, quiet, quiet.mapping.localize).motion_gate_theta == pytest.approx(0.03)
+    rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
     rec.extra["motion_sigma"] = [0.06, -0.02, 0.04]
     with pytest.raises(MotionNoiseError, match="node 3"):
         node_sigma(rec, cfg.motion)
@@ -120,9 +112,9 @@ def test_bad_sigma_refused(bad):
 
 def test_bad_nominal_and_types_refused():
     with pytest.raises(MotionNoiseError, match="positive"):
-        scale_factors(NOMINAL, (0.03, 0.0, 0.02))
+        heading_scale(NOMINAL, (0.03, 0.0, 0.02))
     with pytest.raises(MotionNoiseError, match="min_sigma_scale"):
-        scale_factors(NOMINAL, NOMINAL, min_scale=-1.0)
+        heading_scale(NOMINAL, NOMINAL, min_scale=-1.0)
     with pytest.raises(TypeError):
         scaled_gate(FilterConfig(), NOMINAL)
     with pytest.raises(TypeError):
@@ -187,7 +179,7 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
     p, f = LocalizeConfig(), FilterConfig()
     for node, (what, a, b, c) in zip(nodes, seen):
         k = 2.0 if node < 4 else 1.0
-        # the default follow_axes "heading": heading terms ×k, position terms unchanged
+        # heading terms ×k, position terms unchanged
         want = (p.motion_gate_theta * k, p.prior_sigma_theta * k, p.motion_gate) if what == "fit" else \
             (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k, f.motion_sigma_pos)
         assert (a, b, c) == pytest.approx(want), (node, what)

@@ -83,23 +83,14 @@ class MotionConfig:
     # instead of the per-tick references (Algorithm 3)
     anchor_odometry: bool = True
     # The motion σ (x, y, θ) per gait step that the 8.6 gates, biases and ICP priors
-    # (LocalizeParams.motion_*/prior_*, FilterConfig.motion_sigma_*/icp_prior_*) were tuned for:
-    # the synthetic source's DEFAULT_MOTION_NOISE. A node whose record carries its own σ
-    # (NodeRecord.extra["motion_sigma"]) gets those constants scaled by σ / nominal_sigma
-    # (mhmap.mapping.motion_noise); a record without one (Bullet, older files) is taken to be at
-    # the nominal σ, i.e. unchanged. follow_sigma False keeps the constants for every node.
+    # (LocalizeConfig, FilterConfig) were tuned for: the synthetic source's DEFAULT_MOTION_NOISE.
+    # A node whose record carries its own σ (NodeRecord.extra["motion_sigma"]) gets the heading
+    # terms scaled by σθ / σθ₀ (mhmap.mapping.motion_noise); a record without one (Bullet, older
+    # files) is taken to be at the nominal σ, i.e. unchanged.
     nominal_sigma: tuple = (0.03, 0.01, 0.02)
-    follow_sigma: bool = True
-    # the per-axis scale factors are clamped below at this: the constants also absorb sensing
-    # and host-curve error that does not shrink with the odometry's σ, and narrower-than-nominal
-    # gates were never measured (a noise-free source, σ = 0, would otherwise refuse every fit)
+    # the scale factors are clamped below at this: the constants also absorb sensing and
+    # host-curve error that does not shrink with the odometry's σ
     min_sigma_scale: float = 1.0
-    # which 8.6 terms follow the σ: "heading" (only the heading terms, by σθ ratio) or "all"
-    # (also the position terms by the max(σx, σy) ratio and the across-pipe bend terms by σy).
-    # "heading" measured better (pf, 7 built-in worlds × seeds 0–2, experiments/results/noise.md):
-    # motion noise ×2 pass 2 -> 9/21 (all: 6/21), joint 0.01 + motion ×2 pass 0 -> 3/21 (all:
-    # 2/21, with topology 16 -> 12/21): a wider position gate lets ICP slide along the pipe.
-    follow_axes: str = "heading"
 
 
 @dataclass(frozen=True)
@@ -132,12 +123,8 @@ class FilterConfig:
     branch_bin_width: float = 0.1           # branch-location bin along the parent [m] (8.15)
     improbable_weight: float = 1e-3         # a map hypothesis below this share for improbable_nodes ...
     improbable_nodes: int = 3               # ... consecutive nodes is dropped (8.16)
-    no_branch_hypotheses: bool = True       # 8.16: also keep the no-branch alternative of a divergence
-    node_pose: str = "mean"                  # pose a hypothesis adds the node at: 'best' particle or weighted 'mean'
     icp_prior_sigma_arc: float = 0.05       # MAP motion prior (8.6) inside each particle's ICP: σ_u [m] (0 = off)
     icp_prior_sigma_theta: float = 0.04     # ... and σ_θ [rad]
-    refine_motion: bool = True              # each hypothesis places its node by the junction mapper's motion fit (Alg. 11) about its previous pose ⊕ motion
-    icp_full_pose: bool = False             # particle ICP in (x, y, θ), prior σ_u on x and y (see LocalizeParams.full_pose)
     branch_prior_sigma: float = 0.15        # Gaussian prior [m] on a branch's bin about the particle's own branch point (0 = off)
 
 

@@ -50,24 +50,10 @@ class LocalizeConfig:
     # heading error plus host-tangent noise. Used only when localize(..., motion_prior=True).
     prior_sigma_arc: float = 0.05     # [m]
     prior_sigma_theta: float = 0.04   # [rad]
-    # Decision (issue 5, 60° bend): the gate/bias above is for a featureless pipe, where ICP
-    # slides along the pipe and the odometry is the better estimate. In a bend the odometry errs
-    # more (the GPAC frame of a bent body moves unevenly; measured on 60_left s3: 0.13 rad heading
-    # and 0.2 m across the pipe within one bend), while the bent host pins the fit across the pipe
-    # and in heading. So where the host turns by more than ``bend_turn`` [rad] within
-    # ``bend_radius`` of the prediction, the fit's offset is split along / across the host tangent:
-    # the along part keeps ``motion_gate``/``motion_sigma``, the across part gets
-    # ``bend_gate_across``/``bend_sigma_across``, and the heading gate is ``bend_gate_theta``.
-    # Bends are found by the node's own curve (curve_turn) or the host near the prediction.
-    # OFF by default (bend_turn None = the single Euclidean gate everywhere): measured with
-    # bend_turn 0.3 it lifts 60_left (mean coverage 0.728 -> 0.80) but drops L_left (0.982 ->
-    # 0.92, seeds 0 and 4), so it is not yet a fix; see experiments/results/mapper_table.md.
-    bend_turn: float | None = None     # [rad]
-    bend_radius: float = 1.0           # [m]
-    bend_gate_across: float = 0.15     # [m]
-    bend_sigma_across: float = 0.05    # [m]
-    bend_gate_theta: float = 0.12      # [rad]
-    # Decision (issue 5): ICP in the full (x, y, θ) instead of the (u, θ) form of 6.2.1, with the
+    # (a bend-aware gate — the offset split along / across the host tangent where the host bends —
+    # was measured: 60_left coverage 0.728 -> 0.80 but L_left 0.982 -> 0.92; deleted, see
+    # experiments/results/mapper_table.md)
+    # Decision (issue 5; the (u, θ) option was deleted): ICP in the full (x, y, θ) instead of the (u, θ) form of 6.2.1, with the
     # same MAP motion prior (σ_arc on x and y, σ_θ on θ). The (u, θ) form pins the curve's
     # reference point onto the host; a node's medial axis lies 1–4 cm beside the skeleton of the
     # union of hulls, unevenly along it. Measured with the map built from true poses, fits started
@@ -76,7 +62,6 @@ class LocalizeConfig:
     # error, +0.015 rad, is unchanged). On the 35 nominal synthetic runs the junction mapper goes
     # from coverage 0.834 to 0.925 and 15 -> 24 runs meeting all targets
     # (experiments/results/mapper_table.md, round 3).
-    full_pose: bool = True
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,11 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
 1. Every particle is re-attached to the closest splice of its map (splices change as the
    skeletons regenerate), then moved, ICP-localized on its local splices, evaluated and weighted
    (:func:`mhmap.filter.particles.pose_update`; costly steps in parallel, identical for any n_jobs).
-2. Each map hypothesis adds the node at one pose. By default (``FilterConfig.refine_motion``)
-   it is the junction mapper's motion fit (Algorithm 11, full-pose ICP with the 8.6 prior)
+2. Each map hypothesis adds the node at one pose: the junction mapper's motion fit (Algorithm 11, full-pose ICP with the 8.6 prior)
    about that hypothesis' previous node pose ⊕ the motion estimate, and an in-place node keeps
    the previous pose; the hypothesis' particles move rigidly with it (measured in
-   experiments/results/filter_table.md, round 3: topology 30 -> 33 of 35 runs). Without it,
-   the weighted mean of its particles (``node_pose = 'mean'``; measured on T_side seed 0 with 40
-   particles: ATE 0.11 m against 0.89 m for the single most probable particle, 'best').
+   experiments/results/filter_table.md, round 3: topology 30 -> 33 of 35 runs), started at the
+   weighted mean of its particles.
    The 8.6 terms of steps 1–2 (the particles' motion bias and ICP prior, the motion and 8.10
    fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`).
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
@@ -304,7 +302,7 @@ class ParticleFilterMapper:
             if not idx:
                 continue
             x = self._node_pose(idx, w)
-            if f.refine_motion and self.order:
+            if self.order:
                 x = self._refine(h, x, compose(h.map.node_pose(self.order[-1]), record.motion), ng, idx, rec,
                                  fit=record.action != "0")
             before = h.map.copy()
@@ -392,9 +390,7 @@ class ParticleFilterMapper:
             cands = []
         b = best(cands)
         fork = {"hyp": h.id, "child": child, "node": k}
-        if not self.fcfg.no_branch_hypotheses:
-            fork["no_branch"] = "not created: no-branch hypotheses disabled (FilterConfig.no_branch_hypotheses)"
-        elif b is None:
+        if b is None:
             fork["no_branch"] = "not created: no fit on the existing arms passes the 8.10.5 filter"
         else:
             targets = alt.add_pose(k, b.pose, ng.curve, ng.hull, regenerate=False, force_member=True)["skeletons"]
@@ -471,12 +467,9 @@ class ParticleFilterMapper:
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
 
     def _node_pose(self, idx, w) -> np.ndarray:
-        """The pose a hypothesis adds the node at: its most probable particle ('best'), or the
-        weighted mean of its particles ('mean', circular mean of θ)."""
-        if self.fcfg.node_pose == "best":
-            return self.particles[idx[int(np.argmax(w[idx]))]].pose.copy()
-        if self.fcfg.node_pose != "mean":
-            raise ValueError(f"filter.node_pose must be 'best' or 'mean', got {self.fcfg.node_pose!r}")
+        """The weighted mean of a hypothesis' particles (circular mean of θ): where it adds the
+        first node, and the start of its motion fit (the most probable particle alone was
+        measured worse and deleted: T_side s0, ATE 0.89 m against 0.11 m)."""
         P = np.array([self.particles[i].pose for i in idx])
         ww = w[idx] / w[idx].sum()
         th = math.atan2(float(ww @ np.sin(P[:, 2])), float(ww @ np.cos(P[:, 2])))

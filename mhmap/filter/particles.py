@@ -44,7 +44,7 @@ from ..geometry.curves import Curve, tangent_angles
 from ..geometry.poses import compose, wrap_angle
 from ..mapping import kernels as K
 from ..mapping.divergence import compute_divergence
-from ..mapping.icp import ICPError, host_frame, icp_full, icp_utheta
+from ..mapping.icp import ICPError, host_frame, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
 
@@ -239,23 +239,17 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
 
 
 def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
-    """Steps 2–3 for one distinct start: ICP on the splice — in the (u, θ) form of 6.2.1, or in
-    full (x, y, θ) with the pose projected back to (u, θ) when ``FilterConfig.icp_full_pose``
-    (opt-in; see ``LocalizeConfig.full_pose``) — then :func:`evaluate_fit`.
+    """Steps 2–3 for one distinct start: ICP on the splice in the (u, θ) form of 6.2.1 (the full
+    (x, y, θ) form was measured worse for the particles and deleted:
+    experiments/results/filter_table.md), then :func:`evaluate_fit`.
     (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
     sp = ctx.splices[job.hyp][job.splice]
     f = ctx.filter
     prior = f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0   # 8.6 prior about the start
     try:
-        if f.icp_full_pose:
-            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_arc, f.icp_prior_sigma_theta)) if prior else {}
-            r = icp_full(sp, ctx.curve, np.asarray(job.start), cfg=ctx.icp, **kw)
-            pose = r.pose
-            arc, dth = splice_utheta(sp, pose)
-        else:
-            kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta)) if prior else {}
-            r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
-            pose, arc, dth = r.pose, r.arc, r.dtheta
+        kw = dict(prior_sigma=(f.icp_prior_sigma_arc, f.icp_prior_sigma_theta)) if prior else {}
+        r = icp_utheta(sp, ctx.curve, init_pose=np.asarray(job.start), ref_index=None, cfg=ctx.icp, **kw)
+        pose, arc, dth = r.pose, r.arc, r.dtheta
     except ICPError:
         pose, arc, dth = np.asarray(job.start), math.nan, math.nan
     if not np.all(np.isfinite(pose)):

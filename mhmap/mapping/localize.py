@@ -2,8 +2,8 @@
 (Algorithm 11).
 
 Steps of 8.10.1: (1) choose the splices (8.10.2), (2) spaced initial poses on each (8.10.3),
-(3) ICP in (u, θ) from each (:func:`mhmap.mapping.icp.icp_utheta`), (4) collate, filter and
-score (8.10.5), (5) keep the best.
+(3) ICP from each (in the full (x, y, θ), :func:`mhmap.mapping.icp.icp_full`, started at the
+spaced (u, θ) poses), (4) collate, filter and score (8.10.5), (5) keep the best.
 
 Decisions:
 
@@ -20,7 +20,6 @@ Decisions:
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -31,7 +30,7 @@ from ..config import DivergenceConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve
 from ..geometry.poses import wrap_angle
 from .divergence import compute_divergence
-from .icp import ICPResult, icp_full, icp_utheta, pose_from_utheta, reference_point, utheta_from_pose
+from .icp import ICPResult, icp_full, pose_from_utheta, reference_point, utheta_from_pose
 from .overlap import compare
 
 
@@ -50,9 +49,6 @@ class Candidate:
     kind: str
     utility: float
     rejected: str | None          # reason or None
-    along_dist: float = math.nan  # |offset from the prediction| along the host tangent [m]
-    across_dist: float = math.nan  # ... and across it [m]
-    host_turn: float = 0.0         # tangent range of the host near the prediction [rad]
 
 
 def utility(ang_diff: float, contig_frac: float, pos_dist: float, ext_or_div: bool) -> float:
@@ -107,10 +103,8 @@ def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeConfig, spaced: bo
 
 
 def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
-             icp: ICPConfig, div: DivergenceConfig, loc: LocalizeConfig, allow_extension: bool,
-             bend_radius: float | None = None) -> Candidate:
-    """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``; with
-    ``bend_radius`` also the along/across split and host turn of the bend-aware gate."""
+             icp: ICPConfig, div: DivergenceConfig, loc: LocalizeConfig, allow_extension: bool) -> Candidate:
+    """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
     ov = compare(host, curve, pose, icp, div)
     dv = compute_divergence(host, curve, pose, div, icp)
     pos_dist = float(np.hypot(pose[0] - pred_pose[0], pose[1] - pred_pose[1]))
@@ -129,56 +123,8 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
         reason = "position"
     elif ang > loc.max_ang_diff:
         reason = "angle"
-    c = Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
-                  ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
-    if bend_radius is None:       # the bend-aware gate is off: no along/across split needed
-        return c
-    along, across = split_offset(host, pose, pred_pose)
-    return dataclasses.replace(c, along_dist=along, across_dist=across,
-                               host_turn=host_turn(host, pred_pose, bend_radius))
-
-
-def curve_turn(curve: np.ndarray, smooth: float = 0.1) -> float:
-    """Range of the tangent along a node's own curve [rad], after averaging tangents over
-    ``smooth`` metres: the bend the body lies in (at the frontier the host has not seen it yet)."""
-    pts = np.asarray(curve, float)[:, :2]
-    d = np.diff(pts, axis=0)
-    seg = np.hypot(d[:, 0], d[:, 1])
-    d, seg = d[seg > 0], seg[seg > 0]
-    if len(d) < 3:
-        return 0.0
-    a = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    k = max(1, int(round(smooth / max(float(np.median(seg)), 1e-9))))
-    if len(a) > k:
-        a = np.convolve(a, np.ones(k) / k, mode="valid")
-    return float(a.max() - a.min())
-
-
-def host_turn(host: np.ndarray, xy, radius: float) -> float:
-    """Range of the host's (unwrapped) tangent over its stretch within ``radius`` of ``xy``
-    [rad]: ~0 on a straight pipe, the bend angle where the host bends nearby."""
-    c = crop_splice(np.asarray(host, float), xy, radius)
-    if c is None or len(c) < 3:
-        return 0.0
-    d = np.diff(c, axis=0)
-    a = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    return float(a.max() - a.min())
-
-
-def split_offset(host: np.ndarray, pose, pred_pose) -> tuple[float, float]:
-    """|Offset of ``pose`` from ``pred_pose``| along and across the host's tangent at the host
-    point closest to the prediction (positions only)."""
-    h = np.asarray(host, float)
-    q = np.asarray(pred_pose, float)[:2]
-    i = int(np.argmin(np.hypot(*(h - q).T)))
-    a, b = h[max(i - 1, 0)], h[min(i + 1, len(h) - 1)]
-    t = b - a
-    n = float(np.hypot(*t))
-    d = np.asarray(pose, float)[:2] - q
-    if n == 0.0:
-        return float(np.hypot(*d)), 0.0
-    t = t / n
-    return abs(float(d @ t)), abs(float(d[0] * t[1] - d[1] * t[0]))
+    return Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
+                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
 
 
 def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
@@ -196,30 +142,20 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
     _, ref = reference_point(curve)
     out = []
-    bends = params.bend_turn is not None
-    own_turn = curve_turn(curve) if bends else 0.0
     for si, h in enumerate(hosts):
         host = Curve(h, spline=False, samples=len(h))
         arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
         kw = {}
-        if motion_prior and params.full_pose:
+        if motion_prior:
             kw = dict(prior=pred_pose, prior_sigma=(params.prior_sigma_arc, params.prior_sigma_arc,
                                                     params.prior_sigma_theta))
-        elif motion_prior:
-            kw = dict(prior=(arcs[0], dth0), prior_sigma=(params.prior_sigma_arc, params.prior_sigma_theta))
         for a0 in arcs:
-            if params.full_pose:
-                init = pred_pose if a0 == arcs[0] else pose_from_utheta(host, a0, dth0, ref)
-                r: ICPResult = icp_full(host, curve, init, cfg=icp, **kw)
-                arc = utheta_from_pose(host, r.pose, ref)[0]
-            else:
-                r = icp_utheta(host, curve, arc0=a0, dtheta0=dth0, cfg=icp, **kw)
-                arc = r.arc
+            init = pred_pose if a0 == arcs[0] else pose_from_utheta(host, a0, dth0, ref)
+            r: ICPResult = icp_full(host, curve, init, cfg=icp, **kw)
+            arc = utheta_from_pose(host, r.pose, ref)[0]
             if r.n_matches == 0:
                 continue
-            c = evaluate(h, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension,
-                         params.bend_radius if bends else None)
-            out.append(dataclasses.replace(c, host_turn=max(c.host_turn, own_turn)) if bends else c)
+            out.append(evaluate(h, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension))
     return out
 
 
@@ -231,24 +167,11 @@ def best(cands: list[Candidate], params: LocalizeConfig | None = None, motion: b
     ok = [c for c in cands if c.rejected is None]
     if motion:
         p = params or LocalizeConfig()
-        bend = lambda c: p.bend_turn is not None and c.host_turn > p.bend_turn
-
-        def gated(c) -> bool:
-            if bend(c):
-                return (c.ang_dist <= p.bend_gate_theta and c.along_dist <= p.motion_gate
-                        and c.across_dist <= p.bend_gate_across)
-            return c.ang_dist <= p.motion_gate_theta and c.pos_dist <= p.motion_gate
-
-        def pos_pen(c) -> float:
-            if bend(c):
-                return 0.5 * (c.along_dist / p.motion_sigma) ** 2 + 0.5 * (c.across_dist / p.bend_sigma_across) ** 2
-            return 0.5 * (c.pos_dist / p.motion_sigma) ** 2
-
-        ok = [c for c in ok if gated(c)]
+        ok = [c for c in ok if c.ang_dist <= p.motion_gate_theta and c.pos_dist <= p.motion_gate]
         if not ok:
             return None
-        return max(ok, key=lambda c: (c.utility - pos_pen(c) - 0.5 * (c.ang_dist / p.motion_sigma_theta) ** 2,
-                                      -c.pos_dist))
+        return max(ok, key=lambda c: (c.utility - 0.5 * (c.pos_dist / p.motion_sigma) ** 2
+                                      - 0.5 * (c.ang_dist / p.motion_sigma_theta) ** 2, -c.pos_dist))
     if not ok:
         return None
     return max(ok, key=lambda c: (c.utility, -c.pos_dist))

@@ -10,24 +10,17 @@ kinematic body) gets them scaled per node by the ratio of its σ to the nominal 
 
 Decisions:
 
-* **Which terms follow (``MotionConfig.follow_axes``, default "heading").** Only the heading
-  terms by default: with the position terms widened as well ("all"), ICP along a featureless
-  pipe slides to the edge of the wider position gate step after step (straight s2, motion ×2 and
-  joint σ 0.01: 2.35 m position error at node 40 against 1.26 m with the constants) — the odometry stays
-  the better along-pipe estimate even at twice its nominal σ. Measured (pf, 7 worlds × 3 seeds,
-  experiments/results/noise.md): motion ×2, pass 2/21 (constants) -> 6/21 ("all") -> 9/21
-  ("heading").
-* **Which ratio scales which term.** σ is (x, y, θ) in the node's GPAC frame. Every heading
-  term (bias σ, gate, ICP prior σ_θ, the bend gate) scales by r_θ = σθ / σθ₀. The position
-  terms (with "all") are Euclidean distances from the prediction (posDist; the full-pose ICP
-  prior puts one σ on x and y), which mix the body's x and y, so they scale by r_pos = max(σx/σx₀, σy/σy₀) —
-  the wider of the two, so neither axis' error is refused. The only term that is one axis is
-  the bend-aware gate's *across* part (``bend_gate_across``/``bend_sigma_across``, off by
-  default): across the pipe is the body's y, so r_y.
+* **Only the heading terms follow** (bias σ_θ, gate, ICP prior σ_θ, by r_θ = σθ / σθ₀). With
+  the position terms widened as well, ICP along a featureless pipe slides to the edge of the
+  wider position gate step after step (straight s2, motion ×2 and joint σ 0.01: 2.35 m position
+  error at node 40 against 1.26 m with the constants) — the odometry stays the better along-pipe
+  estimate even at twice its nominal σ. Measured (pf, 7 worlds × 3 seeds,
+  experiments/results/noise.md): motion ×2, pass 2/21 (constants) -> 6/21 (every term) -> 9/21
+  (heading terms only); the other two variants were deleted.
 * **Clamped below** at ``MotionConfig.min_sigma_scale`` (1.0): the constants also absorb
   sensing and host-curve error that does not shrink with the odometry's σ (a noise-free source
   would otherwise get zero-width gates), and narrower-than-nominal gates were never measured.
-* **Identity at the nominal σ**: all factors exactly 1 return the very same object, so maps of
+* **Identity at the nominal σ**: a factor of exactly 1 returns the very same object, so maps of
   nominal experiences are unchanged byte for byte.
 * The move step's proposal noise (``FilterConfig.move_sigma_*``, 8.14.1) is not an 8.6 term
   and is left as configured.
@@ -42,12 +35,9 @@ import numpy as np
 from ..config import FilterConfig, LocalizeConfig, MotionConfig
 from ..errors import MhmapError
 
-# (field, axis) of the scaled terms; axis 'pos' = max of x and y, 'y', 'theta'
-GATE_TERMS = (("motion_sigma", "pos"), ("motion_gate", "pos"), ("prior_sigma_arc", "pos"),
-              ("motion_sigma_theta", "theta"), ("motion_gate_theta", "theta"), ("prior_sigma_theta", "theta"),
-              ("bend_gate_across", "y"), ("bend_sigma_across", "y"), ("bend_gate_theta", "theta"))
-FILTER_TERMS = (("motion_sigma_pos", "pos"), ("icp_prior_sigma_arc", "pos"),
-                ("motion_sigma_ang", "theta"), ("icp_prior_sigma_theta", "theta"))
+# the 8.6 heading terms that follow the node's heading σ
+GATE_TERMS = ("motion_sigma_theta", "motion_gate_theta", "prior_sigma_theta")
+FILTER_TERMS = ("motion_sigma_ang", "icp_prior_sigma_theta")
 
 
 class MotionNoiseError(MhmapError, ValueError):
@@ -65,48 +55,40 @@ def _sigma3(sigma, what: str) -> np.ndarray:
     return s
 
 
-def scale_factors(sigma, nominal=MotionConfig.nominal_sigma, min_scale: float = 1.0) -> dict:
-    """Scale factors {'pos', 'y', 'theta'} of a motion σ (x, y, θ) against ``nominal`` (see the
-    module's decisions), each at least ``min_scale``."""
+def heading_scale(sigma, nominal=MotionConfig.nominal_sigma, min_scale: float = 1.0) -> float:
+    """σθ / σθ₀ of a motion σ (x, y, θ) against ``nominal``, at least ``min_scale``."""
     s = _sigma3(sigma, "motion sigma")
     n = _sigma3(nominal, "nominal motion sigma")
     if np.any(n <= 0):
         raise MotionNoiseError(f"nominal motion sigma must be positive on every axis, got {nominal!r}")
     if not (math.isfinite(min_scale) and min_scale >= 0):
         raise MotionNoiseError(f"min_sigma_scale must be finite and >= 0, got {min_scale!r}")
-    r = s / n
-    lo = float(min_scale)
-    return {"pos": max(float(max(r[0], r[1])), lo), "y": max(float(r[1]), lo), "theta": max(float(r[2]), lo)}
+    return max(float(s[2] / n[2]), float(min_scale))
 
 
-FOLLOW_AXES = {"all": ("pos", "y", "theta"), "heading": ("theta",)}
-
-
-def _scaled(obj, terms, sigma, nominal, min_scale, axes="all"):
-    if axes not in FOLLOW_AXES:
-        raise MotionNoiseError(f"follow_axes must be one of {sorted(FOLLOW_AXES)}, got {axes!r}")
-    f = {k: (v if k in FOLLOW_AXES[axes] else 1.0) for k, v in scale_factors(sigma, nominal, min_scale).items()}
-    if all(v == 1.0 for v in f.values()):
+def _scaled(obj, terms, sigma, nominal, min_scale):
+    k = heading_scale(sigma, nominal, min_scale)
+    if k == 1.0:
         return obj
-    return dataclasses.replace(obj, **{name: getattr(obj, name) * f[axis] for name, axis in terms})
+    return dataclasses.replace(obj, **{name: getattr(obj, name) * k for name in terms})
 
 
 def scaled_gate(params: LocalizeConfig, sigma, nominal=MotionConfig.nominal_sigma,
-                min_scale: float = 1.0, axes: str = "all") -> LocalizeConfig:
-    """``params`` with its 8.6 motion bias σ, gates and ICP prior σ scaled by the node's motion
+                min_scale: float = 1.0) -> LocalizeConfig:
+    """``params`` with its 8.6 heading bias σ, gate and ICP prior σ scaled by the node's heading
     σ relative to ``nominal`` (the σ they were tuned for); ``params`` itself at the nominal σ."""
     if not isinstance(params, LocalizeConfig):
         raise TypeError(f"scaled_gate: expected LocalizeConfig, got {type(params).__name__}")
-    return _scaled(params, GATE_TERMS, sigma, nominal, min_scale, axes)
+    return _scaled(params, GATE_TERMS, sigma, nominal, min_scale)
 
 
 def scaled_filter(fcfg: FilterConfig, sigma, nominal=MotionConfig.nominal_sigma,
-                  min_scale: float = 1.0, axes: str = "all") -> FilterConfig:
-    """The particle filter's 8.6 terms (the particles' motion bias σ and the ICP prior σ) scaled
-    as :func:`scaled_gate`; ``fcfg`` itself at the nominal σ."""
+                  min_scale: float = 1.0) -> FilterConfig:
+    """The particle filter's 8.6 heading terms (the particles' heading bias σ and the ICP prior
+    σ_θ) scaled as :func:`scaled_gate`; ``fcfg`` itself at the nominal σ."""
     if not isinstance(fcfg, FilterConfig):
         raise TypeError(f"scaled_filter: expected FilterConfig, got {type(fcfg).__name__}")
-    return _scaled(fcfg, FILTER_TERMS, sigma, nominal, min_scale, axes)
+    return _scaled(fcfg, FILTER_TERMS, sigma, nominal, min_scale)
 
 
 def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
@@ -120,18 +102,12 @@ def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
 
 
 def node_params(record, cfg, params: LocalizeConfig) -> LocalizeConfig:
-    """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion`` (``params``
-    unchanged when ``MotionConfig.follow_sigma`` is off)."""
+    """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion``."""
     m = cfg.motion
-    if not m.follow_sigma:
-        return params
-    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale, m.follow_axes)
+    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
 
 
 def node_filter(record, cfg) -> FilterConfig:
-    """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ (unchanged when
-    ``MotionConfig.follow_sigma`` is off)."""
+    """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ."""
     m = cfg.motion
-    if not m.follow_sigma:
-        return cfg.filter
-    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale, m.follow_axes)
+    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
