@@ -150,6 +150,7 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
     by that node's recorded σ: ×2 on the nodes recorded with twice the nominal σ, the
     constants on the nodes without a record (seeded straight pipe, 8 nodes)."""
     import mhmap.filter.mapper as pfm
+    import mhmap.filter.placement as pfp
     import mhmap.mapping.junction as jm
     from mhmap.filter.mapper import ParticleFilterMapper
     from mhmap.mapping.junction import JunctionMapper
@@ -158,7 +159,7 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
     for r in exp.nodes[4:]:
         del r.extra["motion_sigma"]                       # an old file / Bullet: nominal σ
     seen = []
-    mod = jm if kind == "junction" else pfm
+    mod = jm if kind == "junction" else pfp
     real_fit = mod.motion_fit
     monkeypatch.setattr(mod, "motion_fit", lambda curve, pred, splices, cfg, params, *a: (
         seen.append(("fit", params.motion_gate_theta, params.prior_sigma_theta, params.motion_gate)) or real_fit(curve, pred, splices, cfg, params, *a)))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from mhmap.filter.particles import NodeCurve
+from mhmap.filter.curves import NodeCurve
 from mhmap.geometry.curves import Curve, tangent_angles
 from mhmap.mapping.icp import curve_arrays, host_frame, unwrapped_angles
 from mhmap.mapping.skeleton import pixel_tree
@@ -185,7 +185,7 @@ def test_grid_gated_matching_equals_brute_force(kind):
 def test_path_finder_equals_dijkstra_path(loops):
     """Tree graphs (breadth-first paths) and graphs with loops (single-source Dijkstra) give
     the paths of nx.dijkstra_path, and None where it finds none."""
-    from mhmap.mapping.skeleton_map import _path_finder
+    from mhmap.mapping.map_graph import _path_finder
     rng = np.random.default_rng(4 if loops else 5)
     for _ in range(40):
         n = int(rng.integers(5, 80))
@@ -241,7 +241,8 @@ def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
 
 
 def test_splice_curve_closest_and_distance_equal_numpy():
-    from mhmap.filter.particles import SpliceCurve, splice_distance
+    from mhmap.filter.curves import SpliceCurve
+    from mhmap.filter.particles import splice_distance
     from mhmap.mapping import kernels as K
     from mhmap.mapping import kernels_ref as R
     rng = np.random.default_rng(7)

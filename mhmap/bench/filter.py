@@ -19,7 +19,8 @@ import numpy as np
 
 from ..config import FilterConfig
 from ..filter.branches import make_grid
-from ..filter.particles import PoseParticle, pose_update, splice_utheta, to_curves
+from ..filter.curves import to_curves
+from ..filter.particles import PoseParticle, pose_update, splice_utheta
 
 
 def t_map():

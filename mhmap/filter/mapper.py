@@ -32,21 +32,24 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..config import MhmapConfig
-from ..geometry.poses import compose, inverse, relative, transform_points
+from ..geometry.poses import compose, relative
 from ..mapping.divergence import DIVERGING
-from ..mapping.localize import best, contained_fit, localize, motion_fit
+from ..mapping.localize import best, localize
 from ..mapping.motion_noise import node_filter, node_params
-from ..mapping.overlap import compare
-from ..mapping.skeleton import SkeletonError, polyline_length
-from ..mapping.skeleton_map import SkeletonMap, node_geometry
+from ..mapping.skeleton import SkeletonError
+from ..mapping.node_geometry import node_geometry
+from ..mapping.skeleton_map import SkeletonMap
 from . import decisions
-from .branches import branch_score, make_grid_from_bins, window
-from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta, to_curves
+from .branch_scoring import BranchScoring
+from .placement import NodePlacement
+from .curves import to_curves
+from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta
 from .population import PopulationLog
 from .resampling import effective_sample_size, normalize_log_weights, systematic_resample
 
@@ -65,7 +68,7 @@ class Hypothesis:
     splices: list = field(default_factory=list)
 
 
-class ParticleFilterMapper:
+class ParticleFilterMapper(BranchScoring, NodePlacement):
     kind = "pf"
 
     def __init__(self, cfg: MhmapConfig = MhmapConfig(), rng: np.random.Generator | None = None,
@@ -157,97 +160,11 @@ class ParticleFilterMapper:
         u, th = splice_utheta(sp[s], p.pose)
         return replace(p, splice=s, arc=u, dtheta=th)
 
-    def _parent_host(self, m: SkeletonMap, child: int) -> np.ndarray | None:
-        """World polyline of the parent's longest splice (the u-space of the branch grid)."""
-        par = m.skeletons[child].parent
-        g = m.skeletons[par].geometry
-        if g is None or not g.splices:
-            return None
-        host = max((s[2] for s in g.splices), key=polyline_length)
-        return transform_points(m.world_frame(par), host)
-
-    def _bin_score(self, h: Hypothesis, child: int, b: int, host: np.ndarray) -> float:
-        cache = h.bin_scores.setdefault(child, {})
-        if b in cache:
-            return cache[b]
-        m = h.map
-        arc = min(max(b * self.fcfg.branch_bin_width, 0.0), polyline_length(host))
-        cand = m.with_branch(child, m.branch_on_parent(child, arc))
-        g = cand.world_geometry(child)
-        score = 0.0
-        if g is not None and g.edges:
-            pts = np.vstack(g.polylines)
-            ov = compare(host, pts, (0.0, 0.0, 0.0), self.cfg.mapping.icp, self.cfg.mapping.divergence)
-            score = branch_score(ov.n_matches, ov.overlap_mean, self.cfg.mapping.icp.match_dist)
-        cache[b] = score
-        return score
-
-    def _grid(self, h: Hypothesis, child: int):
-        idx = [i for i, p in enumerate(self.particles) if p.hyp == h.id and child in self.windows[i]]
-        host = self._parent_host(h.map, child)
-        if not idx or host is None:
-            return None, idx
-        L = polyline_length(host)
-        max_bin = int(math.floor(L / self.fcfg.branch_bin_width + 1e-9))
-        bins = np.stack([window(self.windows[i][child], self.fcfg.n_branch_bins, max_bin) for i in idx])
-        g = make_grid_from_bins(child, h.map.skeletons[child].parent, bins, self.fcfg.branch_bin_width, L)
-        before = len(h.bin_scores.get(child, {}))
-        g.scores = np.array([self._bin_score(h, child, int(b), host) for b in g.unique])
-        g.n_evaluations = len(h.bin_scores[child]) - before
-        return g, idx
-
-    def _chosen_bin(self, g, row: int, centre: int) -> int:
-        """The bin a hypothesis moves its child to: the best slot of its most probable
-        particle's window by overlap score (8.15) times a Gaussian prior (σ =
-        FilterConfig.branch_prior_sigma) about that particle's own branch point ``centre``
-        (the divergence point at its pose). Decision (not fixed by the text): the overlap score
-        alone is nearly flat where the parent has been seen only up to the junction (T_side s0
-        node 8: beliefs 0.080–0.098 over the window) and its argmax moved the branch — and the
-        node with it — 0.45 m back along the parent; the prior keeps such a flat score from
-        overriding the divergence point. With σ = 0.15 m a clear overlap peak still wins within
-        about 2σ (0.3 m) of it; farther bins of the ±0.5 m window are effectively excluded."""
-        sig = self.fcfg.branch_prior_sigma
-        if sig <= 0:
-            return g.best_bin(row)
-        bins = g.bins[row]
-        sc = g.row_scores()[row] * np.exp(-0.5 * ((bins - centre) * self.fcfg.branch_bin_width / sig) ** 2)
-        return int(bins[int(np.argmax(sc))])
-
-    def _score_branches(self, h: Hypothesis, children, record: dict) -> str | None:
-        """(Re-)score the grids of ``children`` of ``h``; update particle branch factors and move
-        each child to the best bin of the hypothesis' most probable particle. Returns a
-        degeneracy reason or None."""
-        w = normalize_log_weights(self.log_w)
-        for child in children:
-            if child not in h.map.skeletons:
-                continue
-            h.bin_scores.pop(child, None)
-            g, idx = self._grid(h, child)
-            if g is None:
-                continue
-            if g.scores.max() <= 0:
-                return f"child skeleton {child} overlaps its parent at no branch location"
-            lik = g.particle_likelihood()
-            new = np.log(np.maximum(lik, 1e-12))
-            for j, i in enumerate(idx):
-                self.log_w[i] += new[j] - self.branch_factor[i].get(child, 0.0)
-                self.branch_factor[i][child] = float(new[j])
-            top = idx[int(np.argmax(w[idx]))]
-            bb = self._chosen_bin(g, idx.index(top), self.windows[top][child])
-            host = self._parent_host(h.map, child)
-            arc = min(bb * self.fcfg.branch_bin_width, polyline_length(host))
-            h.map = h.map.with_branch(child, h.map.branch_on_parent(child, arc))
-            h.members_seen[child] = len(h.map.skeletons[child].members)
-            rec = g.to_record()
-            rec.update(hyp=h.id, chosen_bin=int(bb), chosen_arc=float(arc), new_evaluations=g.n_evaluations)
-            record.setdefault("branch_grids", []).append(rec)
-        return None
-
     # ------------------------------------------------------------------ the update
     def add_node(self, record, sensed) -> np.ndarray:
-        import time
+        """One node, the steps of the module docstring: the particle update (1), the node added
+        to every hypothesis, forking on divergence (2–3), resampling (5) and the decisions (6)."""
         t0 = time.perf_counter()
-        f = self.fcfg
         ng = node_geometry(record, sensed, self.cfg.robot, self.cfg.gpac)
         k = ng.node
         rec: dict = {"node": k, "action": record.action, "sweep": record.sweep}
@@ -256,44 +173,59 @@ class ParticleFilterMapper:
         self._node_f = node_filter(record, self.cfg)
         self._node_lp = node_params(record, self.cfg, self.loc_params)
         if not self.hyps:
-            if self.cfg.mapping.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
-                from ..mapping.junction import start_heading_offset
-                off = start_heading_offset(ng.curve)
-                self.origin = self.origin - np.array([0.0, 0.0, off])
-                rec["start_offset"] = round(float(off), 4)
-            m = SkeletonMap(self.cfg.mapping.divergence, self.cfg.mapping.icp, self.map_params)
-            m.add_pose(k, self.origin, ng.curve, ng.hull)
-            self.hyps[0] = Hypothesis(0, m, "root")
-            self.next_hyp = 1
-            self.particles = [PoseParticle(0, 0, 0.0, 0.0, self.origin.copy(), i) for i in range(f.n_particles)]
-            self.windows = [dict() for _ in self.particles]
-            self.branch_factor = [dict() for _ in self.particles]
-            self.log_w = np.zeros(f.n_particles)
-            self.order.append(k)
-            self._finish(rec, resampled=False, ess=float(f.n_particles), dropped=[], t0=t0)
+            self._first_node(k, ng, rec)
+            self._finish(rec, resampled=False, ess=float(self.fcfg.n_particles), dropped=[], t0=t0)
             return self.ml_hyp.map.node_pose(k)
-
         for h in self.hyps.values():
             self._splices(h)
         self.particles = [self._reattach(p) for p in self.particles]
         t1 = time.perf_counter()
+        self._update_particles(record, ng, k, rec)
+        t2 = time.perf_counter()
+        degenerate = self._add_to_hypotheses(record, ng, k, rec)
+        self.order.append(k)
+        resampled, ess, dropped = self._resample_and_decide(degenerate)
+        self._finish(rec, resampled=resampled, ess=ess, dropped=dropped, t0=t0, t_update=t2 - t1)
+        return self.ml_hyp.map.node_pose(k)
+
+    def _first_node(self, k: int, ng, rec: dict) -> None:
+        """The root hypothesis at the known start pose; every particle there."""
+        f = self.fcfg
+        if self.cfg.mapping.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
+            from ..mapping.junction import start_heading_offset
+            off = start_heading_offset(ng.curve)
+            self.origin = self.origin - np.array([0.0, 0.0, off])
+            rec["start_offset"] = round(float(off), 4)
+        m = SkeletonMap(self.cfg.mapping.divergence, self.cfg.mapping.icp, self.map_params)
+        m.add_pose(k, self.origin, ng.curve, ng.hull)
+        self.hyps[0] = Hypothesis(0, m, "root")
+        self.next_hyp = 1
+        self.particles = [PoseParticle(0, 0, 0.0, 0.0, self.origin.copy(), i) for i in range(f.n_particles)]
+        self.windows = [dict() for _ in self.particles]
+        self.branch_factor = [dict() for _ in self.particles]
+        self.log_w = np.zeros(f.n_particles)
+        self.order.append(k)
+
+    def _update_particles(self, record, ng, k: int, rec: dict) -> None:
+        """Step 1: move, localize and weigh the particles (none for an in-place node)."""
         if record.action == "0":
             # in place (the other sweep of the same rest posture): the GPAC frame did not move
             # (the in-place constraint of 6.2.3); the particles keep their poses
             rec["n_icp"] = 0
             rec["in_place"] = True
-        else:
-            up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
-                             self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.mapping.icp, div=self.cfg.mapping.divergence,
-                             loc=self.cfg.mapping.localize)
-            self.particles = up.particles
-            self.log_w = self.log_w + up.log_lik
-            self.log_w -= self.log_w.max()
-            rec["n_icp"] = len(up.jobs)
-            rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
-        t2 = time.perf_counter()
+            return
+        up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
+                         self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.mapping.icp,
+                         div=self.cfg.mapping.divergence, loc=self.cfg.mapping.localize)
+        self.particles = up.particles
+        self.log_w = self.log_w + up.log_lik
+        self.log_w -= self.log_w.max()
+        rec["n_icp"] = len(up.jobs)
+        rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
 
-        # 2–3: add the node to every hypothesis at its most probable particle's pose; fork on divergence
+    def _add_to_hypotheses(self, record, ng, k: int, rec: dict) -> dict:
+        """Steps 2–3: add the node to every hypothesis (about its particles' mean pose, refined by
+        the motion fit); fork on divergence. Returns {hyp: reason} of the degenerate ones."""
         w = normalize_log_weights(self.log_w)
         degenerate = {}
         for hid in sorted(self.hyps):
@@ -311,25 +243,32 @@ class ParticleFilterMapper:
                 if res["kind"] == DIVERGING and res["new"] is not None:
                     self._fork(h, before, res, k, x, ng, idx, rec, degenerate)
                 else:
-                    if self.cfg.mapping.relocalize and res["kind"] == "contained":
-                        self._relocalize(h, k, x, ng, idx, rec)
-                    h.map.regenerate(res["skeletons"])
-                    h.map.merge_skeletons()
-                    for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
-                        h.members_seen.pop(c)
-                        h.bin_scores.pop(c, None)
-                    grown = [c for c in (res["skeletons"] or []) if c in h.members_seen
-                             and len(h.map.skeletons[c].members) > h.members_seen[c]]
-                    if grown:
-                        reason = self._score_branches(h, grown, rec)
-                        if reason:
-                            degenerate[hid] = reason
+                    reason = self._join(h, res, k, x, ng, idx, rec)
+                    if reason:
+                        degenerate[hid] = reason
             except SkeletonError as exc:
                 degenerate[hid] = f"skeleton regeneration failed ({exc})"
                 h.map = before
-        self.order.append(k)
+        return degenerate
 
-        # 5: weights, resampling
+    def _join(self, h: Hypothesis, res, k: int, x, ng, idx, rec: dict) -> str | None:
+        """A node that did not diverge: relocalized when contained (8.10), the touched skeletons
+        regenerated and merged (8.12), grown children's branch grids rescored (8.15)."""
+        if self.cfg.mapping.relocalize and res["kind"] == "contained":
+            self._relocalize(h, k, x, ng, idx, rec)
+        h.map.regenerate(res["skeletons"])
+        h.map.merge_skeletons()
+        for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
+            h.members_seen.pop(c)
+            h.bin_scores.pop(c, None)
+        grown = [c for c in (res["skeletons"] or []) if c in h.members_seen
+                 and len(h.map.skeletons[c].members) > h.members_seen[c]]
+        return self._score_branches(h, grown, rec) if grown else None
+
+    def _resample_and_decide(self, degenerate: dict) -> tuple[bool, float, list]:
+        """Steps 5–6: systematic resampling below the ESS threshold; the hypothesis decisions
+        of 8.16 (improbable or degenerate hypotheses dropped, their particles resampled)."""
+        f = self.fcfg
         w = normalize_log_weights(self.log_w)
         ess = effective_sample_size(w)
         resampled = False
@@ -339,8 +278,6 @@ class ParticleFilterMapper:
             self._select(idx)
             self.log_w = np.zeros(n)
             resampled = True
-
-        # 6: decisions
         verdict = decisions.judge(self.shares(), self.low_counts, degenerate, f)
         self.low_counts = verdict.low_counts
         gone = [d["hyp"] for d in verdict.dropped if not d.get("kept")]
@@ -356,8 +293,7 @@ class ParticleFilterMapper:
             self._select(idx)
             self.log_w = np.zeros(n)
             resampled = True
-        self._finish(rec, resampled=resampled, ess=ess, dropped=verdict.dropped, t0=t0, t_update=t2 - t1)
-        return self.ml_hyp.map.node_pose(k)
+        return resampled, ess, verdict.dropped
 
     def _fork(self, h: Hypothesis, before: SkeletonMap, res, k, x, ng, idx, rec, degenerate) -> None:
         """8.16: keep the branching map in ``h`` and add a no-branch hypothesis when the node
@@ -421,60 +357,6 @@ class ParticleFilterMapper:
             fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
         rec.setdefault("forks", []).append(fork)
 
-    def _refine(self, h: Hypothesis, x, pred, ng, idx, rec, fit: bool = True) -> np.ndarray:
-        """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
-        ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
-        node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
-        the motion gate; the accepted fit (else ``pred``) becomes the node pose and the
-        hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
-        kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
-        junction mapper — so resampling between the two sweeps does not move the rest posture."""
-        b = None
-        if fit:
-            try:
-                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self._node_lp)
-            except SkeletonError:
-                pass
-        new = np.asarray(pred if b is None else b.pose, float)
-        self._move_particles(idx, x, new)
-        rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,
-                                              "shift": round(float(np.hypot(*(new[:2] - x[:2]))), 4),
-                                              "dtheta": round(float(new[2] - x[2]), 4)})
-        return new
-
-    def _move_particles(self, idx, x, new) -> None:
-        """Moves particles ``idx`` rigidly by the world-frame correction taking ``x`` to ``new``."""
-        shift = compose(new, inverse(x))
-        for i in idx:
-            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
-
-    def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
-        """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
-        spaced initial poses on the neighbourhood's splices with the 8.6 motion prior about the
-        node pose ``x``; the best accepted fit becomes the node pose and the hypothesis'
-        particles move rigidly with it (their spread is kept). Along a straight pipe the pose
-        particles and the motion estimate drift together; the spaced starts find the fit the
-        local ICP cannot reach."""
-        try:
-            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self._node_lp)
-        except SkeletonError:
-            return
-        if b is None:
-            return
-        h.map.set_node_pose(k, b.pose)
-        self._move_particles(idx, x, b.pose)
-        rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
-                                                  "dtheta": round(float(b.pose[2] - x[2]), 4)})
-
-    def _node_pose(self, idx, w) -> np.ndarray:
-        """The weighted mean of a hypothesis' particles (circular mean of θ): where it adds the
-        first node, and the start of its motion fit (the most probable particle alone was
-        measured worse and deleted: T_side s0, ATE 0.89 m against 0.11 m)."""
-        P = np.array([self.particles[i].pose for i in idx])
-        ww = w[idx] / w[idx].sum()
-        th = math.atan2(float(ww @ np.sin(P[:, 2])), float(ww @ np.cos(P[:, 2])))
-        return np.array([float(ww @ P[:, 0]), float(ww @ P[:, 1]), th])
-
     def _select(self, idx) -> None:
         idx = [int(i) for i in idx]
         self.particles = [replace(self.particles[i], ident=j) for j, i in enumerate(idx)]
@@ -483,7 +365,6 @@ class ParticleFilterMapper:
         self.log_w = self.log_w[idx]
 
     def _finish(self, rec, *, resampled, ess, dropped, t0, t_update=0.0) -> None:
-        import time
         w = normalize_log_weights(self.log_w)
         shares = self.shares()
         ml = max(shares, key=lambda h: (shares[h], -h))

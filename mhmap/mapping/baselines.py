@@ -12,7 +12,7 @@ from ..config import MhmapConfig
 from .axis import axis_pose
 from .naive import NodeCurve, naive_pose
 from .skeleton import SkeletonError, generate_skeleton, longest_splice, transform_polygon
-from .skeleton_map import node_geometry
+from .node_geometry import node_geometry
 
 
 class _BaselineMapper:

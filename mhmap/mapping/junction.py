@@ -26,7 +26,8 @@ from ..config import MhmapConfig
 from ..geometry.poses import compose
 from .localize import contained_fit, motion_fit
 from .motion_noise import node_params
-from .skeleton_map import SkeletonMap, node_geometry
+from .node_geometry import node_geometry
+from .skeleton_map import SkeletonMap
 
 log = logging.getLogger(__name__)
 

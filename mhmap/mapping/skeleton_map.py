@@ -12,32 +12,28 @@ Representation (chosen so the particle filter of 8.14–8.16 can hold many cheap
   descendants follow. Node data (curves, hulls) and skeleton geometry are immutable and shared
   between copies; :meth:`SkeletonMap.copy` copies only dictionaries of small records.
 
-Operations: global terminals and splices across merged skeletons (7.2.3, merge distance 0.2),
-adding a pose with the point-soup divergence test and the membership rule (7.2.1 / 7.2.3),
+Operations: adding a pose with the point-soup divergence test and the membership rule (7.2.1 / 7.2.3),
 regeneration of skeletons (Algorithm 13) and merging of skeletons (8.12: a child contained in its
-parent, and two siblings that are the same arm).
+parent, and two siblings that are the same arm). Reading the map as one network — global
+terminals and splices, the merged graph, junctions, map.json — is :mod:`mhmap.mapping.map_graph`.
 """
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 from dataclasses import dataclass, replace
 from typing import Iterable
 
-import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
-from ..config import DivergenceConfig, GPACConfig, ICPConfig, RobotConfig, SkeletonMapConfig
-from ..geometry.gpac import gpac
-from ..geometry.poses import compose, inverse, relative, transform_points, wrap_angle
+from ..config import DivergenceConfig, ICPConfig, SkeletonMapConfig
+from ..geometry.poses import compose, relative, transform_points, wrap_angle
 from ..geometry.runs import leading_run
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
-from .skeleton import (SkeletonGeometry, as_polygon, generate_skeleton, polyline_length,
-                       smooth_polyline, transform_polygon)
-from ..errors import MhmapError
+from .map_graph import MapGraph
+from .skeleton import SkeletonGeometry, as_polygon, generate_skeleton, polyline_length, transform_polygon
 
 log = logging.getLogger(__name__)
 
@@ -70,46 +66,7 @@ def _put(cache: dict, key, value, limit: int) -> None:
     cache[key] = value
 
 
-def _path_finder(g: nx.Graph, n_points: int, sources: list):
-    """``path(a, b)``: the path ``nx.dijkstra_path(g, sources[a], sources[b])`` returns (None
-    when there is none). When ``g`` is a forest (the merged skeleton graph of one skeleton, or of
-    skeletons without cross links that close a loop) that path is the only simple path, found by
-    one breadth-first search per source (scipy); otherwise one single-source Dijkstra per source
-    (networkx), whose path to a target is final when the target is popped, as in the pairwise
-    call."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, connected_components
-    forest = False
-    if all(s in g for s in sources) and g.number_of_edges():
-        e = np.array(list(g.edges()), np.int64).reshape(-1, 2)
-        adj = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_points, n_points)).tocsr()
-        n_comp, _ = connected_components(adj, directed=False)
-        forest = bool(np.all(e[:, 0] != e[:, 1])) and len(e) == n_points - n_comp
-    cache: dict = {}
-    if forest:
-        def path(a, b):
-            if a not in cache:
-                cache[a] = breadth_first_order(adj, sources[a], directed=False, return_predecessors=True)[1]
-            pred, src, v = cache[a], sources[a], sources[b]
-            if v == src:
-                return [src]
-            if pred[v] < 0:
-                return None
-            out = [v]
-            while v != src:
-                v = int(pred[v])
-                out.append(v)
-            return out[::-1]
-        return path
-
-    def path(a, b):
-        if a not in cache:
-            cache[a] = nx.single_source_dijkstra_path(g, sources[a])
-        return cache[a].get(sources[b])
-    return path
-
-
-class SkeletonMap:
+class SkeletonMap(MapGraph):
     """A set of skeletons with parent/child branch points and members (7.2.1)."""
 
     def __init__(self, div: DivergenceConfig = DivergenceConfig(), icp: ICPConfig = ICPConfig(),
@@ -277,94 +234,6 @@ class SkeletonMap:
         return poly
 
     # ------------------------------------------------------------------ global terminals / splices (7.2.3)
-    def global_terminals(self) -> np.ndarray:
-        key = ("terminals",)
-        if key in self._cache:
-            return self._cache[key]
-        pts, ids = self.skeleton_points()
-        out = []
-        for sid in sorted(self.skeletons):
-            g = self.world_geometry(sid)
-            if g is None:
-                continue
-            others = pts[ids != sid]
-            tree = cKDTree(others) if len(others) else None
-            for t in g.terminals:
-                if tree is not None and tree.query(t)[0] <= self.params.terminal_contained:
-                    continue
-                if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
-                    continue
-                out.append(np.asarray(t, float))
-        res = np.array(out).reshape(-1, 2)
-        self._cache[key] = res
-        return res
-
-    def merged_graph(self) -> tuple[nx.Graph, np.ndarray]:
-        """All skeleton trees in the world joined by edges between points of different
-        skeletons closer than the merge distance (0.2, 7.2.3). Nodes are indices into the
-        returned point array."""
-        key = ("graph",)
-        if key in self._cache:
-            return self._cache[key]
-        pts, owner, g = [], [], nx.Graph()
-        for sid in sorted(self.skeletons):
-            geom = self.world_geometry(sid)
-            if geom is None:
-                continue
-            key_index = {}
-            for i, j, pl in geom.edges:
-                idx = []
-                for n, p in enumerate(pl):
-                    kn = i if n == 0 else j if n == len(pl) - 1 else None
-                    if kn is not None and kn in key_index:
-                        idx.append(key_index[kn])
-                        continue
-                    pts.append(p)
-                    owner.append(sid)
-                    idx.append(len(pts) - 1)
-                    if kn is not None:
-                        key_index[kn] = idx[-1]
-                for a, b in zip(idx, idx[1:]):
-                    g.add_edge(a, b, weight=float(np.hypot(*(pts[a] - pts[b]))))
-        P = np.array(pts).reshape(-1, 2)
-        own = np.array(owner)
-        if len(P):
-            for a, b in cKDTree(P).query_pairs(self.div.merge_dist):
-                if own[a] != own[b]:
-                    g.add_edge(a, b, weight=float(np.hypot(*(P[a] - P[b]))))
-        self._cache[key] = (g, P)
-        return g, P
-
-    def global_splices(self) -> list[np.ndarray]:
-        """Terminal-to-terminal paths of the merged graph (7.2.3), smoothed, in the world."""
-        key = ("splices",)
-        if key in self._cache:
-            return self._cache[key]
-        g, P = self.merged_graph()
-        terms = self.global_terminals()
-        out = []
-        if len(P) and len(terms) >= 2:
-            tree = cKDTree(P)
-            tidx = [int(tree.query(t)[1]) for t in terms]
-            path_to = _path_finder(g, len(P), tidx)
-            for a, b in itertools.combinations(range(len(tidx)), 2):
-                path = path_to(a, b)
-                if path is None:
-                    continue
-                if len(path) < 2:
-                    continue
-                pl = smooth_polyline(P[path], self.params.skeleton.spacing, self.params.skeleton.smooth)
-                if len(pl) >= 3:
-                    out.append(pl)
-        if not out:
-            for sid in sorted(self.skeletons):
-                geom = self.world_geometry(sid)
-                if geom is not None:
-                    out.extend(s[2] for s in geom.splices if len(s[2]) >= 3)
-        self._cache[key] = out
-        return out
-
-    # ------------------------------------------------------------------ adding poses (7.2.3)
     def classify(self, curve_world: np.ndarray):
         """Point-soup divergence of a world curve against all skeletons (7.2.3)."""
         skels = []
@@ -558,159 +427,3 @@ class SkeletonMap:
         return merged
 
     # ------------------------------------------------------------------ output
-    def junctions(self) -> list[dict]:
-        """One junction per branch point the map believes in: branch points closer than
-        ``junction_cluster`` are one junction (an X's two children share one)."""
-        out = []
-        for sid in sorted(self.skeletons):
-            s = self.skeletons[sid]
-            if s.parent is None:
-                continue
-            xy = self.world_frame(sid)[:2]
-            for j in out:
-                if np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster:
-                    j["children"].append(sid)
-                    break
-            else:
-                out.append({"xy": [float(xy[0]), float(xy[1])], "parent": s.parent, "child": sid, "children": [sid]})
-        # junctions inside one skeleton's tree (7.2.1: a skeleton keeps the whole tree)
-        for sid in sorted(self.skeletons):
-            g = self.world_geometry(sid)
-            if g is None:
-                continue
-            for xy in g.junction_points(self.params.min_arm):
-                if any(np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster for j in out):
-                    continue
-                out.append({"xy": [float(xy[0]), float(xy[1])], "parent": sid, "child": sid, "children": [],
-                            "internal": True})
-        return out
-
-    def to_map_dict(self, hypotheses: dict | None = None) -> dict:
-        sk = []
-        for sid in sorted(self.skeletons):
-            s = self.skeletons[sid]
-            g = self.world_geometry(sid)
-            bp = None
-            if s.parent is not None:
-                bp = [round(float(v), 6) for v in self.world_frame(sid)]
-            sk.append({"id": sid, "parent": s.parent, "branch_point": bp,
-                       "polylines": [] if g is None else [np.round(p, 6).tolist() for p in g.polylines],
-                       "members": [int(k) for k in s.members]})
-        return {"frame": "world", "skeletons": sk, "junctions": self.junctions(), "hypotheses": hypotheses or {}}
-
-
-# ---------------------------------------------------------------------- node inputs
-# What every mapper takes from a sensed node: its spatial curve and alpha hull in the node's
-# GPAC frame (section 6.1: X_k is the pose of the GPAC frame; section 4.4). A curve in the node
-# (body) frame is moved to the GPAC frame by inverse(gpac_in_body), gpac_in_body =
-# gpac_frame(rest_phi); node-frame geometry is placed in the world by
-# compose(X_k, inverse(gpac_in_body)). Of the sensed spatial curves (all leaf-to-leaf splices)
-# the mapper uses the one that follows the body: smallest mean distance from the rest posture's
-# GPAC (the body lies in the pipe it senses), ties to the longest.
-
-
-class NodeInputError(MhmapError, ValueError):
-    pass
-
-
-@dataclass(frozen=True)
-class NodeGeometry:
-    node: int
-    action: str
-    sweep: str
-    gpac_in_body: np.ndarray     # pose of the GPAC frame in the node (body) frame
-    curve: np.ndarray            # (n, 2) spatial curve, GPAC frame
-    hull: Polygon                # alpha hull, GPAC frame
-
-
-def _curve_points(c) -> np.ndarray:
-    return np.asarray(getattr(c, "points", c), float).reshape(-1, 2)
-
-
-def choose_curve(curves, body_curve: np.ndarray) -> np.ndarray:
-    """The spatial curve closest (mean distance) to the body's GPAC points."""
-    best, key = None, None
-    tree = cKDTree(body_curve)
-    for c in curves:
-        p = _curve_points(c)
-        if len(p) < 3:
-            continue
-        d = float(np.mean(tree.query(p)[0]))
-        L = float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
-        k = (round(d, 3), -L)
-        if key is None or k < key:
-            best, key = p, k
-    return best
-
-
-SWEPT_OPEN_RADIUS = 0.06     # [m] opening radius that removes the bare (unswept) body from a hull
-SWEPT_TOL = 0.05             # [m] curve points this close to the swept region still count as swept
-SWEPT_MIN_LEN = 1.0          # [m] below this swept length the whole curve and hull are kept
-
-
-def swept_part(curve: np.ndarray, hull, open_radius: float = SWEPT_OPEN_RADIUS, tol: float = SWEPT_TOL,
-               min_len: float = SWEPT_MIN_LEN):
-    """The swept region of a node's hull and the stretch of its spatial curve inside it.
-
-    Decision (2.5, 4.4: a sweep moves only the free half; the anchored half lies still in its
-    concertina wave): the alpha hull of the anchored half is the bare body (0.05 m wide, in
-    fragments), and the spatial curve there is a spline through the wave, which says little
-    about where the pipe axis is — measured on synthetic straight pipes, the curve of a back
-    sweep, placed at the true pose, hooks 0.08 m off the axis over its anchored metre, the same at
-    every node, and mapping it bent every map tip and drifted the heading by ~0.05 rad per 10 m.
-    A morphological opening of radius ``open_radius`` (> the body's half width) keeps only the
-    swept region; the curve is cut to its longest contiguous run within ``tol`` of it. When the
-    swept part is shorter than ``min_len`` (a sweep that met walls at once) both are kept whole.
-    Returns (curve, opened hull). :func:`node_geometry` uses only the cut curve: mapping the
-    opened hulls too was measured worse (junction mapper, straight seeds 0/3: coverage
-    0.73/0.61 against 0.97/0.87 with the whole hulls — the bare-body fragments join the swept
-    regions of successive nodes into one skeleton)."""
-    c = np.asarray(curve, float)
-    if hull is None or hull.is_empty:
-        return c, hull
-    opened = hull.buffer(-open_radius).buffer(open_radius)
-    if opened.is_empty:
-        return c, hull
-    if opened.geom_type == "MultiPolygon":        # keep the swept pieces, drop slivers
-        parts = [g for g in opened.geoms if g.area > 4 * open_radius ** 2]
-        if not parts:
-            return c, hull
-        from shapely.ops import unary_union
-        opened = unary_union(parts)
-    from shapely import prepared
-    from shapely.geometry import Point
-    zone = prepared.prep(opened.buffer(tol))
-    inside = np.array([zone.contains(Point(float(x), float(y))) for x, y in c])
-    best_run, run_start = (0, 0), None
-    for i, v in enumerate(np.r_[inside, False]):
-        if v and run_start is None:
-            run_start = i
-        elif not v and run_start is not None:
-            if i - run_start > best_run[1] - best_run[0]:
-                best_run = (run_start, i)
-            run_start = None
-    a, b = best_run
-    if b - a < 3 or polyline_length(c[a:b]) < min_len:
-        return c, hull
-    return c[a:b], opened
-
-
-def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),
-                  swept_only: bool = True) -> NodeGeometry:
-    """Curve and hull of one sensed node in its GPAC frame; with ``swept_only`` (default) the
-    curve is cut to its swept stretch (:func:`swept_part`)."""
-    body = gpac(record.rest_phi, robot, gcfg)
-    gib = body.frame_at_half()
-    curves = list(getattr(sensed, "curves", None) or [])
-    curve = choose_curve(curves, body.points) if curves else None
-    if curve is None:
-        curve = body.points           # the instantaneous-shot fallback: the body's own posture
-    hull = getattr(sensed, "hull", None)
-    if hull is None or getattr(hull, "is_empty", False):
-        raise NodeInputError(f"node {record.node}: the sensed node has no hull")
-    inv = inverse(gib)
-    curve = transform_points(inv, _curve_points(curve))
-    hull = transform_polygon(inv, as_polygon(hull))
-    if swept_only:   # the curve's swept stretch; the hull stays whole (an opened hull made worse skeletons)
-        curve, _ = swept_part(curve, hull)
-    return NodeGeometry(int(record.node), record.action, record.sweep, gib, curve, hull)

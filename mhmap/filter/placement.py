@@ -1,0 +1,74 @@
+"""Where a map hypothesis places a node (Algorithm 11 and 8.10, as the junction mapper) and how
+its particles follow: a mixin of :class:`mhmap.filter.mapper.ParticleFilterMapper`."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..geometry.poses import compose, inverse
+from ..mapping.localize import contained_fit, motion_fit
+from ..mapping.skeleton import SkeletonError
+
+if TYPE_CHECKING:
+    from .mapper import Hypothesis
+
+
+class NodePlacement:
+    """Node placement of :class:`~mhmap.filter.mapper.ParticleFilterMapper`."""
+
+    def _refine(self, h: Hypothesis, x, pred, ng, idx, rec, fit: bool = True) -> np.ndarray:
+        """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
+        ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
+        node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
+        the motion gate; the accepted fit (else ``pred``) becomes the node pose and the
+        hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
+        kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
+        junction mapper — so resampling between the two sweeps does not move the rest posture."""
+        b = None
+        if fit:
+            try:
+                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self._node_lp)
+            except SkeletonError:
+                pass
+        new = np.asarray(pred if b is None else b.pose, float)
+        self._move_particles(idx, x, new)
+        rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,
+                                              "shift": round(float(np.hypot(*(new[:2] - x[:2]))), 4),
+                                              "dtheta": round(float(new[2] - x[2]), 4)})
+        return new
+
+    def _move_particles(self, idx, x, new) -> None:
+        """Moves particles ``idx`` rigidly by the world-frame correction taking ``x`` to ``new``."""
+        shift = compose(new, inverse(x))
+        for i in idx:
+            self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+
+    def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
+        """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
+        spaced initial poses on the neighbourhood's splices with the 8.6 motion prior about the
+        node pose ``x``; the best accepted fit becomes the node pose and the hypothesis'
+        particles move rigidly with it (their spread is kept). Along a straight pipe the pose
+        particles and the motion estimate drift together; the spaced starts find the fit the
+        local ICP cannot reach."""
+        try:
+            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self._node_lp)
+        except SkeletonError:
+            return
+        if b is None:
+            return
+        h.map.set_node_pose(k, b.pose)
+        self._move_particles(idx, x, b.pose)
+        rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
+                                                  "dtheta": round(float(b.pose[2] - x[2]), 4)})
+
+    def _node_pose(self, idx, w) -> np.ndarray:
+        """The weighted mean of a hypothesis' particles (circular mean of θ): where it adds the
+        first node, and the start of its motion fit (the most probable particle alone was
+        measured worse and deleted: T_side s0, ATE 0.89 m against 0.11 m)."""
+        P = np.array([self.particles[i].pose for i in idx])
+        ww = w[idx] / w[idx].sum()
+        th = math.atan2(float(ww @ np.sin(P[:, 2])), float(ww @ np.cos(P[:, 2])))
+        return np.array([float(ww @ P[:, 0]), float(ww @ P[:, 1]), th])

@@ -1,0 +1,130 @@
+"""Node inputs: what every mapper takes from a sensed node — its spatial curve and alpha hull in
+the node's GPAC frame (section 6.1: X_k is the pose of the GPAC frame; section 4.4)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from shapely.geometry import Polygon
+
+from ..config import GPACConfig, RobotConfig
+from ..errors import MhmapError
+from ..geometry.gpac import gpac
+from ..geometry.poses import inverse, transform_points
+from .skeleton import as_polygon, polyline_length, transform_polygon
+
+
+# A curve in the node
+# (body) frame is moved to the GPAC frame by inverse(gpac_in_body), gpac_in_body =
+# gpac_frame(rest_phi); node-frame geometry is placed in the world by
+# compose(X_k, inverse(gpac_in_body)). Of the sensed spatial curves (all leaf-to-leaf splices)
+# the mapper uses the one that follows the body: smallest mean distance from the rest posture's
+# GPAC (the body lies in the pipe it senses), ties to the longest.
+
+
+class NodeInputError(MhmapError, ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class NodeGeometry:
+    node: int
+    action: str
+    sweep: str
+    gpac_in_body: np.ndarray     # pose of the GPAC frame in the node (body) frame
+    curve: np.ndarray            # (n, 2) spatial curve, GPAC frame
+    hull: Polygon                # alpha hull, GPAC frame
+
+
+def _curve_points(c) -> np.ndarray:
+    return np.asarray(getattr(c, "points", c), float).reshape(-1, 2)
+
+
+def choose_curve(curves, body_curve: np.ndarray) -> np.ndarray:
+    """The spatial curve closest (mean distance) to the body's GPAC points."""
+    best, key = None, None
+    tree = cKDTree(body_curve)
+    for c in curves:
+        p = _curve_points(c)
+        if len(p) < 3:
+            continue
+        d = float(np.mean(tree.query(p)[0]))
+        L = float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
+        k = (round(d, 3), -L)
+        if key is None or k < key:
+            best, key = p, k
+    return best
+
+
+SWEPT_OPEN_RADIUS = 0.06     # [m] opening radius that removes the bare (unswept) body from a hull
+SWEPT_TOL = 0.05             # [m] curve points this close to the swept region still count as swept
+SWEPT_MIN_LEN = 1.0          # [m] below this swept length the whole curve and hull are kept
+
+
+def swept_part(curve: np.ndarray, hull, open_radius: float = SWEPT_OPEN_RADIUS, tol: float = SWEPT_TOL,
+               min_len: float = SWEPT_MIN_LEN):
+    """The swept region of a node's hull and the stretch of its spatial curve inside it.
+
+    Decision (2.5, 4.4: a sweep moves only the free half; the anchored half lies still in its
+    concertina wave): the alpha hull of the anchored half is the bare body (0.05 m wide, in
+    fragments), and the spatial curve there is a spline through the wave, which says little
+    about where the pipe axis is — measured on synthetic straight pipes, the curve of a back
+    sweep, placed at the true pose, hooks 0.08 m off the axis over its anchored metre, the same at
+    every node, and mapping it bent every map tip and drifted the heading by ~0.05 rad per 10 m.
+    A morphological opening of radius ``open_radius`` (> the body's half width) keeps only the
+    swept region; the curve is cut to its longest contiguous run within ``tol`` of it. When the
+    swept part is shorter than ``min_len`` (a sweep that met walls at once) both are kept whole.
+    Returns (curve, opened hull). :func:`node_geometry` uses only the cut curve: mapping the
+    opened hulls too was measured worse (junction mapper, straight seeds 0/3: coverage
+    0.73/0.61 against 0.97/0.87 with the whole hulls — the bare-body fragments join the swept
+    regions of successive nodes into one skeleton)."""
+    c = np.asarray(curve, float)
+    if hull is None or hull.is_empty:
+        return c, hull
+    opened = hull.buffer(-open_radius).buffer(open_radius)
+    if opened.is_empty:
+        return c, hull
+    if opened.geom_type == "MultiPolygon":        # keep the swept pieces, drop slivers
+        parts = [g for g in opened.geoms if g.area > 4 * open_radius ** 2]
+        if not parts:
+            return c, hull
+        from shapely.ops import unary_union
+        opened = unary_union(parts)
+    from shapely import prepared
+    from shapely.geometry import Point
+    zone = prepared.prep(opened.buffer(tol))
+    inside = np.array([zone.contains(Point(float(x), float(y))) for x, y in c])
+    best_run, run_start = (0, 0), None
+    for i, v in enumerate(np.r_[inside, False]):
+        if v and run_start is None:
+            run_start = i
+        elif not v and run_start is not None:
+            if i - run_start > best_run[1] - best_run[0]:
+                best_run = (run_start, i)
+            run_start = None
+    a, b = best_run
+    if b - a < 3 or polyline_length(c[a:b]) < min_len:
+        return c, hull
+    return c[a:b], opened
+
+
+def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),
+                  swept_only: bool = True) -> NodeGeometry:
+    """Curve and hull of one sensed node in its GPAC frame; with ``swept_only`` (default) the
+    curve is cut to its swept stretch (:func:`swept_part`)."""
+    body = gpac(record.rest_phi, robot, gcfg)
+    gib = body.frame_at_half()
+    curves = list(getattr(sensed, "curves", None) or [])
+    curve = choose_curve(curves, body.points) if curves else None
+    if curve is None:
+        curve = body.points           # the instantaneous-shot fallback: the body's own posture
+    hull = getattr(sensed, "hull", None)
+    if hull is None or getattr(hull, "is_empty", False):
+        raise NodeInputError(f"node {record.node}: the sensed node has no hull")
+    inv = inverse(gib)
+    curve = transform_points(inv, _curve_points(curve))
+    hull = transform_polygon(inv, as_polygon(hull))
+    if swept_only:   # the curve's swept stretch; the hull stays whole (an opened hull made worse skeletons)
+        curve, _ = swept_part(curve, hull)
+    return NodeGeometry(int(record.node), record.action, record.sweep, gib, curve, hull)
