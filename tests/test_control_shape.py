@@ -1,5 +1,6 @@
 """The body's shape from joint angles (control.shape, 5.9): pure functions on synthetic postures."""
 import numpy as np
+import pytest
 
 from mhmap.control.fitting import AnchorCurve
 from mhmap.control.shape import (back_corner_joints, bend_joints, corner_centre, corner_runs, follow_target,
@@ -53,12 +54,8 @@ def test_bend_joints_flags_a_corner_not_anchor_waves():
         phi = np.zeros(39)
         side.apply_chain(phi, 0, ang, False)
         assert m == 39 and not bend_joints(phi, 8, 0.7)[6:34].any()
-    try:
+    with pytest.raises(ValueError, match="window"):
         bend_joints(np.zeros(39), 0, 0.7)
-    except ValueError as e:
-        assert "window" in str(e)
-    else:
-        raise AssertionError("bend_joints accepted a zero window")
 
 
 def test_corner_runs_keep_only_runs_of_three():
@@ -85,12 +82,8 @@ def test_corner_centre_finds_the_corner_from_the_angles():
     back = Side(39, False)
     got = corner_centre(_corner_phi(38 - 17), back, 8, 0.7, 8, 30)
     assert got is not None and abs(got - 17) <= 1.5
-    try:
+    with pytest.raises(ValueError, match="lo"):
         corner_centre(np.zeros(39), side, 8, 0.7, 5, 2)
-    except ValueError as e:
-        assert "lo" in str(e)
-    else:
-        raise AssertionError("corner_centre accepted hi < lo")
 
 
 def test_corner_centre_centred_counts_a_corner_reaching_into_the_front_anchor():
