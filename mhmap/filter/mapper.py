@@ -314,12 +314,9 @@ class ParticleFilterMapper:
                 if res["kind"] == DIVERGING and res["new"] is not None:
                     self._fork(h, before, res, k, x, ng, idx, rec, degenerate)
                 else:
-                    targets = list(res["skeletons"] or [])
                     if f.relocalize and res["kind"] == "contained":
-                        moved = self._relocalize(h, k, x, ng, idx, rec)
-                        if moved is not None and f.in_place_pair and record.action == "0" and self.order:
-                            targets += self._pair(h, self.order[-1], moved, rec)
-                    h.map.regenerate(targets)
+                        self._relocalize(h, k, x, ng, idx, rec)
+                    h.map.regenerate(res["skeletons"])
                     h.map.merge_skeletons()
                     for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
                         h.members_seen.pop(c)
@@ -468,26 +465,11 @@ class ParticleFilterMapper:
         except SkeletonError:
             return
         if b is None:
-            return None
+            return
         h.map.set_node_pose(k, b.pose)
         self._move_particles(idx, x, b.pose)
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
-        return np.asarray(b.pose, float)
-
-    def _pair(self, h: Hypothesis, j: int, pose, rec) -> list:
-        """The in-place constraint of 6.2.3 kept after relocalization: node ``j`` (the other
-        sweep of the same rest posture, the node before an in-place node) takes the in-place
-        node's relocalized pose, as both are the same GPAC frame. Returns the skeletons to
-        regenerate."""
-        if j not in h.map.owner:
-            return []
-        old = h.map.node_pose(j)
-        h.map.set_node_pose(j, pose)
-        rec.setdefault("paired", []).append({"hyp": h.id, "node": int(j),
-                                             "shift": round(float(np.hypot(*(pose[:2] - old[:2]))), 4),
-                                             "dtheta": round(float(pose[2] - old[2]), 4)})
-        return [h.map.owner[j][0]]
 
     def _node_pose(self, idx, w) -> np.ndarray:
         """The pose a hypothesis adds the node at: its most probable particle ('best'), or the
