@@ -171,7 +171,6 @@ class FilterConfig:
     relocalize: bool = True                 # 8.10 relocalization (spaced starts) of a contained node per hypothesis
     align_start: bool = True                # first node's heading from its sensed curve's axis (junction.start_heading_offset)
     branch_prior_sigma: float = 0.15        # Gaussian prior [m] on a branch's bin about the particle's own branch point (0 = off)
-    in_place_pair: bool = True              # a relocalized in-place node turns the other sweep of its rest posture to its heading (6.2.3)
 
 
 RASTERIZERS = ("numba", "numpy", "opencv")

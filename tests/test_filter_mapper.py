@@ -137,35 +137,3 @@ def test_t_junction_traversed_twice_has_one_junction_near_truth():
     js = np.array([j["xy"] for j in d["junctions"]]).reshape(-1, 2)
     assert len(js) == 1, f"map junctions {js.tolist()}"
     assert np.min(np.hypot(*(js[0] - tj).T)) <= 0.4
-
-
-def test_in_place_pair_turns_the_front_sweep_to_the_relocalized_heading():
-    """The two sweeps of one rest posture share a GPAC frame: when the in-place node is
-    relocalized, the sweep before it takes its heading (FilterConfig.in_place_pair) and keeps
-    its position; without the option the two headings differ."""
-    exp = experience("straight", 0, 16)
-
-    def mapper(pair):
-        cfg = MhmapConfig(filter=FilterConfig(n_particles=10, in_place_pair=pair))
-        m = ParticleFilterMapper(cfg, np.random.default_rng(0))
-        m.set_origin(np.asarray(exp.meta["start"], float))
-        recs = []
-        for r in exp.nodes[:16]:
-            m.add_node(r, body_sensed(r))
-            recs.append(m.population.records[-1])
-        return m, recs
-
-    on, recs = mapper(True)
-    paired = [(r["node"], p) for r in recs for p in r.get("paired", [])]
-    assert paired, "no in-place node was relocalized"
-    for k, p in paired:
-        assert p["node"] == k - 1 and exp.nodes[k].action == "0"
-        ml = on.ml_hyp.map
-        if p["hyp"] == on.ml_hyp.id and k - 1 in ml.owner and k in ml.owner:
-            # later nodes do not move these two: their headings stay equal
-            assert abs(ml.node_pose(k - 1)[2] - ml.node_pose(k)[2]) < 1e-9
-    off, recs_off = mapper(False)
-    assert not any(r.get("paired") for r in recs_off)
-    d = [abs(off.ml_hyp.map.node_pose(k - 1)[2] - off.ml_hyp.map.node_pose(k)[2]) for k, _ in paired
-         if k - 1 in off.ml_hyp.map.owner and k in off.ml_hyp.map.owner]
-    assert max(d) > 1e-4

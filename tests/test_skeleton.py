@@ -154,25 +154,3 @@ def test_branch_grid_slides_the_child_without_rotating_it():
             # a pure translation: every child node moved by the same vector as the branch point
             t = compose(m.world_frame(m.skeletons[c].parent), f)[:2] - m.world_frame(c)[:2]
             assert np.allclose(moved.node_pose(k)[:2] - m.node_pose(k)[:2], t, atol=1e-9)
-
-
-@pytest.mark.parametrize("width,angle", [(0.42, 0.0), (0.45, 0.0), (0.42, 0.03), (0.4, 0.03)])
-def test_recentred_skeleton_lies_on_the_pipe_middle_not_on_a_pixel_row(width, angle):
-    """The thinned raster puts a straight pipe's skeleton on a pixel row (up to half a 5 cm
-    cell off the middle, and stepping where the pipe crosses the grid obliquely); the sub-pixel
-    recentring (SkeletonParams.recentre) moves it onto the middle."""
-    from shapely import affinity
-    from shapely.geometry import box
-    from mhmap.mapping.skeleton import SkeletonParams
-    hull = affinity.rotate(box(-3, -width / 2, 3, width / 2), angle, origin=(0, 0), use_radians=True)
-    across = np.array([-math.sin(angle), math.cos(angle)])
-    along = np.array([math.cos(angle), math.sin(angle)])
-
-    def off(recentre):
-        sp = longest_splice(generate_skeleton([hull], SkeletonParams(recentre=recentre)))
-        inner = np.abs(sp @ along) < 2.3
-        return np.abs(sp[inner] @ across)
-
-    raw, new = off(False), off(True)
-    assert raw.max() > 0.01                    # the raster row is off the middle somewhere
-    assert new.max() < 0.002 and new.mean() < 0.001

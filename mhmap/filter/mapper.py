@@ -314,12 +314,9 @@ class ParticleFilterMapper:
                 if res["kind"] == DIVERGING and res["new"] is not None:
                     self._fork(h, before, res, k, x, ng, idx, rec, degenerate)
                 else:
-                    targets = list(res["skeletons"] or [])
                     if f.relocalize and res["kind"] == "contained":
-                        moved = self._relocalize(h, k, x, ng, idx, rec)
-                        if moved is not None and f.in_place_pair and record.action == "0" and self.order:
-                            targets += self._pair(h, self.order[-1], moved, rec)
-                    h.map.regenerate(targets)
+                        self._relocalize(h, k, x, ng, idx, rec)
+                    h.map.regenerate(res["skeletons"])
                     h.map.merge_skeletons()
                     for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
                         h.members_seen.pop(c)
@@ -468,35 +465,11 @@ class ParticleFilterMapper:
         except SkeletonError:
             return
         if b is None:
-            return None
+            return
         h.map.set_node_pose(k, b.pose)
         self._move_particles(idx, x, b.pose)
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
-        return np.asarray(b.pose, float)
-
-    def _pair(self, h: Hypothesis, j: int, pose, rec) -> list:
-        """The in-place constraint of 6.2.3 kept after relocalization, in heading: node ``j`` (the
-        sweep before this in-place node: the same rest posture, the same GPAC frame) turns about
-        its own position to the in-place node's relocalized heading. Returns the skeletons to
-        regenerate.
-
-        Decision (not in the text): each half-body curve is bowed by ~1 cm over its 2.7 m, the
-        two halves in opposite senses, and the same at every rest posture (straight s1 explored:
-        the front curve 6 → 13 → 2 mm off the pipe middle, the back 14 → 7 → 13 mm). At a
-        frontier a front curve overlaps the previous front curves by ~2.3 m, so the bow
-        compounds into a steady heading drift (+0.0025 rad per move there: 0.08 rad and 0.44 m
-        across the pipe after 8 m), while the back sweep, relocalized on the older map behind,
-        disagrees with it by 0.02–0.03 rad. The front node keeps its position: giving it the
-        whole relocalized pose (along-pipe slides included) lost the Y junction (synthetic
-        seeds 0–4: coverage 0.83 -> 0.76); see experiments/results/map_accuracy.md."""
-        if j not in h.map.owner:
-            return []
-        old = h.map.node_pose(j)
-        new = np.array([old[0], old[1], float(pose[2])])
-        h.map.set_node_pose(j, new)
-        rec.setdefault("paired", []).append({"hyp": h.id, "node": int(j), "dtheta": round(float(new[2] - old[2]), 4)})
-        return [h.map.owner[j][0]]
 
     def _node_pose(self, idx, w) -> np.ndarray:
         """The pose a hypothesis adds the node at: its most probable particle ('best'), or the

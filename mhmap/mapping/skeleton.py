@@ -57,8 +57,6 @@ class SkeletonParams:
     tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
     tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
                                   # thinning of a rounded or square end bends towards a corner) [m]
-    recentre: bool = True         # move polyline points across the tangent to the middle of the
-                                  # polygon (sub-pixel; see recentre_polyline) before extrapolating
 
 
 def as_polygon(hull) -> Polygon:
@@ -297,41 +295,6 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonParams) -> np.n
     return np.vstack([tip_line, ext])
 
 
-def recentre_polyline(pl: np.ndarray, poly: Polygon, cell: float, keep: tuple = (False, False)) -> np.ndarray:
-    """Sub-pixel centring of a thinned polyline: each point moves along its normal by
-    δ = (D(p + h n) − D(p − h n)) / 2, D the exact distance to the polygon boundary and h one
-    cell, clipped to ±cell/2. Decision (not in the text): the thinning of a raster of cell
-    ``cell`` puts the skeleton on a pixel row, up to half a cell (2.5 cm) off the middle, and
-    the row changes where the pipe crosses the pixel grid obliquely; measured on straight s4
-    (skeleton of true-pose hulls) 2.1 cm to one side over 6 m. Between two straight walls
-    D is a tent of slope 1 across the pipe and δ is its peak; near a cap or a corner the clip
-    bounds the move to what the raster could have caused. Ends marked in ``keep`` (at branch
-    nodes) stay, and points within 3 cells of them are moved in proportion to their distance."""
-    import shapely
-    pl = np.asarray(pl, float)
-    if len(pl) < 3 or poly is None or poly.is_empty:
-        return pl
-    t = np.gradient(pl, axis=0)
-    nt = np.hypot(t[:, 0], t[:, 1])
-    ok = nt > 1e-12
-    nrm = np.zeros_like(pl)
-    nrm[ok] = np.column_stack([-t[ok, 1], t[ok, 0]]) / nt[ok, None]
-    bnd = poly.boundary
-    h = cell
-    dp = shapely.distance(shapely.points(pl + h * nrm), bnd)
-    dm = shapely.distance(shapely.points(pl - h * nrm), bnd)
-    inside = shapely.contains_xy(poly, pl[:, 0], pl[:, 1])
-    delta = np.clip(0.5 * (dp - dm), -0.5 * cell, 0.5 * cell)
-    delta[~inside | ~ok] = 0.0
-    d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(pl, axis=0).T))])
-    w = np.ones(len(pl))
-    if keep[0]:
-        w = np.minimum(w, np.clip(d / (3 * cell), 0, 1))
-    if keep[1]:
-        w = np.minimum(w, np.clip((d[-1] - d) / (3 * cell), 0, 1))
-    return pl + (w * delta)[:, None] * nrm
-
-
 def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonParams = SkeletonParams()) -> SkeletonGeometry:
     """Key nodes, smoothed edge polylines (leaf tips extrapolated) and splices of a pixel tree."""
     if t.number_of_nodes() == 1 or t.number_of_edges() == 0:
@@ -358,8 +321,6 @@ def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonParams = Sk
         i, j = kid[path[0]], kid[path[-1]]
         pts = np.array([t.nodes[n]["xy"] for n in path], float)
         pl = smooth_polyline(pts, p.spacing, p.smooth)
-        if poly is not None and p.recentre:
-            pl = recentre_polyline(pl, poly, p.cell, keep=(t.degree(path[0]) >= 3, t.degree(path[-1]) >= 3))
         # leaf ends: extrapolate to the boundary
         if poly is not None and t.degree(path[-1]) == 1:
             pl = _extrapolate(pl, poly, p)
