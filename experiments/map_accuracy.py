@@ -8,7 +8,7 @@
                                                                 # and node K's fits started at the truth
 
 ``subset`` explores (kinematic body, pf mapper, 400 moves) and / or synthesizes the given
-(world, seed) runs with ``FilterConfig`` / ``LocalizeParams`` overrides (``--filter
+(world, seed) runs with ``FilterConfig`` / ``LocalizeConfig`` overrides (``--filter
 n_particles=40``, ``--filter L.motion_gate_theta=0.12``), scores them with ``sim.evaluate`` and
 prints the pass count and mean coverage per kind. The other commands read a run directory
 (``experience.npz``, ``trajectory.csv``); they use the harness truth and are analysis only.
@@ -26,13 +26,14 @@ import numpy as np
 
 
 def _cfg(specs):
+    """``key=value`` overrides of the filter section, ``L.key=value`` of mapping.localize."""
     from mhmap.config import MhmapConfig
-    f, loc = {}, {}
+    from mhmap.config_io import apply_set
+    c = MhmapConfig()
     for kv in specs or []:
         k, v = kv.split("=", 1)
-        (loc if k.startswith("L.") else f)[k[2:] if k.startswith("L.") else k] = json.loads(v)
-    c = MhmapConfig()
-    return dataclasses.replace(c, filter=dataclasses.replace(c.filter, **f), localize=dataclasses.replace(c.localize, **loc))
+        c = apply_set(c, f"mapping.localize.{k[2:]}={v}" if k.startswith("L.") else f"filter.{k}={v}")
+    return c
 
 
 def one(out, specs, kind, world, seed) -> dict:
@@ -46,7 +47,7 @@ def one(out, specs, kind, world, seed) -> dict:
         s = explore_world(world, seed, d, body="kinematic", mapper="pf", cfg=cfg, progress=False, max_steps=400)
         extra = {"exit": s["exit_reason"], "moves": s["moves"]}
     else:
-        from sim.commands.synth import synth
+        from sim.synth_job import synth
         synth(world, seed, d, mapper="pf", cfg=cfg, progress=False)
     ev = evaluate(d, world)
     ok = bool(ev["topology_ok"]) and ev["coverage"] >= 0.9 and ev["centreline_error"] <= 0.1
@@ -78,7 +79,7 @@ def errors(a) -> None:
 def _nodes(run):
     from mhmap.config import MhmapConfig
     from mhmap.io.experience import Experience
-    from mhmap.mapping.skeleton_map import node_geometry
+    from mhmap.mapping.node_geometry import node_geometry
     from mhmap.sensing.pipeline import SpatialSensor
     cfg = MhmapConfig()
     sensor = SpatialSensor(cfg)
@@ -102,9 +103,9 @@ def truemap(a) -> None:
     """Skeleton of nodes < K at their true poses (lateral offset of its splices from y = 0) and
     node K's motion / contained fits started at its true pose."""
     from mhmap.mapping.localize import contained_fit, motion_fit
-    from mhmap.mapping.skeleton_map import SkeletonMap, SkeletonMapParams
+    from mhmap.mapping.skeleton_map import SkeletonMap
     cfg, nodes = _nodes(a.run)
-    m = SkeletonMap(cfg.divergence, cfg.icp, SkeletonMapParams())
+    m = SkeletonMap(cfg.mapping.divergence, cfg.mapping.icp, cfg.mapping.skeleton_map)
     for rec, ng in nodes[:a.k]:
         m.add_pose(rec.node, rec.truth_gpac_pose, ng.curve, ng.hull)
     for sp in m.global_splices():
@@ -112,7 +113,7 @@ def truemap(a) -> None:
         print("splice", np.round(sp[::10], 3).tolist())
     rec, ng = nodes[a.k]
     for fn in (contained_fit, motion_fit):
-        b = fn(ng.curve, rec.truth_gpac_pose, m.global_splices(), cfg, cfg.localize)
+        b = fn(ng.curve, rec.truth_gpac_pose, m.global_splices(), cfg, cfg.mapping.localize)
         print(fn.__name__, None if b is None else np.round(np.asarray(b.pose) - rec.truth_gpac_pose, 4))
 
 
