@@ -66,6 +66,119 @@ def run(args) -> int:
     return 0
 
 
+class WalkRecorder:
+    """The harness side of a walk: listens to the brain's gait (true head-tip path, true segment
+    poses after every stage) and records the trajectory rows, the per-step log and the
+    experience's nodes. Ground truth is read here only, for the record."""
+
+    def __init__(self, body, cfg: MhmapConfig, rd: RunDir, progress=None, on_stage=None):
+        self.body, self.cfg, self.rd = body, cfg, rd
+        self.progress, self.on_stage = progress, on_stage
+        self.rows, self.step_log, self.nodes = [], [], []
+        self.step_times, self.sweep_times = [], []
+        self.tip_range, self.tip_path, self.stage_truth = [np.inf, -np.inf], [], []
+        self.step_idx = -1                   # -1 = the initial anchor
+        self.rec0 = 0
+        self.true_prev = None
+        body.driver.listeners.append(self.watch_tip)
+        body.driver.stage_listeners.append(self.watch_stage)
+
+    def watch_tip(self, drv, phi, out_):
+        """The true head tip's x range in a step (every 10 ticks) and its path (every 50)."""
+        if drv.ticks % 10 == 0:
+            h = self.body.true_tips()[1]
+            x = h[0]
+            self.tip_range[0], self.tip_range[1] = min(self.tip_range[0], x), max(self.tip_range[1], x)
+            if drv.ticks % 50 == 0:
+                self.tip_path.append([round(float(h[0]), 3), round(float(h[1]), 3)])
+
+    def watch_stage(self, name, status):
+        """True segment poses after each stage."""
+        self.stage_truth.append((name, self.body.probe.true_segment_poses()[:, :2].copy()))
+        if self.on_stage is not None:
+            self.on_stage(self.step_idx, name, status, self.stage_truth[-1][1])
+
+    def true_gpac(self):
+        b = self.body
+        return gpac_frame(b.driver.phi, self.cfg.robot, self.cfg.gpac, root_pose=b.probe.true_body_pose())
+
+    def record(self, act, felt):
+        """One row per rest posture, or per sweep node (whose truth is the node frame's: the rest
+        posture before each sweep, as in the recorded experience); returns the true GPAC pose."""
+        est = self.body.odom.world_pose()
+        if not felt.nodes:
+            tru = self.true_gpac()
+            self.rows.append(dict(node=len(self.rows), action=act, sweep="front", est_x=est[0], est_y=est[1],
+                                  est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+            return tru
+        self.nodes.extend(felt.nodes)
+        for rec in felt.nodes:
+            tru = rec.truth_gpac_pose
+            self.rows.append(dict(node=len(self.rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
+                                  est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+        return felt.nodes[0].truth_gpac_pose
+
+    def start(self, first) -> None:
+        self.true_prev = self.record("0", first)
+        self.sweep_times = [n.extra["sweep_s"] for n in first.nodes]
+
+    def before(self, i):
+        self.tip_range[:] = [np.inf, -np.inf]
+        self.tip_path.clear()
+        self.stage_truth.clear()
+        self.step_idx = i
+        self.rec0 = self.body.driver.refs.recoveries
+
+    def after(self, i, planned, move, felt):
+        body, driver = self.body, self.body.driver
+        forward = move.direction == "f"
+        motion = felt.motion
+        dt = felt.info["step_wall_s"]
+        self.step_times.append(dt)
+        self.sweep_times.extend(n.extra["sweep_s"] for n in felt.nodes)
+        true_now = felt.nodes[0].truth_gpac_pose if felt.nodes else self.true_gpac()
+        true_motion = relative(self.true_prev, true_now)
+        self.true_prev = true_now
+        tail, head = body.true_tips()
+        stages = felt.info["stages"]
+        self.step_log.append({
+            "index": i, "action": move.direction, "planned": planned, "status": felt.info["raw_status"],
+            "travel_est": float(motion[0]), "travel_true": float(true_motion[0]),
+            "motion_est": motion.tolist(), "motion_true": true_motion.tolist(),
+            "ticks": felt.info["ticks"], "wall_s": round(dt, 2),
+            "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in self.tip_range],
+            "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(self.tip_path),
+            "reference_spread": stages.get("reference_spread"),
+            # every reference lost at once and re-derived from the last best one (4.3.2)
+            "reference_recoveries": int(driver.refs.recoveries - self.rec0),
+            # the references' step motion, for comparison with the anchor odometry
+            "motion_refs": np.round(body.odom.refs_motion(), 4).tolist(),
+            "true_anchor_slide": anchor_slide(self.stage_truth, stages, forward, driver.n, self.cfg.gait),
+            "stages": stages})
+        log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, move.direction, felt.status, motion[0], true_motion[0], dt)
+        if self.progress:
+            self.progress(self.step_log[-1])
+        self.record(move.direction, felt)
+        self.rd.update(steps=self.step_log)
+
+    def summary(self, first) -> dict:
+        rows, step_log, step_times, sweep_times = self.rows, self.step_log, self.step_times, self.sweep_times
+        first_xy = np.array([rows[0]["true_x"], rows[0]["true_y"]])
+        last = np.array([rows[-1]["true_x"], rows[-1]["true_y"]])
+        est_first = np.array([rows[0]["est_x"], rows[0]["est_y"]])
+        est_last = np.array([rows[-1]["est_x"], rows[-1]["est_y"]])
+        return {"initial_anchor": first.info["initial_anchor"],
+                "travel_true": float(np.linalg.norm(last - first_xy)),
+                "travel_est": float(np.linalg.norm(est_last - est_first)),
+                "final_true_gpac": [rows[-1]["true_x"], rows[-1]["true_y"], rows[-1]["true_theta"]],
+                "final_est_gpac": [rows[-1]["est_x"], rows[-1]["est_y"], rows[-1]["est_theta"]],
+                "start_true_gpac": [rows[0]["true_x"], rows[0]["true_y"], rows[0]["true_theta"]],
+                "per_step_s": float(np.mean(step_times)) if step_times else None,
+                "per_sweep_s": float(np.mean(sweep_times)) if sweep_times else None,
+                "statuses": {s: sum(1 for r in step_log if r["status"] == s)
+                             for s in ("ok", "stalled", "anchor_failed", "slipped")}}
+
+
 def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: GaitConfig | None = None,
          progress=None, stop_on_stall: bool = False, on_stage=None, cfg: MhmapConfig | None = None) -> dict:
     """Run the gait steps of ``plan`` (a string of 'f'/'b', one letter per step) in ``world``;
@@ -74,7 +187,7 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
     (harness diagnosis, e.g. pictures): called as ``on_stage(step_index, stage_name, status,
     true_segment_xy)`` after every gait stage. The loop is the brain's
     :func:`mhmap.explore.plan.follow_plan` over :class:`sim.bullet_body.BulletBody`; this
-    harness only listens (ground truth for the record)."""
+    harness only listens (:class:`WalkRecorder`)."""
     from mhmap.explore.plan import follow_plan
     from sim.bullet_body import BulletBody
 
@@ -83,128 +196,33 @@ def walk(world, plan: str, seed: int = 0, out=None, sweep: bool = False, gait: G
     cfg = cfg or MhmapConfig()
     if gait is not None:                      # experiments: a gait variant on the given configuration
         cfg = dataclasses.replace(cfg, gait=gait)
-    gait = cfg.gait
     rd = RunDir(out, "walk", world.name, seed, {"mhmap": to_dict(cfg), "plan": plan})
     body = BulletBody(world, seed, cfg, first_forward=plan[:1] != "b", sweeps=sweep)
-    probe, driver, odom = body.probe, body.driver, body.odom
-    rows, step_log, nodes = [], [], []
+    w = WalkRecorder(body, cfg, rd, progress, on_stage)
     try:
-        tip_range = [np.inf, -np.inf]
-        tip_path = []
-
-        def watch_tip(drv, phi, out_):      # harness only: the true head tip's x range in a step
-            if drv.ticks % 10 == 0:
-                h = body.true_tips()[1]
-                x = h[0]
-                tip_range[0], tip_range[1] = min(tip_range[0], x), max(tip_range[1], x)
-                if drv.ticks % 50 == 0:
-                    tip_path.append([round(float(h[0]), 3), round(float(h[1]), 3)])
-
-        driver.listeners.append(watch_tip)
-        stage_truth = []
-
-        def watch_stage(name, status):      # harness only: true segment poses after each stage
-            stage_truth.append((name, probe.true_segment_poses()[:, :2].copy()))
-            if on_stage is not None:
-                on_stage(step_idx[0], name, status, stage_truth[-1][1])
-
-        step_idx = [-1]           # -1 = the initial anchor
-        driver.stage_listeners.append(watch_stage)
-
-        def true_gpac():
-            return gpac_frame(driver.phi, cfg.robot, cfg.gpac, root_pose=probe.true_body_pose())
-
-        def record(act, felt):
-            # one row per rest posture, or per sweep node (whose truth is the node frame's: the
-            # rest posture before each sweep, as in the recorded experience)
-            est = odom.world_pose()
-            if not felt.nodes:
-                tru = true_gpac()
-                rows.append(dict(node=len(rows), action=act, sweep="front", est_x=est[0], est_y=est[1],
-                                 est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
-                return tru
-            nodes.extend(felt.nodes)
-            for rec in felt.nodes:
-                tru = rec.truth_gpac_pose
-                rows.append(dict(node=len(rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
-                                 est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
-            return felt.nodes[0].truth_gpac_pose
-
         t0 = time.time()
         first = body.start()
         rd.timing("initial_anchor", time.time() - t0 - sum(n.extra.get("sweep_s", 0.0) for n in first.nodes))
-        start_gpac = odom.world_pose()        # node 0's GPAC frame as the brain estimates it (bullet_source)
-        true_prev = [record("0", first)]
-        step_times, sweep_times = [], [n.extra["sweep_s"] for n in first.nodes]
-        rec0 = [0]
-
-        def before(i):
-            tip_range[:] = [np.inf, -np.inf]
-            tip_path.clear()
-            stage_truth.clear()
-            step_idx[0] = i
-            rec0[0] = driver.refs.recoveries
-
-        def after(i, planned, move, felt):
-            forward = move.direction == "f"
-            motion = felt.motion
-            dt = felt.info["step_wall_s"]
-            step_times.append(dt)
-            sweep_times.extend(n.extra["sweep_s"] for n in felt.nodes)
-            true_now = felt.nodes[0].truth_gpac_pose if felt.nodes else true_gpac()
-            true_motion = relative(true_prev[0], true_now)
-            true_prev[0] = true_now
-            tail, head = body.true_tips()
-            stages = felt.info["stages"]
-            step_log.append({"index": i, "action": move.direction, "planned": planned, "status": felt.info["raw_status"],
-                             "travel_est": float(motion[0]), "travel_true": float(true_motion[0]),
-                             "motion_est": motion.tolist(), "motion_true": true_motion.tolist(),
-                             "ticks": felt.info["ticks"], "wall_s": round(dt, 2),
-                             "true_head_tip": head.round(4).tolist(), "true_head_tip_x_range": [round(float(v), 4) for v in tip_range],
-                             "true_tail_tip": tail.round(4).tolist(), "true_head_tip_path": list(tip_path),
-                             "reference_spread": stages.get("reference_spread"),
-                             # every reference lost at once and re-derived from the last best one (4.3.2)
-                             "reference_recoveries": int(driver.refs.recoveries - rec0[0]),
-                             # the references' step motion, for comparison with the anchor odometry
-                             "motion_refs": np.round(odom.refs_motion(), 4).tolist(),
-                             "true_anchor_slide": anchor_slide(stage_truth, stages, forward, driver.n, gait),
-                             "stages": stages})
-            log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, move.direction, felt.status, motion[0], true_motion[0], dt)
-            if progress:
-                progress(step_log[-1])
-            record(move.direction, felt)
-            rd.update(steps=step_log)
-
-        follow_plan(body, plan, StallBackoff.from_gait(gait), pose_of=odom.world_pose, on_step=after, before_step=before,
-                    stop_on_stall=stop_on_stall)
-        rd.write_trajectory(rows)
+        start_gpac = body.odom.world_pose()   # node 0's GPAC frame as the brain estimates it (bullet_source)
+        w.start(first)
+        follow_plan(body, plan, StallBackoff.from_gait(cfg.gait), pose_of=body.odom.world_pose, on_step=w.after,
+                    before_step=w.before, stop_on_stall=stop_on_stall)
+        rd.write_trajectory(w.rows)
         if sweep:
-            Experience(nodes, meta={"world": world.name, "start": np.asarray(start_gpac).tolist(),
-                                    "placed_at": np.asarray(world.start).tolist(), "seed": seed,
-                                    "source": "bullet"}).save(rd.file("experience.npz"))
-        if step_times:
-            rd.timing("per_step_mean", float(np.mean(step_times)))
-        if sweep_times:
-            rd.timing("per_sweep_mean", float(np.mean(sweep_times)))
-        first_xy = np.array([rows[0]["true_x"], rows[0]["true_y"]])
-        last = np.array([rows[-1]["true_x"], rows[-1]["true_y"]])
-        est_first = np.array([rows[0]["est_x"], rows[0]["est_y"]])
-        est_last = np.array([rows[-1]["est_x"], rows[-1]["est_y"]])
-        summary = {"initial_anchor": first.info["initial_anchor"],
-                   "travel_true": float(np.linalg.norm(last - first_xy)),
-                   "travel_est": float(np.linalg.norm(est_last - est_first)),
-                   "final_true_gpac": [rows[-1]["true_x"], rows[-1]["true_y"], rows[-1]["true_theta"]],
-                   "final_est_gpac": [rows[-1]["est_x"], rows[-1]["est_y"], rows[-1]["est_theta"]],
-                   "start_true_gpac": [rows[0]["true_x"], rows[0]["true_y"], rows[0]["true_theta"]],
-                   "per_step_s": float(np.mean(step_times)) if step_times else None,
-                   "per_sweep_s": float(np.mean(sweep_times)) if sweep_times else None,
-                   "statuses": {s: sum(1 for r in step_log if r["status"] == s) for s in ("ok", "stalled", "anchor_failed", "slipped")}}
-        rd.finish("done", "completed", steps=step_log, summary=summary)
-        summary["steps"] = step_log
-        summary["rows"] = rows
+            Experience(w.nodes, meta={"world": world.name, "start": np.asarray(start_gpac).tolist(),
+                                      "placed_at": np.asarray(world.start).tolist(), "seed": seed,
+                                      "source": "bullet"}).save(rd.file("experience.npz"))
+        if w.step_times:
+            rd.timing("per_step_mean", float(np.mean(w.step_times)))
+        if w.sweep_times:
+            rd.timing("per_sweep_mean", float(np.mean(w.sweep_times)))
+        summary = w.summary(first)
+        rd.finish("done", "completed", steps=w.step_log, summary=summary)
+        summary["steps"] = w.step_log
+        summary["rows"] = w.rows
         return summary
     except BaseException as exc:
-        rd.finish("failed", f"{type(exc).__name__}: {exc}", steps=step_log)
+        rd.finish("failed", f"{type(exc).__name__}: {exc}", steps=w.step_log)
         raise
     finally:
         body.close()
