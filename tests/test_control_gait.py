@@ -252,3 +252,15 @@ def test_initial_anchor_forms_both_anchors():
     assert res.status == "ok" and list(res.stages) == ["front_anchor", "back_anchor", "rest"]
     assert res.ticks <= GaitConfig().settle.step_max_ticks
     assert SettleConfig().step_max_ticks == GaitConfig().settle.step_max_ticks
+
+
+def test_every_gait_option_is_named_by_a_control_test():
+    """Issue 16: each remaining GaitConfig option has a test that exercises it. A mechanical
+    guard: every option's name appears in the control tests (a new option without a test fails)."""
+    import pathlib
+    import re
+    src = "\n".join(p.read_text() for p in pathlib.Path(__file__).parent.glob("test_control_*.py"))
+    g = GaitConfig()
+    names = [f"{s.name}.{f.name}" for s in dataclasses.fields(g) for f in dataclasses.fields(getattr(g, s.name))]
+    assert len(names) >= 60
+    assert [n for n in names if not re.search(r"\b%s\b" % n.split(".")[1], src)] == []
