@@ -65,7 +65,7 @@ def test_full_pose_frontier_fit_moves_towards_the_true_pose():
 
 
 def test_localization_settings_come_from_the_configuration():
-    """MhmapConfig.localize (8.6 / 8.10 gates and priors) reaches both mappers and loads from a
+    """MhmapConfig.mapping.localize (8.6 / 8.10 gates and priors) reaches both mappers and loads from a
     partial dictionary such as a run.json's config; an unknown key is refused by name."""
     import dataclasses
 
