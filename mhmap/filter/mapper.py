@@ -300,22 +300,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         localizes on an existing arm; build the new branch's grid (8.15)."""
         child = res["new"]
         h.map.regenerate([child])
-        # branch grid windows: each particle's own branch point on the parent
-        m = h.map
-        bw = m.world_frame(child)
-        rel = relative(x, bw)
-        host = self._parent_host(m, child)
-        if host is not None:
-            from ..geometry.curves import Curve
-            hc = Curve(host, spline=False, samples=len(host))
-            for i in idx:
-                bi = compose(self.particles[i].pose, rel)
-                _, d, _ = hc.closest(bi[:2])
-                self.windows[i][child] = int(round(d / self.fcfg.branch_bin_width))
-            h.members_seen[child] = 0
-            reason = self._score_branches(h, [child], rec)
-            if reason:
-                degenerate[h.id] = reason
+        self._branch_windows(h, child, x, idx, rec, degenerate)
         # the no-branch alternative: localize the node on the existing arms (8.10)
         alt = before
         try:
@@ -336,26 +321,50 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
                 fork["no_branch"] = f"not created: regeneration failed ({exc})"
                 rec.setdefault("forks", []).append(fork)
                 return
-            nid = self.next_hyp
-            self.next_hyp += 1
-            self.hyps[nid] = Hypothesis(nid, alt, "no-branch", parent=h.id, born=k,
-                                        bin_scores={c: {} for c in h.bin_scores if c != child},
-                                        members_seen={c: v for c, v in h.members_seen.items() if c != child})
-            shift = relative(x, b.pose)
-            # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
-            # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)
-            jump = motion_log_lik(b.pose, x, self._node_f)
-            fork["no_branch_jump_loglik"] = round(float(jump), 3)
-            for i in idx:   # duplicate this hypothesis' particles into the alternative, weights halved
-                p = self.particles[i]
-                self.particles.append(replace(p, hyp=nid, pose=compose(p.pose, shift)))
-                self.windows.append({c: v for c, v in self.windows[i].items() if c != child})
-                self.branch_factor.append({c: v for c, v in self.branch_factor[i].items() if c != child})
-                self.log_w = np.append(self.log_w, self.log_w[i] - math.log(2.0) + jump)
-                self.log_w[i] -= math.log(2.0)
-            fork["no_branch"] = f"hypothesis {nid}"
-            fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
+            self._no_branch(h, alt, child, k, x, b, idx, fork)
         rec.setdefault("forks", []).append(fork)
+
+    def _branch_windows(self, h: Hypothesis, child: int, x, idx, rec, degenerate) -> None:
+        """Branch grid windows (8.15): each particle's own branch point on the parent, then the
+        first scoring of the new child's grid."""
+        m = h.map
+        rel = relative(x, m.world_frame(child))
+        host = self._parent_host(m, child)
+        if host is None:
+            return
+        from ..geometry.curves import Curve
+        hc = Curve(host, spline=False, samples=len(host))
+        for i in idx:
+            bi = compose(self.particles[i].pose, rel)
+            _, d, _ = hc.closest(bi[:2])
+            self.windows[i][child] = int(round(d / self.fcfg.branch_bin_width))
+        h.members_seen[child] = 0
+        reason = self._score_branches(h, [child], rec)
+        if reason:
+            degenerate[h.id] = reason
+
+    def _no_branch(self, h: Hypothesis, alt: SkeletonMap, child: int, k: int, x, b, idx, fork: dict) -> None:
+        """The no-branch hypothesis (8.16): ``h``'s particles duplicated onto the node's fit ``b``
+        on the existing arms, the weights halved."""
+        nid = self.next_hyp
+        self.next_hyp += 1
+        self.hyps[nid] = Hypothesis(nid, alt, "no-branch", parent=h.id, born=k,
+                                    bin_scores={c: {} for c in h.bin_scores if c != child},
+                                    members_seen={c: v for c, v in h.members_seen.items() if c != child})
+        shift = relative(x, b.pose)
+        # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
+        # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)
+        jump = motion_log_lik(b.pose, x, self._node_f)
+        fork["no_branch_jump_loglik"] = round(float(jump), 3)
+        for i in idx:
+            p = self.particles[i]
+            self.particles.append(replace(p, hyp=nid, pose=compose(p.pose, shift)))
+            self.windows.append({c: v for c, v in self.windows[i].items() if c != child})
+            self.branch_factor.append({c: v for c, v in self.branch_factor[i].items() if c != child})
+            self.log_w = np.append(self.log_w, self.log_w[i] - math.log(2.0) + jump)
+            self.log_w[i] -= math.log(2.0)
+        fork["no_branch"] = f"hypothesis {nid}"
+        fork["no_branch_fit"] = {"utility": b.utility, "pos_dist": b.pos_dist, "contig": b.contig_frac}
 
     def _select(self, idx) -> None:
         idx = [int(i) for i in idx]
