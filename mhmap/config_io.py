@@ -26,10 +26,7 @@ def _toml_value(v: Any, where: str) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
-        r = repr(v)
-        if r in ("inf", "-inf", "nan"):
-            return r
-        return r
+        return repr(v)                        # TOML spells inf, -inf and nan as Python does
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):

@@ -66,6 +66,7 @@ class RoutePlanner:
     def __init__(self, view, node: int, body_local: np.ndarray, cfg, opens=()):
         self.cfg = cfg
         self.opens = np.asarray(list(opens), float).reshape(-1, 2)    # open frontiers (world)
+        self._arm_cache: dict = {}                                  # junction hub node -> its arms
         self.pose = np.asarray(view.map.node_pose(node), float)
         self.body = transform_points(self.pose, body_local)          # (N+1, 2) world, tail → head
         seg = np.linalg.norm(np.diff(self.body, axis=0), axis=1)
@@ -206,9 +207,8 @@ class RoutePlanner:
         room — the farthest graph distance from the hub into it, endless (inf) when it holds an
         open frontier — and its direction from the hub. A node of the merged graph where overlapping skeletons join has only two
         arms (the pipe before and after it)."""
-        cache = self.__dict__.setdefault("_arm_cache", {})
-        if hub_node in cache:
-            return cache[hub_node]
+        if hub_node in self._arm_cache:
+            return self._arm_cache[hub_node]
         dJ = np.hypot(*(self.P - self.P[hub_node]).T)
         hub = set(np.nonzero(dJ <= self.cfg.junction_clear)[0].tolist())
         rest = self.graph.subgraph([n for n in self.graph if n not in hub])
@@ -226,7 +226,7 @@ class RoutePlanner:
                 continue
             far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
             out.append((set(comp), float(dJ[e] + max(far.values())), direction))
-        cache[hub_node] = out
+        self._arm_cache[hub_node] = out
         return out
 
 
