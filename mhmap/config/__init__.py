@@ -113,6 +113,7 @@ class FilterConfig:
     move_sigma_arc: float = 0.05            # move step: arc-displacement noise [m] (8.14.1 step 1)
     move_sigma_theta: float = 0.02          # move step: heading noise [rad]
     local_splice_dist: float = 1.0          # a splice is local to a particle within this distance [m]
+    splice_window: float = 4.0              # a hypothesis' splices: its map's within this of its last node, + spread [m]
     motion_sigma_pos: float = 0.15          # Gaussian bias on the motion estimate (8.6) [m]
     motion_sigma_ang: float = 0.15          # ... and on heading [rad]
     fit_sigma: float = 0.05                 # overlap mean distance scale of the fit likelihood [m]

@@ -65,7 +65,8 @@ class Hypothesis:
     born: int = 0                             # node at which it was created
     bin_scores: dict = field(default_factory=dict)    # child sid -> {bin: score}
     members_seen: dict = field(default_factory=dict)  # child sid -> member count at last scoring
-    splices: list = field(default_factory=list)
+    splices: list = field(default_factory=list)          # this node's splices (Curves) ...
+    splice_arrays: list = field(default_factory=list)    # ... and their points (world frame)
 
 
 class ParticleFilterMapper(BranchScoring, NodePlacement):
@@ -142,11 +143,20 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             out[p.hyp] += float(wi)
         return out
 
-    def _splices(self, h: Hypothesis) -> list:
+    def _splices(self, h: Hypothesis, motion) -> list:
+        """The hypothesis' splices for this node: its map's splices within ``splice_window`` of
+        its previous node pose, widened by its particles' spread and the motion (8.10.2's
+        neighbourhood rule; the whole map's terminal pairs made every node's cost grow with the
+        map: experiments/results/speed.md)."""
+        c = h.map.node_pose(self.order[-1])
+        spread = max((math.hypot(p.pose[0] - c[0], p.pose[1] - c[1]) for p in self.particles if p.hyp == h.id),
+                     default=0.0)
+        radius = self.fcfg.splice_window + spread + math.hypot(float(motion[0]), float(motion[1]))
         try:
-            h.splices = to_curves(h.map.global_splices())
+            h.splice_arrays = h.map.local_splices(c, radius, self.cfg.mapping.localize.dedupe_dist)
         except SkeletonError:
-            h.splices = []
+            h.splice_arrays = []
+        h.splices = to_curves(h.splice_arrays)
         return h.splices
 
     def _reattach(self, p: PoseParticle) -> PoseParticle:
@@ -177,7 +187,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             self._finish(rec, resampled=False, ess=float(self.fcfg.n_particles), dropped=[], t0=t0)
             return self.ml_hyp.map.node_pose(k)
         for h in self.hyps.values():
-            self._splices(h)
+            self._splices(h, record.motion)
         self.particles = [self._reattach(p) for p in self.particles]
         t1 = time.perf_counter()
         self._update_particles(record, ng, k, rec)
@@ -304,7 +314,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         # the no-branch alternative: localize the node on the existing arms (8.10)
         alt = before
         try:
-            cands = localize(ng.curve, x, alt.global_splices(), icp=self.cfg.mapping.icp, div=self.cfg.mapping.divergence,
+            cands = localize(ng.curve, x, h.splice_arrays, icp=self.cfg.mapping.icp, div=self.cfg.mapping.divergence,
                              loc=self.cfg.mapping.localize, params=self.loc_params, spaced=True, neighbourhood=True,
                              allow_extension=False)
         except SkeletonError:

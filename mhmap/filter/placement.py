@@ -30,7 +30,7 @@ class NodePlacement:
         b = None
         if fit:
             try:
-                b = motion_fit(ng.curve, pred, h.map.global_splices(), self.cfg, self._node_lp)
+                b = motion_fit(ng.curve, pred, h.splice_arrays, self.cfg, self._node_lp)
             except SkeletonError:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
@@ -54,7 +54,7 @@ class NodePlacement:
         particles and the motion estimate drift together; the spaced starts find the fit the
         local ICP cannot reach."""
         try:
-            b = contained_fit(ng.curve, x, h.map.global_splices(), self.cfg, self._node_lp)
+            b = contained_fit(ng.curve, x, h.splice_arrays, self.cfg, self._node_lp)
         except SkeletonError:
             return
         if b is None:

@@ -77,39 +77,57 @@ class MapGraph:
         self._cache[key] = res
         return res
 
-    def merged_graph(self) -> tuple[nx.Graph, np.ndarray]:
-        """All skeleton trees in the world joined by edges between points of different
-        skeletons closer than the merge distance (0.2, 7.2.3). Nodes are indices into the
-        returned point array."""
-        key = ("graph",)
+    def merged_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The merged graph as arrays: points (n, 2), edges (m, 2) into them and edge lengths
+        (m,) — every skeleton tree's polylines (key nodes shared), then the links between points
+        of different skeletons closer than the merge distance (0.2, 7.2.3)."""
+        key = ("graph arrays",)
         if key in self._cache:
             return self._cache[key]
-        pts, owner, g = [], [], nx.Graph()
+        pts, owner, edges, n = [], [], [], 0
         for sid in sorted(self.skeletons):
             geom = self.world_geometry(sid)
             if geom is None:
                 continue
-            key_index = {}
+            key_index: dict = {}
             for i, j, pl in geom.edges:
-                idx = []
-                for n, p in enumerate(pl):
-                    kn = i if n == 0 else j if n == len(pl) - 1 else None
-                    if kn is not None and kn in key_index:
-                        idx.append(key_index[kn])
-                        continue
-                    pts.append(p)
-                    owner.append(sid)
-                    idx.append(len(pts) - 1)
-                    if kn is not None:
-                        key_index[kn] = idx[-1]
-                for a, b in zip(idx, idx[1:]):
-                    g.add_edge(a, b, weight=float(np.hypot(*(pts[a] - pts[b]))))
-        P = np.array(pts).reshape(-1, 2)
-        own = np.array(owner)
+                pl = np.asarray(pl, float)
+                idx = np.arange(n, n + len(pl), dtype=np.int64)
+                fresh = np.ones(len(pl), bool)
+                for pos, kn in ((0, i), (len(pl) - 1, j)):
+                    if kn in key_index:
+                        fresh[pos] = False
+                if not fresh[0]:
+                    idx[0] = key_index[i]
+                if len(pl) > 1 and not fresh[-1]:
+                    idx[-1] = key_index[j]
+                k = np.cumsum(fresh) - 1 + n                # new points numbered in order
+                idx = np.where(fresh, k, idx)
+                n += int(fresh.sum())
+                pts.append(pl[fresh])
+                owner.append(np.full(int(fresh.sum()), sid))
+                key_index.setdefault(i, int(idx[0]))
+                key_index.setdefault(j, int(idx[-1]))
+                edges.append(np.column_stack([idx[:-1], idx[1:]]))
+        P = np.vstack(pts) if pts else np.zeros((0, 2))
+        own = np.concatenate(owner) if owner else np.zeros(0, int)
+        E = np.vstack(edges).astype(np.int64) if edges else np.zeros((0, 2), np.int64)
         if len(P):
-            for a, b in cKDTree(P).query_pairs(self.div.merge_dist):
-                if own[a] != own[b]:
-                    g.add_edge(a, b, weight=float(np.hypot(*(P[a] - P[b]))))
+            pairs = [(a, b) for a, b in cKDTree(P).query_pairs(self.div.merge_dist) if own[a] != own[b]]
+            if pairs:
+                E = np.vstack([E, np.array(pairs, np.int64)])
+        W = np.hypot(*(P[E[:, 0]] - P[E[:, 1]]).T) if len(E) else np.zeros(0)
+        self._cache[key] = (P, E, W)
+        return P, E, W
+
+    def merged_graph(self) -> tuple[nx.Graph, np.ndarray]:
+        """:meth:`merged_arrays` as a networkx graph (nodes are indices into the point array)."""
+        key = ("graph",)
+        if key in self._cache:
+            return self._cache[key]
+        P, E, W = self.merged_arrays()
+        g = nx.Graph()
+        g.add_weighted_edges_from((int(a), int(b), float(w)) for (a, b), w in zip(E, W))
         self._cache[key] = (g, P)
         return g, P
 
@@ -140,6 +158,84 @@ class MapGraph:
                 if geom is not None:
                     out.extend(s[2] for s in geom.splices if len(s[2]) >= 3)
         self._cache[key] = out
+        return out
+
+    def local_splices(self, center, radius: float, dedupe: float) -> list[np.ndarray]:
+        """The splices of the neighbourhood of ``center`` (8.10.2's neighbourhood rule, for the
+        filter's every node): the terminal-to-terminal paths of the merged graph cut to the points
+        within ``radius``. The window's own terminals are the map's terminals inside it and the
+        places where the graph leaves it (boundary points within ``terminal_merge`` of each other
+        are one); the paths between them run on the window's points only (scipy Dijkstra), are
+        smoothed as the global splices are, and crops that coincide (``dedupe_dist`` of 8.10.2)
+        are kept once. Their number is set by the junctions near the robot, not by the size of
+        the map: :meth:`global_splices` enumerates every pair of the map's terminals."""
+        c = np.asarray(center, float)[:2]
+        key = ("local", float(c[0]), float(c[1]), float(radius), float(dedupe))
+        if key in self._cache:
+            return self._cache[key]
+        P, E, W = self.merged_arrays()
+        out: list[np.ndarray] = []
+        if len(P):
+            out = self._window_paths(P, E, W, c, radius, dedupe)
+        if not out:
+            from .localize import crop_splice
+            for sid in sorted(self.skeletons):
+                geom = self.world_geometry(sid)
+                if geom is None:
+                    continue
+                for s in geom.splices:
+                    cs = crop_splice(np.asarray(s[2], float), c, radius)
+                    if cs is not None and len(cs) >= 3:
+                        out.append(cs)
+        self._cache[key] = out
+        return out
+
+    def _window_paths(self, P: np.ndarray, E: np.ndarray, W: np.ndarray, c: np.ndarray, radius: float, dedupe: float) -> list[np.ndarray]:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+        from .localize import _same
+        inside = np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius
+        local = np.full(len(P), -1, np.int64)
+        local[inside] = np.arange(int(inside.sum()))
+        if inside.sum() < 3:
+            return []
+        E, first = np.unique(np.sort(E, axis=1), axis=0, return_index=True)   # csgraph sums repeats
+        W = W[first]
+        ea, eb = E[:, 0], E[:, 1]
+        both = inside[ea] & inside[eb]
+        leaving = inside[ea] != inside[eb]
+        n = int(inside.sum())
+        w = np.maximum(W[both], 1e-12)      # csgraph drops explicit zeros
+        adj = coo_matrix((w, (local[ea[both]], local[eb[both]])), shape=(n, n)).tocsr()
+        # the window's terminals: the map's terminals inside it, then the boundary crossings
+        ends = [int(np.argmin(np.hypot(*(P - t).T))) for t in self.global_terminals()
+                if np.hypot(*(t - c)) <= radius]
+        cross = np.unique(np.where(inside[ea], ea, eb)[leaving])
+        cross = cross[np.argsort(-np.hypot(*(P[cross] - c).T), kind="stable")]   # outermost first
+        for i in cross:
+            i = int(i)
+            if all(np.hypot(*(P[i] - P[j])) >= self.params.terminal_merge for j in ends):
+                ends.append(i)
+        ends = list(dict.fromkeys(ends))
+        if len(ends) < 2:
+            return []
+        src = local[np.asarray(ends)]
+        _, pred = dijkstra(adj, directed=False, indices=src, return_predecessors=True)
+        glob = np.flatnonzero(inside)
+        out: list[np.ndarray] = []
+        sk = self.params.skeleton
+        for a, b in itertools.combinations(range(len(ends)), 2):
+            v, path = int(src[b]), []
+            while v >= 0 and v != src[a]:
+                path.append(v)
+                v = int(pred[a, v])
+            if v < 0 or len(path) < 1:
+                continue
+            path.append(int(src[a]))
+            pl = smooth_polyline(P[glob[path[::-1]]], sk.spacing, sk.smooth)
+            if len(pl) < 3 or any(_same(pl, o, dedupe) for o in out):
+                continue
+            out.append(pl)
         return out
 
     # ------------------------------------------------------------------ adding poses (7.2.3)

@@ -163,7 +163,11 @@ def union_shape(hulls: Sequence, closing: float) -> Polygon:
     polys = [p for p in polys if not p.is_empty and p.area > 0]
     if not polys:
         raise SkeletonError("no non-empty hulls to build a skeleton from")
-    u = unary_union(polys)
+    return closed_shape(unary_union(polys), closing)
+
+
+def closed_shape(u, closing: float) -> Polygon:
+    """The union ``u`` closed by ``closing`` (buffer out and in), its largest part."""
     if closing > 0:
         u = u.buffer(closing, join_style=1).buffer(-closing, join_style=1)
     if isinstance(u, MultiPolygon):
@@ -350,7 +354,11 @@ def compute_splices(nodes, edges, leaves, p: SkeletonConfig = SkeletonConfig()) 
 
 def generate_skeleton(hulls: Sequence, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
     """Algorithm 9: the skeleton tree and splices of the union of ``hulls`` (all in one frame)."""
-    poly = union_shape(hulls, params.closing)
+    return skeleton_of_shape(union_shape(hulls, params.closing), params)
+
+
+def skeleton_of_shape(poly: Polygon, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
+    """Algorithm 9 after the union: raster, medial axis, pixel tree, pruned, splices."""
     img, origin = rasterize(poly, params.cell)
     t = pixel_tree(img, origin, params.cell)
     t = prune_spurs(t, params.min_branch)

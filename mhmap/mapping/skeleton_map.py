@@ -19,6 +19,7 @@ terminals and splices, the merged graph, junctions, map.json — is :mod:`mhmap.
 """
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 from dataclasses import dataclass, replace
@@ -33,7 +34,8 @@ from ..geometry.poses import compose, relative, transform_points, wrap_angle
 from ..geometry.runs import leading_run
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
 from .map_graph import MapGraph
-from .skeleton import SkeletonGeometry, as_polygon, generate_skeleton, polyline_length, transform_polygon
+from .skeleton import (SkeletonError, SkeletonGeometry, as_polygon, closed_shape, polyline_length,
+                       skeleton_of_shape, transform_polygon)
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +59,7 @@ class Skeleton:
 
 HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
 GEOMETRY_CACHE = 256     # generated skeleton geometries kept
+UNION_CACHE = 1024       # member-hull union prefixes kept
 
 
 def _put(cache: dict, key, value, limit: int) -> None:
@@ -83,7 +86,7 @@ class SkeletonMap(MapGraph):
         # node poses — so membership changes keep them and a copy starts with them
         self._cache: dict = {}
         # placed member hulls and generated geometry, keyed by exact inputs; shared by copies
-        self._shared: dict = {"hulls": {}, "geometry": {}}
+        self._shared: dict = {"hulls": {}, "geometry": {}, "unions": {}}
 
     # ------------------------------------------------------------------ copying / frames
     def copy(self) -> "SkeletonMap":
@@ -100,7 +103,7 @@ class SkeletonMap(MapGraph):
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_cache"] = {}
-        d["_shared"] = {"hulls": {}, "geometry": {}}
+        d["_shared"] = {"hulls": {}, "geometry": {}, "unions": {}}
         return d
 
     def __setstate__(self, d):
@@ -214,11 +217,39 @@ class SkeletonMap(MapGraph):
             if hit is not None and all(a is b for a, b in zip(hit[0], src)):
                 geom = hit[1]
             else:
-                geom = generate_skeleton([self._placed_hull(k, r) for k, r in zip(s.members, rels)],
-                                         self.params.skeleton)
+                u = self._member_union(s.members, rels)
+                geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
                 _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
             self.skeletons[sid] = replace(s, geometry=geom)
         self._invalidate()
+
+    def _member_union(self, members, rels):
+        """The union of the members' placed hulls as a left fold in member order (one hull at a
+        time: U_j = U_{j−1} ∪ h_j, the same set as one unary union), each prefix kept by a chained
+        digest of its (node, pose) items: a skeleton that gains a member pays one union with the
+        previous prefix instead of a union of all its hulls (issue 17: 2 ms against 160 ms at 200
+        members). The result does not depend on what is cached."""
+        digests, d = [], b""
+        for k, r in zip(members, rels):
+            d = hashlib.blake2b(d + int(k).to_bytes(8, "little", signed=True) + r.tobytes(), digest_size=16).digest()
+            digests.append(d)
+        cache = self._shared.setdefault("unions", {})
+        j, u = len(members), None
+        while j > 0:
+            hit = cache.get(digests[j - 1])
+            if hit is not None:
+                u = hit
+                break
+            j -= 1
+        for i in range(j, len(members)):
+            h = as_polygon(self._placed_hull(members[i], rels[i]))
+            if not h.is_empty and h.area > 0:
+                u = h if u is None else u.union(h)
+            if u is not None:
+                _put(cache, digests[i], u, UNION_CACHE)
+        if u is None:
+            raise SkeletonError("no non-empty hulls to build a skeleton from")
+        return u
 
     def _placed_hull(self, k: int, rel: np.ndarray) -> Polygon:
         """Node ``k``'s hull placed at ``rel`` (its pose in a skeleton's frame), cached by the
