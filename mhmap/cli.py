@@ -97,6 +97,8 @@ def _bench_command(sub) -> None:
     p.add_argument("what", choices=["sim", "sensing", "kernels", "icp", "filter", "gait", "growth"])
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--quick", action="store_true", help="smaller sizes (for tests)")
+    p.add_argument("--particles", type=int, default=None, help="growth: particles of the pf mapper (default 40)")
+    p.add_argument("--out", default=None, help="growth: directory for the run and growth.png (default: a temporary one)")
 
 
 def _walk_command(sub) -> None:

@@ -20,11 +20,13 @@ def test_growth_ratio_needs_90_nodes():
 
 
 @pytest.mark.slow
-def test_bench_growth_quick(capsys):
+def test_bench_growth_quick(capsys, tmp_path):
     from sim.bench.growth import main
-    assert main(SimpleNamespace(quick=True)) == 0
+    assert main(SimpleNamespace(quick=True, particles=8, out=str(tmp_path))) == 0
     out = capsys.readouterr().out
     assert "nodes" in out and "update [s]" in out and "picture:" in out
+    assert "8 particles" in out and "peak resident memory:" in out
+    assert (tmp_path / "growth.png").exists() and (tmp_path / "population.jsonl").exists()
     png = out.strip().splitlines()[-1].split("picture: ")[1]
     from pathlib import Path
     assert Path(png).stat().st_size > 0

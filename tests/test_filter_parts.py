@@ -126,21 +126,26 @@ def test_branch_score():
 
 # ---------------------------------------------------------------- parallel
 
-def _noisy(context, item, rng):
-    return float(context * item + rng.normal())
+def _scaled(context, items):
+    return [float(context * i) for i in items]
+
+
+def _chunk_sizes(context, items):
+    return [len(items)] * len(items)
 
 
 def test_parallel_results_identical_for_any_n_jobs():
     items = list(range(13))
-    one = P.evaluate(_noisy, 2.0, items, entropy=1234, node=5, n_jobs=1)
-    two = P.evaluate(_noisy, 2.0, items, entropy=1234, node=5, n_jobs=2)
-    thr = P.evaluate(_noisy, 2.0, items, entropy=1234, node=5, n_jobs=2, backend="threading")
-    assert one == two == thr
-    other = P.evaluate(_noisy, 2.0, items, entropy=1234, node=6, n_jobs=1)
-    assert other != one
-    assert P.evaluate(_noisy, 2.0, [], entropy=1, node=0) == []
+    one = P.map_chunks(_scaled, 2.0, items, n_jobs=1)
+    assert one == [2.0 * i for i in items]
+    assert P.map_chunks(_scaled, 2.0, items, n_jobs=2) == one
+    assert P.map_chunks(_scaled, 2.0, items, n_jobs=2, backend="threading") == one
+    assert P.map_chunks(_scaled, 2.0, [], n_jobs=2) == []
+    # contiguous chunks of about equal size, one per worker
+    assert P.map_chunks(_chunk_sizes, None, items, n_jobs=2, backend="threading") == [6] * 6 + [7] * 7
+    assert P.map_chunks(_chunk_sizes, None, items, n_jobs=1) == [13] * 13
     with pytest.raises(ValueError):
-        P.evaluate(_noisy, 2.0, items, entropy=1, node=0, n_jobs=0)
+        P.map_chunks(_scaled, 2.0, items, n_jobs=0)
 
 
 # ---------------------------------------------------------------- population

@@ -289,8 +289,8 @@ def test_cost_at_in_one_kernel_equals_the_numpy_placement():
         assert rn == ref[1] and np.isclose(rc, ref[0], rtol=1e-9, atol=1e-12)
 
 
-def _square(ctx, item, rng):
-    return ctx * item * item
+def _square(ctx, items):
+    return [ctx * i * i for i in items]
 
 
 @pytest.mark.slow
@@ -300,8 +300,57 @@ def test_parallel_pool_coexists_with_joblib_and_keeps_order():
     from joblib import Parallel, delayed
     from mhmap.filter import parallel as P
     items = list(range(23))
-    ref = P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=1)
-    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=2) == ref
+    ref = P.map_chunks(_square, 2, items, n_jobs=1)
+    assert ref == [2 * i * i for i in items]
+    assert P.map_chunks(_square, 2, items, n_jobs=2) == ref
+    assert P.map_chunks(_square, 2, items, n_jobs=3) == ref
+    assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
+    assert P.map_chunks(_square, 2, items, n_jobs=2) == ref
     assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=3) == ref
     assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
     assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=2) == ref
+
+
+def _crossed_map():
+    m = SkeletonMap()
+    line = np.column_stack([np.linspace(-1.5, 1.5, 61), np.zeros(61)])
+    for k in range(8):   # a 6 m pipe, then a side arm up at x 2 and one down at x 3
+        m.add_pose(k, np.array([0.4 * k, 0.0, 0.0]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.add_pose(8, np.array([2.0, 1.3, math.pi / 2]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.add_pose(9, np.array([3.0, -1.3, math.pi / 2]), line, box(-1.6, -0.2, 1.6, 0.2))
+    m.regenerate()
+    return m
+
+
+def test_local_splices_are_the_global_ones_cut_to_the_window():
+    """The window's splices stay inside it, cover every global splice's stretch in it, and their
+    number follows the junctions in the window, not the map's terminal pairs."""
+    from mhmap.mapping.localize import crop_splice
+    m = _crossed_map()
+    glob = m.global_splices()
+    assert len(glob) >= 6                                  # 4 terminals: 6 pairs
+    far = m.local_splices((-0.5, 0.0), 1.2, 0.1)           # only the straight pipe
+    assert len(far) == 1
+    near = m.local_splices((2.5, 0.0), 1.8, 0.1)           # both arms' mouths
+    assert 3 <= len(near) <= len(glob)
+    for c, r, loc in (((-0.5, 0.0), 1.2, far), ((2.5, 0.0), 1.8, near)):
+        for s in loc:
+            assert np.all(np.hypot(*(s - np.asarray(c)).T) <= r + 0.06)
+        for g in glob:                                     # each global stretch well inside is covered
+            cs = crop_splice(g, c, r - 0.4)
+            if cs is None or len(cs) < 3:
+                continue
+            d = min(float(np.mean(np.min(np.hypot(*(cs[:, None] - s[None]).transpose(2, 0, 1)), axis=1))) for s in loc)
+            assert d < 0.03
+    assert m.local_splices((2.5, 0.0), 1.8, 0.1) is near   # cached until the geometry changes
+
+
+def test_member_union_fold_is_the_union_of_the_hulls():
+    from shapely.ops import unary_union
+    from mhmap.geometry.poses import relative
+    m = _crossed_map()
+    s = m.skeletons[0]
+    rels = [relative(m.world_frame(0), m.node_pose(k)) for k in s.members]
+    u = m._member_union(s.members, rels)
+    ref = unary_union([m._placed_hull(k, r) for k, r in zip(s.members, rels)])
+    assert abs(u.area - ref.area) < 1e-9 and u.symmetric_difference(ref).area < 1e-9

@@ -46,12 +46,12 @@ def one_update(n, splices, curve, n_jobs, seed, backend="loky"):
     ps = [PoseParticle(0, 0, u, th, prev.copy(), i) for i in range(n)]
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    up = pose_update(ps, [0.3, 0.0, 0.0], curve, {0: splices}, rng, entropy=seed, node=1, cfg=cfg)
+    up = pose_update(ps, [0.3, 0.0, 0.0], curve, {0: splices}, rng, cfg=cfg)
     # the branch-location part of 8.15: grid of n_branch_bins around each particle's branch point
     arcs = np.array([p.arc for p in up.particles])
     g = make_grid(1, 0, arcs, splices[0].length, cfg.branch_bin_width, cfg.n_branch_bins)
     g.evaluate(lambda a: float(np.exp(-0.5 * ((a - 3.0) / 0.3) ** 2)))
-    return time.perf_counter() - t0, len(up.jobs), len(g.unique), g.bins.size
+    return time.perf_counter() - t0, up.n_icp, len(g.unique), g.bins.size
 
 
 def main(args) -> int:

@@ -79,7 +79,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         if self.fcfg.n_particles < 1:
             raise ValueError(f"filter.n_particles must be >= 1, got {self.fcfg.n_particles}")
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self.entropy = int(self.rng.integers(0, 2 ** 63 - 1))
+        self.rng.integers(0, 2 ** 63 - 1)   # (was the per-item seed root; drawn so seeded runs keep their stream)
         self.map_params = cfg.mapping.skeleton_map
         # the 8.10 gates and priors of the configuration (its fits in (x, y, θ) were measured in
         # experiments/results/filter_table.md, round 3)
@@ -225,12 +225,12 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             rec["in_place"] = True
             return
         up = pose_update(self.particles, record.motion, ng.curve, {h: g.splices for h, g in self.hyps.items()},
-                         self.rng, entropy=self.entropy, node=k, cfg=self._node_f, icp=self.cfg.mapping.icp,
+                         self.rng, cfg=self._node_f, icp=self.cfg.mapping.icp,
                          div=self.cfg.mapping.divergence, loc=self.cfg.mapping.localize)
         self.particles = up.particles
         self.log_w = self.log_w + up.log_lik
         self.log_w -= self.log_w.max()
-        rec["n_icp"] = len(up.jobs)
+        rec["n_icp"] = up.n_icp
         rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
 
     def _add_to_hypotheses(self, record, ng, k: int, rec: dict) -> dict:

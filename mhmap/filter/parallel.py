@@ -1,10 +1,9 @@
 """Evaluation of particles in parallel through joblib (section 8.14.1, steps 2–4 are the costly
 part of the update: ICP of every particle on every local splice and its evaluation).
 
-Determinism: every item gets its own ``numpy.random.Generator`` built from the filter's root
-``SeedSequence`` entropy and a spawn key (node, item index) — never from worker state, process
-ids or the order work happens to finish. joblib returns results in input order. So the result
-is identical for any ``n_jobs`` and backend.
+Determinism: the work is a function of each item alone (the particle filter draws its random
+numbers before the work is split, :func:`mhmap.filter.particles.pose_update`), and results come
+back in input order, so the result is identical for any ``n_jobs`` and backend.
 
 Items are cut into ``n_jobs`` contiguous chunks of about equal size, one task per chunk. With a
 process backend (``loky``, the default) the calling process works on the first chunk itself while
@@ -24,20 +23,10 @@ import numpy as np
 from joblib import Parallel, delayed
 
 
-def item_rng(entropy: int, node: int, index: int) -> np.random.Generator:
-    """The Generator of item ``index`` at node ``node`` under root ``entropy``."""
-    ss = np.random.SeedSequence(entropy=entropy, spawn_key=(int(node), int(index)))
-    return np.random.default_rng(ss)
-
-
 def _chunks(n: int, k: int) -> list[range]:
     k = max(1, min(k, n))
     bounds = np.linspace(0, n, k + 1).round().astype(int)
     return [range(bounds[i], bounds[i + 1]) for i in range(k) if bounds[i + 1] > bounds[i]]
-
-
-def _run_chunk(fn, context, items, indices, entropy, node):
-    return [fn(context, items[j], item_rng(entropy, node, i)) for j, i in enumerate(indices)]
 
 
 def effective_jobs(n_jobs: int) -> int:
@@ -49,22 +38,27 @@ def effective_jobs(n_jobs: int) -> int:
     return int(n_jobs)
 
 
-def evaluate(fn: Callable[[Any, Any, np.random.Generator], Any], context: Any, items: Sequence,
-             entropy: int, node: int, n_jobs: int = 1, backend: str = "loky") -> list:
-    """``[fn(context, item_i, rng_i) for i, item_i in enumerate(items)]``, spread over joblib
-    workers. ``fn`` must be a module-level (picklable) function for process backends."""
+def map_chunks(fn: Callable[[Any, list], list], context: Any, items: Sequence, n_jobs: int = 1,
+               backend: str = "loky") -> list:
+    """``fn(context, items)`` computed as ``fn(context, chunk)`` over ``n_jobs`` contiguous chunks
+    of about equal size, concatenated in order. ``fn`` must return one result per item that does
+    not depend on the rest of its chunk (then the result is the same for any ``n_jobs``), and be
+    a module-level (picklable) function for process backends."""
     items = list(items)
     if not items:
         return []
     jobs = effective_jobs(n_jobs)
-    if jobs == 1:
-        return _run_chunk(fn, context, items, range(len(items)), entropy, node)
     chunks = _chunks(len(items), jobs)
-    if backend == "loky" and len(chunks) > 1:
-        return _evaluate_here_and_pool(fn, context, items, chunks, entropy, node)
-    parts = Parallel(n_jobs=jobs, backend=backend)(
-        delayed(_run_chunk)(fn, context, [items[i] for i in ch], ch, entropy, node) for ch in chunks)
-    return [r for part in parts for r in part]
+    if len(chunks) == 1:
+        return list(fn(context, items))
+    parts = [[items[i] for i in ch] for ch in chunks]
+    if backend == "loky":
+        ex = pool(len(parts) - 1)
+        futures = [ex.submit(fn, context, part) for part in parts[1:]]
+        first = list(fn(context, parts[0]))          # this process works on the first chunk meanwhile
+        return first + [r for f in futures for r in f.result()]
+    out = Parallel(n_jobs=jobs, backend=backend)(delayed(fn)(context, part) for part in parts)
+    return [r for part in out for r in part]
 
 
 _POOL: dict = {}
@@ -81,11 +75,3 @@ def pool(n_workers: int):
         _POOL.clear()
         ex = _POOL[n_workers] = ProcessPoolExecutor(max_workers=n_workers)
     return ex
-
-
-def _evaluate_here_and_pool(fn, context, items, chunks, entropy, node) -> list:
-    """Chunks 1.. go to the persistent pool, chunk 0 runs here meanwhile; results in order."""
-    ex = pool(len(chunks) - 1)
-    futures = [ex.submit(_run_chunk, fn, context, [items[i] for i in ch], ch, entropy, node) for ch in chunks[1:]]
-    first = _run_chunk(fn, context, [items[i] for i in chunks[0]], chunks[0], entropy, node)
-    return first + [r for f in futures for r in f.result()]

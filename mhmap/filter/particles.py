@@ -81,16 +81,21 @@ def splice_distance(splice: Curve, xy) -> float:
     return float(np.min(np.hypot(*(splice.points - xy[:2]).T)))
 
 
-def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
+def move_noise(n: int, rng: np.random.Generator) -> np.ndarray:
+    """The (n, 2) standard normal draws of step 1 (arc, heading), in particle order."""
+    return rng.normal(size=(n, 2))
+
+
+def move(particles: Sequence[PoseParticle], motion, splices_of, noise: np.ndarray,
          cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
     """Step 1: predicted pose = pose ∘ motion, projected on the particle's splice, displaced by
-    N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices_of(hyp)`` → list of Curves.
-    Returns the moved particles and the (N, 3) predicted (noise-free) poses."""
+    σ_u·noise[i, 0] along it, heading offset + σ_θ·noise[i, 1] (``noise`` from
+    :func:`move_noise`). ``splices_of(hyp)`` → list of Curves. Returns the moved particles and
+    the (N, 3) predicted (noise-free) poses."""
     motion = np.asarray(motion, float).reshape(3)
     out = []
     preds = np.array([compose(p.pose, motion) for p in particles]).reshape(-1, 3)
-    noise = rng.normal(size=(len(particles), 2))
-    for p, (nu, nt) in zip(particles, noise):
+    for p, (nu, nt) in zip(particles, np.asarray(noise, float).reshape(-1, 2)):
         splices = splices_of(p.hyp)
         pred = compose(p.pose, motion)
         if not splices:
@@ -170,7 +175,8 @@ def _q(v: float, q: float) -> float:
 def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = FilterConfig()):
     """Distinct ICP starts over all particles and their local splices.
 
-    Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
+    Returns (jobs, per_particle, keys): per_particle[i] lists the job indices of particle i,
+    keys[j] is job j's (hyp, splice, quantized arc, quantized θ) — its fit depends on nothing else."""
     index: dict = {}
     jobs: list[FitJob] = []
     per = []
@@ -194,18 +200,20 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
                 jobs.append(FitJob(p.hyp, s, start, start))
             mine.append(index[key])
         per.append(mine)
-    return jobs, per
+    return jobs, per, list(index)
 
 
 @dataclass(frozen=True)
 class FitContext:
-    """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
+    """What a worker needs: the source curve (node frame), every hypothesis' splices and the
+    node's motion estimate."""
     curve: Curve                      # the spatial curve in the node frame (NodeCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
     icp: ICPConfig
     div: DivergenceConfig
     loc: LocalizeConfig
+    motion: tuple = (0.0, 0.0, 0.0)
 
 
 def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
@@ -335,32 +343,47 @@ class PoseUpdate:
     log_lik: np.ndarray        # (N,) log-likelihood of each particle's best fit
     moved: list                # particles after the move step
     predicted: np.ndarray      # (N, 3) noise-free predicted poses
-    jobs: list                 # distinct ICP starts
-    fits: list                 # Fit of each job
+    n_icp: int                 # distinct ICP starts over all particles
     best: list                 # best Fit (or None) of each particle
 
 
+def update_chunk(ctx: FitContext, items: Sequence[tuple]) -> list[tuple]:
+    """Steps 1–5 for a chunk of ``(particle, noise row)`` items: move, the distinct ICP starts of
+    the chunk, their fits, each particle's best fit and likelihood. A fit depends only on its
+    start's key, so the chunking changes which process computes it, never the result.
+    Returns per item (moved, predicted, placed, log L, best fit, its particles' job keys)."""
+    particles = [p for p, _ in items]
+    splices_of = ctx.splices.__getitem__
+    moved, pred = move(particles, ctx.motion, splices_of, np.array([n for _, n in items]), ctx.filter)
+    jobs, per, keys = icp_jobs(moved, splices_of, ctx.filter)
+    pairs = [fit_job_pair(ctx, j) for j in jobs]
+    fits = [f for pr in pairs for f in pr]
+    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
+    best = best_fits(fits, per2, pred, ctx.filter)
+    placed, ll = apply_fits(moved, best, splices_of, pred, ctx.filter)
+    return [(moved[i], pred[i], placed[i], float(ll[i]), best[i], [keys[j] for j in per[i]])
+            for i in range(len(items))]
+
+
 def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
-                *, entropy: int, node: int, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
+                *, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
                 div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
                 n_jobs: int | None = None, backend: str | None = None) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
-    ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts are
-    evaluated through :func:`mhmap.filter.parallel.evaluate` (identical for any n_jobs)."""
-    from .parallel import evaluate
+    ``curve``: the node's spatial curve, (n, 2) in the node frame. The move noise is drawn here,
+    in particle order; the particles are then updated in contiguous chunks, one per worker
+    (:func:`mhmap.filter.parallel.map_chunks`, :func:`update_chunk`): the result is identical
+    for any n_jobs."""
+    from .parallel import map_chunks
 
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
-    splices_of = splices.__getitem__
-    moved, pred = move(particles, motion, splices_of, rng, cfg)
-    jobs, per = icp_jobs(moved, splices_of, cfg)
+    noise = move_noise(len(particles), rng)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
-    ctx = FitContext(src, splices, cfg, icp, div, loc)
-    pairs = evaluate(fit_job_pair, ctx, jobs, entropy=entropy, node=node,
-                     n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
-                     backend=cfg.backend if backend is None else backend)
-    fits = [f for pr in pairs for f in pr]
-    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
-    best = best_fits(fits, per2, pred, cfg)
-    placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
-    return PoseUpdate(placed, ll, moved, pred, jobs, fits, best)
+    ctx = FitContext(src, splices, cfg, icp, div, loc, tuple(float(v) for v in np.asarray(motion, float).reshape(3)))
+    rows = map_chunks(update_chunk, ctx, list(zip(particles, noise)),
+                      n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
+                      backend=cfg.backend if backend is None else backend)
+    n_icp = len({k for r in rows for k in r[5]})
+    return PoseUpdate([r[2] for r in rows], np.array([r[3] for r in rows], float), [r[0] for r in rows],
+                      np.array([r[1] for r in rows], float).reshape(-1, 3), n_icp, [r[4] for r in rows])

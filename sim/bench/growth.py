@@ -7,12 +7,14 @@ the experience is mapped with the pf mapper, one worker. From the population rec
 (``seconds``: the whole ``add_node``; ``update_seconds``: the particles' ICP update of it) the
 table prints the mean cost per block of nodes, the rest of the node (seconds − update), and the
 ratio of the mean over the last 30 nodes to that over nodes 30–60; ``growth.png`` (written in a
-temporary directory, path printed) plots both against the node index. Wall figures depend on
-machine load: the load average is printed beside them.
+temporary directory unless ``--out``, path printed) plots both against the node index, and the
+peak resident memory of the process (``getrusage``) is printed after the experience and after
+the mapping. Wall figures depend on machine load: the load average is printed beside them.
 """
 from __future__ import annotations
 
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +34,11 @@ def network(n_arms: int = 5, arm: float = 5.0, width: float = 0.4):
     length = (main[1][0] - main[0][0]) + n_arms * arm
     return world_from_pipes(f"growth_{n_arms}arms_{length:g}m", [main] + arms, width,
                             generator="bench_growth", params={"n_arms": n_arms, "arm": arm, "width": width}), length
+
+
+def peak_rss_mb() -> float:
+    """Peak resident set size of this process so far [MB] (Linux reports kB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def node_costs(records) -> tuple[np.ndarray, np.ndarray]:
@@ -71,6 +78,7 @@ def save_png(path: Path, seconds: np.ndarray, update: np.ndarray, title: str) ->
 
 def main(args) -> int:
     from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_overrides
     from mhmap.pipeline import MappingPipeline
     from ..synthetic import SyntheticSource
 
@@ -80,8 +88,9 @@ def main(args) -> int:
     t0 = time.perf_counter()
     exp = src.run("explore", max_nodes=40 if quick else None)
     t_src = time.perf_counter() - t0
-    out = Path(tempfile.mkdtemp(prefix="mhmap_bench_growth_"))
-    cfg = MhmapConfig()
+    rss_exp = peak_rss_mb()
+    out = Path(args.out) if getattr(args, "out", None) else Path(tempfile.mkdtemp(prefix="mhmap_bench_growth_"))
+    cfg = apply_overrides(MhmapConfig(), getattr(args, "particles", None))
     t0 = time.perf_counter()
     MappingPipeline(cfg, "pf", 0, command="bench growth").run(exp, out, progress=False)
     wall = time.perf_counter() - t0
@@ -101,6 +110,7 @@ def main(args) -> int:
     print(f"mapping wall {wall:.1f} s (add_node total {s.sum():.1f} s: update {u.sum():.1f} s, rest {(s - u).sum():.1f} s)")
     if np.isfinite(r):
         print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
+    print(f"peak resident memory: {rss_exp:.0f} MB after the experience, {peak_rss_mb():.0f} MB after the mapping")
     png = out / "growth.png"
     save_png(png, s, u, f"{world.name}: pf node cost vs node (load {load[0]:.1f})")
     print(f"picture: {png}")
