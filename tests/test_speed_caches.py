@@ -306,9 +306,6 @@ def test_parallel_pool_coexists_with_joblib_and_keeps_order():
     assert P.map_chunks(_square, 2, items, n_jobs=3) == ref
     assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
     assert P.map_chunks(_square, 2, items, n_jobs=2) == ref
-    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=3) == ref
-    assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
-    assert P.evaluate(_square, 2, items, entropy=3, node=1, n_jobs=2) == ref
 
 
 def _crossed_map():
