@@ -4,7 +4,7 @@ and a cProfile summary of where the time goes at 40 particles × 11 branch bins.
 
 The scene is fixed and needs no simulator: a T junction map (three splices through the junction,
 8.10.2) and a posture curve that lies across the junction, every particle starting from the
-same previous pose; each size is timed over a few repeated updates (median) with fresh seeds.
+same previous pose; each size is timed over 15 repeated updates (median) with fresh seeds, 1 and 2 workers interleaved.
 Worker pools are started before timing (joblib reuses them), so start-up is not counted.
 """
 from __future__ import annotations
@@ -56,7 +56,7 @@ def one_update(n, splices, curve, n_jobs, seed, backend="loky"):
 
 def main(args) -> int:
     quick = bool(getattr(args, "quick", False))
-    reps = 1 if quick else 3
+    reps = 1 if quick else 15
     sizes = (10, 40) if quick else (10, 40, 160)
     splices, curve = t_map(), curve_across()
     one_update(4, splices, curve, 1, 0)                      # warm numba caches
@@ -65,12 +65,13 @@ def main(args) -> int:
     print(f"{'particles':>9} {'jobs':>4} {'median s':>9} {'ICP starts':>10} {'grid bins':>15} {'s/particle':>10}")
     times = {}
     for n in sizes:
-        for nj in (1, 2):
-            ts, jobs, uniq, total = [], 0, 0, 0
-            for r in range(reps):
+        ts = {1: [], 2: []}
+        for r in range(reps):                                # 1 and 2 workers interleaved: load hits both alike
+            for nj in (1, 2):
                 t, jobs, uniq, total = one_update(n, splices, curve, nj, 100 + r)
-                ts.append(t)
-            times[(n, nj)] = statistics.median(ts)
+                ts[nj].append(t)
+        for nj in (1, 2):
+            times[(n, nj)] = statistics.median(ts[nj])
             print(f"{n:>9} {nj:>4} {times[(n, nj)]:>9.3f} {jobs:>10} {f'{uniq} of {total}':>15} {times[(n, nj)] / n:>10.4f}")
     base = times[(10, 1)]
     print("scaling (1 worker, relative to 10 particles): " +

@@ -205,15 +205,13 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
 
 @dataclass(frozen=True)
 class FitContext:
-    """What a worker needs: the source curve (node frame), every hypothesis' splices and the
-    node's motion estimate."""
+    """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
     curve: Curve                      # the spatial curve in the node frame (NodeCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
     icp: ICPConfig
     div: DivergenceConfig
     loc: LocalizeConfig
-    motion: tuple = (0.0, 0.0, 0.0)
 
 
 def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
@@ -347,22 +345,9 @@ class PoseUpdate:
     best: list                 # best Fit (or None) of each particle
 
 
-def update_chunk(ctx: FitContext, items: Sequence[tuple]) -> list[tuple]:
-    """Steps 1–5 for a chunk of ``(particle, noise row)`` items: move, the distinct ICP starts of
-    the chunk, their fits, each particle's best fit and likelihood. A fit depends only on its
-    start's key, so the chunking changes which process computes it, never the result.
-    Returns per item (moved, predicted, placed, log L, best fit, its particles' job keys)."""
-    particles = [p for p, _ in items]
-    splices_of = ctx.splices.__getitem__
-    moved, pred = move(particles, ctx.motion, splices_of, np.array([n for _, n in items]), ctx.filter)
-    jobs, per, keys = icp_jobs(moved, splices_of, ctx.filter)
-    pairs = [fit_job_pair(ctx, j) for j in jobs]
-    fits = [f for pr in pairs for f in pr]
-    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
-    best = best_fits(fits, per2, pred, ctx.filter)
-    placed, ll = apply_fits(moved, best, splices_of, pred, ctx.filter)
-    return [(moved[i], pred[i], placed[i], float(ll[i]), best[i], [keys[j] for j in per[i]])
-            for i in range(len(items))]
+def fit_jobs(ctx: FitContext, jobs: Sequence[FitJob]) -> list[tuple[Fit, ...]]:
+    """:func:`fit_job_pair` of each job (one worker's chunk of the distinct starts)."""
+    return [fit_job_pair(ctx, j) for j in jobs]
 
 
 def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
@@ -370,20 +355,25 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
                 div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
                 n_jobs: int | None = None, backend: str | None = None) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
-    ``curve``: the node's spatial curve, (n, 2) in the node frame. The move noise is drawn here,
-    in particle order; the particles are then updated in contiguous chunks, one per worker
-    (:func:`mhmap.filter.parallel.map_chunks`, :func:`update_chunk`): the result is identical
-    for any n_jobs."""
+    ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts of all
+    particles are fitted in contiguous chunks, one per worker (:func:`mhmap.filter.parallel.map_chunks`,
+    :func:`fit_jobs`); a fit depends only on its start, so the result is identical for any
+    n_jobs. Moving the particles and choosing their best fits (about 10 % of the update) stay
+    in this process: splitting the particles instead repeated the starts they share (measured:
+    experiments/results/speed.md)."""
     from .parallel import map_chunks
 
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
-    noise = move_noise(len(particles), rng)
+    splices_of = splices.__getitem__
+    moved, pred = move(particles, motion, splices_of, move_noise(len(particles), rng), cfg)
+    jobs, per, _ = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
-    ctx = FitContext(src, splices, cfg, icp, div, loc, tuple(float(v) for v in np.asarray(motion, float).reshape(3)))
-    rows = map_chunks(update_chunk, ctx, list(zip(particles, noise)),
-                      n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
-                      backend=cfg.backend if backend is None else backend)
-    n_icp = len({k for r in rows for k in r[5]})
-    return PoseUpdate([r[2] for r in rows], np.array([r[3] for r in rows], float), [r[0] for r in rows],
-                      np.array([r[1] for r in rows], float).reshape(-1, 3), n_icp, [r[4] for r in rows])
+    ctx = FitContext(src, splices, cfg, icp, div, loc)
+    pairs = map_chunks(fit_jobs, ctx, jobs, n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
+                       backend=cfg.backend if backend is None else backend)
+    fits = [f for pr in pairs for f in pr]
+    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
+    best = best_fits(fits, per2, pred, cfg)
+    placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
+    return PoseUpdate(placed, ll, moved, pred, len(jobs), best)
