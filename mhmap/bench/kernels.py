@@ -73,9 +73,28 @@ def main(args) -> int:
             tr = median_time(ref, repeats, budget)
             print(f"{name:<16}{n:>5}{tk * 1e6:>13.1f}{tr * 1e6:>13.1f}{tr / tk:>8.1f}x")
             rates.setdefault(name, []).append((n, tk))
-    # the work rate of the kernels whose ratio is limited by their own arithmetic
+    # the work rate of the kernels whose ratio stays below 10x: what limits them
     print("roofline: closest_indices (brute force, n x n point pairs, 6 flops each, no SIMD through "
-          "the running argmin): " + ", ".join(f"n={n} {n * n / t / 1e9:.2f} G pairs/s" for n, t in rates["closest_indices"]))
-    print("roofline: min_distance (n libm hypot calls): " +
-          ", ".join(f"n={n} {t / n * 1e9:.1f} ns per point" for n, t in rates["min_distance"]))
+          "the running argmin; the numpy twin is the same brute force in vectorized C): " +
+          ", ".join(f"n={n} {n * n / t / 1e9:.2f} G pairs/s" for n, t in rates["closest_indices"]))
+    floor = call_floor(budget)
+    print(f"call floor: a numba kernel call that does no work costs {floor['call'] * 1e6:.2f} us; "
+          f"allocating and filling the output arrays of closest_within on 2 points {floor['within'] * 1e6:.2f} us")
+    print("roofline: min_distance (n libm hypot calls, numpy twin one vectorized hypot): " +
+          ", ".join(f"n={n} {t * 1e6:.2f} us = {(t - floor['call']) / n * 1e9:.1f} ns per point over the call floor"
+                    for n, t in rates["min_distance"]))
+    for name, grids in (("closest_within", 1), ("match_pairs", 2)):
+        print(f"roofline: {name} ({grids} cell grid(s) of n points built and searched per call, 9 cells a point; "
+              "the numpy twin is an n x n vectorized brute force): " +
+              ", ".join(f"n={n} {grids * 2 * n / t / 1e6:.0f} M points/s ({(t - grids * floor['within']) / (grids * 2 * n) * 1e9:.0f} ns "
+                        "per point over the allocations)" for n, t in rates[name]))
     return 0
+
+
+def call_floor(budget: float) -> dict:
+    """Seconds per call of the smallest kernel calls: one that returns at once (dispatch and
+    argument unboxing) and :func:`closest_within` on 2 points (its allocations)."""
+    one = np.zeros((1, 2))
+    two = np.array([[0.0, 0.0], [0.05, 0.0]])
+    return {"call": median_time(lambda: K.min_distance(one, 0.0, 0.0), 200, budget),
+            "within": median_time(lambda: K.closest_within(two, two, 0.2), 200, budget)}
