@@ -242,7 +242,14 @@ class MapGraph:
 
     def junctions(self) -> list[dict]:
         """One junction per branch point the map believes in: branch points closer than
-        ``junction_cluster`` are one junction (an X's two children share one)."""
+        ``junction_cluster`` are one junction (an X's two children share one). Cached with the
+        world geometry (copies, since callers may extend the records)."""
+        key = ("junctions",)
+        if key not in self._cache:
+            self._cache[key] = self._junctions()
+        return [dict(j, xy=list(j["xy"]), children=list(j["children"])) for j in self._cache[key]]
+
+    def _junctions(self) -> list[dict]:
         out = []
         for sid in sorted(self.skeletons):
             s = self.skeletons[sid]

@@ -86,7 +86,7 @@ class SkeletonMap(MapGraph):
         # node poses — so membership changes keep them and a copy starts with them
         self._cache: dict = {}
         # placed member hulls and generated geometry, keyed by exact inputs; shared by copies
-        self._shared: dict = {"hulls": {}, "geometry": {}, "unions": {}}
+        self._shared: dict = {"hulls": {}, "geometry": {}, "unions": {}, "world": {}}
 
     # ------------------------------------------------------------------ copying / frames
     def copy(self) -> "SkeletonMap":
@@ -103,7 +103,7 @@ class SkeletonMap(MapGraph):
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_cache"] = {}
-        d["_shared"] = {"hulls": {}, "geometry": {}, "unions": {}}
+        d["_shared"] = {"hulls": {}, "geometry": {}, "unions": {}, "world": {}}
         return d
 
     def __setstate__(self, d):
@@ -176,8 +176,20 @@ class SkeletonMap(MapGraph):
         key = ("geom", sid)
         if key not in self._cache:
             g = self.skeletons[sid].geometry
-            self._cache[key] = None if g is None else g.transformed(self.world_frame(sid))
+            self._cache[key] = None if g is None else self._transformed(g, self.world_frame(sid))
         return self._cache[key]
+
+    def _transformed(self, g: SkeletonGeometry, frame: np.ndarray) -> SkeletonGeometry:
+        """``g.transformed(frame)``, kept by the geometry object and the exact frame: after a node
+        only the regenerated skeletons (and moved frames) are transformed again, not the map."""
+        cache = self._shared.setdefault("world", {})
+        key = (id(g), frame.tobytes())
+        hit = cache.get(key)
+        if hit is not None and hit[0] is g:
+            return hit[1]
+        w = g.transformed(frame)
+        _put(cache, key, (g, w), GEOMETRY_CACHE)
+        return w
 
     def world_curve(self, k: int, pose=None) -> np.ndarray:
         return transform_points(self.node_pose(k) if pose is None else pose, self.nodes[k].curve)
