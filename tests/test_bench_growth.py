@@ -13,6 +13,13 @@ def test_network_has_the_requested_arms():
     assert w.name.startswith("growth_3arms")
 
 
+def test_peak_ratio_takes_the_costliest_block():
+    from sim.bench.growth import peak_ratio
+    s = np.ones(150)
+    s[60:90] = 3.0
+    assert peak_ratio(s) == 3.0 and np.isnan(peak_ratio(np.ones(80)))
+
+
 def test_growth_ratio_needs_90_nodes():
     assert np.isnan(growth_ratio(np.ones(60)))
     s = np.concatenate([np.ones(60), np.full(40, 2.0)])

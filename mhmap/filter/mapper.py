@@ -144,10 +144,8 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         return out
 
     def _splices(self, h: Hypothesis, motion) -> list:
-        """The hypothesis' splices for this node: its map's splices within ``splice_window`` of
-        its previous node pose, widened by its particles' spread and the motion (8.10.2's
-        neighbourhood rule; the whole map's terminal pairs made every node's cost grow with the
-        map: experiments/results/speed.md)."""
+        """This node's splices of ``h``: its map's within ``splice_window`` (+ its particles' spread
+        and the motion) of its previous node pose (8.10.2; experiments/results/speed.md)."""
         c = h.map.node_pose(self.order[-1])
         spread = max((math.hypot(p.pose[0] - c[0], p.pose[1] - c[1]) for p in self.particles if p.hyp == h.id),
                      default=0.0)

@@ -19,7 +19,6 @@ terminals and splices, the merged graph, junctions, map.json — is :mod:`mhmap.
 """
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 from dataclasses import dataclass, replace
@@ -33,9 +32,9 @@ from ..config import DivergenceConfig, ICPConfig, SkeletonMapConfig
 from ..geometry.poses import compose, relative, transform_points, wrap_angle
 from ..geometry.runs import leading_run
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
+from .map_caches import MapCaches, new_shared
 from .map_graph import MapGraph
-from .skeleton import (SkeletonError, SkeletonGeometry, as_polygon, closed_shape, polyline_length,
-                       skeleton_of_shape, transform_polygon)
+from .skeleton import SkeletonGeometry, as_polygon, polyline_length, transform_polygon
 
 log = logging.getLogger(__name__)
 
@@ -57,19 +56,7 @@ class Skeleton:
     geometry: SkeletonGeometry | None = None   # in the local frame
 
 
-HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
-GEOMETRY_CACHE = 256     # generated skeleton geometries kept
-UNION_CACHE = 1024       # member-hull union prefixes kept
-
-
-def _put(cache: dict, key, value, limit: int) -> None:
-    """``cache[key] = value``, dropping the oldest entry beyond ``limit``."""
-    if len(cache) >= limit:
-        del cache[next(iter(cache))]
-    cache[key] = value
-
-
-class SkeletonMap(MapGraph):
+class SkeletonMap(MapGraph, MapCaches):
     """A set of skeletons with parent/child branch points and members (7.2.1)."""
 
     def __init__(self, div: DivergenceConfig = DivergenceConfig(), icp: ICPConfig = ICPConfig(),
@@ -86,7 +73,7 @@ class SkeletonMap(MapGraph):
         # node poses — so membership changes keep them and a copy starts with them
         self._cache: dict = {}
         # placed member hulls and generated geometry, keyed by exact inputs; shared by copies
-        self._shared: dict = {"hulls": {}, "geometry": {}, "unions": {}, "world": {}}
+        self._shared: dict = new_shared()
 
     # ------------------------------------------------------------------ copying / frames
     def copy(self) -> "SkeletonMap":
@@ -103,11 +90,11 @@ class SkeletonMap(MapGraph):
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_cache"] = {}
-        d["_shared"] = {"hulls": {}, "geometry": {}, "unions": {}, "world": {}}
+        d["_shared"] = new_shared()
         return d
 
     def __setstate__(self, d):
-        d.setdefault("_shared", {"hulls": {}, "geometry": {}})
+        d.setdefault("_shared", new_shared())
         self.__dict__.update(d)
 
     def _invalidate(self):
@@ -179,18 +166,6 @@ class SkeletonMap(MapGraph):
             self._cache[key] = None if g is None else self._transformed(g, self.world_frame(sid))
         return self._cache[key]
 
-    def _transformed(self, g: SkeletonGeometry, frame: np.ndarray) -> SkeletonGeometry:
-        """``g.transformed(frame)``, kept by the geometry object and the exact frame: after a node
-        only the regenerated skeletons (and moved frames) are transformed again, not the map."""
-        cache = self._shared.setdefault("world", {})
-        key = (id(g), frame.tobytes())
-        hit = cache.get(key)
-        if hit is not None and hit[0] is g:
-            return hit[1]
-        w = g.transformed(frame)
-        _put(cache, key, (g, w), GEOMETRY_CACHE)
-        return w
-
     def world_curve(self, k: int, pose=None) -> np.ndarray:
         return transform_points(self.node_pose(k) if pose is None else pose, self.nodes[k].curve)
 
@@ -223,58 +198,8 @@ class SkeletonMap(MapGraph):
                 continue
             wf = self.world_frame(sid)
             rels = [relative(wf, self.node_pose(k)) for k in s.members]
-            key = (self.params.skeleton, tuple((k, r.tobytes()) for k, r in zip(s.members, rels)))
-            src = tuple(self.nodes[k].hull for k in s.members)
-            hit = self._shared["geometry"].get(key)
-            if hit is not None and all(a is b for a, b in zip(hit[0], src)):
-                geom = hit[1]
-            else:
-                u = self._member_union(s.members, rels)
-                geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
-                _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
-            self.skeletons[sid] = replace(s, geometry=geom)
+            self.skeletons[sid] = replace(s, geometry=self._generated(s.members, rels))
         self._invalidate()
-
-    def _member_union(self, members, rels):
-        """The union of the members' placed hulls as a left fold in member order (one hull at a
-        time: U_j = U_{j−1} ∪ h_j, the same set as one unary union), each prefix kept by a chained
-        digest of its (node, pose) items: a skeleton that gains a member pays one union with the
-        previous prefix instead of a union of all its hulls (issue 17: 2 ms against 160 ms at 200
-        members). The result does not depend on what is cached."""
-        digests, d = [], b""
-        for k, r in zip(members, rels):
-            d = hashlib.blake2b(d + int(k).to_bytes(8, "little", signed=True) + r.tobytes(), digest_size=16).digest()
-            digests.append(d)
-        cache = self._shared.setdefault("unions", {})
-        j, u = len(members), None
-        while j > 0:
-            hit = cache.get(digests[j - 1])
-            if hit is not None:
-                u = hit
-                break
-            j -= 1
-        for i in range(j, len(members)):
-            h = as_polygon(self._placed_hull(members[i], rels[i]))
-            if not h.is_empty and h.area > 0:
-                u = h if u is None else u.union(h)
-            if u is not None:
-                _put(cache, digests[i], u, UNION_CACHE)
-        if u is None:
-            raise SkeletonError("no non-empty hulls to build a skeleton from")
-        return u
-
-    def _placed_hull(self, k: int, rel: np.ndarray) -> Polygon:
-        """Node ``k``'s hull placed at ``rel`` (its pose in a skeleton's frame), cached by the
-        exact pose: a skeleton regenerates from all its members every time one joins."""
-        key = (k, rel.tobytes())
-        cache = self._shared["hulls"]
-        hull = self.nodes[k].hull
-        hit = cache.get(key)
-        if hit is not None and hit[0] is hull:
-            return hit[1]
-        poly = transform_polygon(rel, hull)
-        _put(cache, key, (hull, poly), HULL_CACHE)
-        return poly
 
     # ------------------------------------------------------------------ global terminals / splices (7.2.3)
     def classify(self, curve_world: np.ndarray):

@@ -54,6 +54,15 @@ def growth_ratio(seconds: np.ndarray) -> float:
     return float(seconds[-30:].mean() / seconds[30:60].mean())
 
 
+def peak_ratio(seconds: np.ndarray) -> float:
+    """Mean cost of the costliest block of 30 nodes from node 30 on over that of nodes 30–60
+    (the last block alone can fall as skeletons merge: the peak shows growth too)."""
+    if len(seconds) < 90:
+        return float("nan")
+    blocks = [seconds[a:a + 30].mean() for a in range(30, len(seconds) - 29, 30)]
+    return float(max(blocks) / seconds[30:60].mean())
+
+
 def save_png(path: Path, seconds: np.ndarray, update: np.ndarray, title: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -110,6 +119,7 @@ def main(args) -> int:
     print(f"mapping wall {wall:.1f} s (add_node total {s.sum():.1f} s: update {u.sum():.1f} s, rest {(s - u).sum():.1f} s)")
     if np.isfinite(r):
         print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
+        print(f"growth: costliest block of 30 / nodes 30-60: x{peak_ratio(s):.2f} (node), x{peak_ratio(s - u):.2f} (rest)")
     print(f"peak resident memory: {rss_exp:.0f} MB after the experience, {peak_rss_mb():.0f} MB after the mapping")
     png = out / "growth.png"
     save_png(png, s, u, f"{world.name}: pf node cost vs node (load {load[0]:.1f})")
