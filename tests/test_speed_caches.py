@@ -351,3 +351,24 @@ def test_member_union_fold_is_the_union_of_the_hulls():
     u = m._member_union(s.members, rels)
     ref = unary_union([m._placed_hull(k, r) for k, r in zip(s.members, rels)])
     assert abs(u.area - ref.area) < 1e-9 and u.symmetric_difference(ref).area < 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_matching_on_a_fixed_host_grid_equals_match_pairs(seed):
+    """The ICP loop buckets its host once: the pairs are those of match_pairs, for placed
+    sources near, across and far from the host, with grid-aligned ties."""
+    from mhmap.mapping import kernels as K
+    rng = np.random.default_rng(seed)
+    n = 120
+    heading = np.cumsum(rng.normal(0.0, 0.15, n))
+    a = np.cumsum(0.05 * np.column_stack([np.cos(heading), np.sin(heading)]), axis=0)
+    if seed == 3:
+        a = np.round(a / 0.05) * 0.05                    # grid-aligned points: distance ties
+    aa = tangent_angles(a)
+    grid = K.host_grid(a, 0.2)
+    for shift in (0.0, 0.05, 0.15, 0.5, 5.0):
+        b = a[20:80] + rng.normal(0.0, 0.03, (60, 2)) + shift
+        ab = tangent_angles(b)
+        ref = K.match_pairs(a, aa, b, ab, 0.2, math.pi / 4, math.pi)
+        got = K.match_pairs_on_grid(a, aa, grid, b, ab, 0.2, math.pi / 4, math.pi)
+        assert np.array_equal(ref, got)

@@ -47,6 +47,8 @@ from .matching import (  # noqa: F401
     _gated,
     _gated_brute,
     match_pairs,
+    host_grid,
+    match_pairs_on_grid,
     _pair_info,
     gicp_cost,
     closest_sample,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .matching import wrap_period, match_pairs, _pair_info, gicp_cost
+from .matching import wrap_period, match_pairs, match_pairs_on_grid, host_grid, _pair_info, gicp_cost
 
 # ---------------------------------------------------------------- Gauss-Newton / LM minimization of eq. 6.5
 #
@@ -350,10 +350,12 @@ def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref
     p_prev2 = p.copy()         # and the one before
     converged = False
     it = 0
+    grid = host_grid(a, max_dist)          # the host is fixed: bucketed once
     for it in range(1, max_iter + 1):
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
         tb, tang = _placed(pose, b, ang_b)
-        pairs = interior_pairs(match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period), na, b.shape[0])
+        pairs = interior_pairs(match_pairs_on_grid(a, ang_a, grid, tb, tang, max_dist, angle_gate, period), na,
+                               b.shape[0])
         if pairs.shape[0] == 0:
             break
         w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)

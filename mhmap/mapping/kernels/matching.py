@@ -51,48 +51,15 @@ GRID_MARGIN = 1e-6        # cell = max_dist (1 + margin): points within max_dist
 
 
 @njit(cache=True)
-def closest_within(a, b, max_dist):
-    """For every point of ``a`` its closest point of ``b`` and that distance when it is within
-    ``max_dist`` (else −1 and inf): the index and distance :func:`closest_indices` gives (ties
-    to the lowest index), found among the points of ``b`` in the 3 × 3 grid cells (cell ≥
-    ``max_dist``) around each point — every point within ``max_dist`` is among them."""
-    na = a.shape[0]
-    nb = b.shape[0]
-    if nb == 0 or not (max_dist > 0.0) or not math.isfinite(max_dist):
-        return _within_brute(a, b, max_dist)
-    for j in range(nb):
-        if not (math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])):
-            return _within_brute(a, b, max_dist)
-    h = max_dist * (1.0 + GRID_MARGIN)
-    # only the points of b within h of a's bounding box can be within max_dist of a point of a
-    lx = np.inf
-    ly = np.inf
-    ux = -np.inf
-    uy = -np.inf
-    for i in range(na):
-        if math.isfinite(a[i, 0]) and math.isfinite(a[i, 1]):
-            lx = min(lx, a[i, 0])
-            ly = min(ly, a[i, 1])
-            ux = max(ux, a[i, 0])
-            uy = max(uy, a[i, 1])
-    lx -= h
-    ly -= h
-    ux += h
-    uy += h
-    near = np.empty(nb, np.int64)
-    nn = 0
+def _bucket(b, near, nn, h):
+    """Points ``b[near[:nn]]`` in square cells of side ``h`` (counting sort, stable: ascending
+    index within a cell): (x0, y0, mx, my, start, members); cell (col, row) holds
+    ``members[start[c]:start[c + 1]]``, c = col·(my + 1) + row, col = ⌊(x − x0)/h⌋."""
     x0 = np.inf
     y0 = np.inf
-    for j in range(nb):
-        if lx <= b[j, 0] <= ux and ly <= b[j, 1] <= uy:
-            near[nn] = j
-            nn += 1
-            x0 = min(x0, b[j, 0])
-            y0 = min(y0, b[j, 1])
-    idx = np.full(na, -1, np.int64)
-    dist = np.full(na, np.inf)
-    if nn == 0:
-        return idx, dist
+    for q in range(nn):
+        x0 = min(x0, b[near[q], 0])
+        y0 = min(y0, b[near[q], 1])
     gx = np.empty(nn, np.int64)
     gy = np.empty(nn, np.int64)
     mx = 0
@@ -104,20 +71,30 @@ def closest_within(a, b, max_dist):
         mx = max(mx, gx[q])
         my = max(my, gy[q])
     ncell = (mx + 1) * (my + 1)
-    if ncell > 8 * (na + nb) + 1024:     # sparse: far-apart points, few pairs to test
-        return _within_brute(a, b, max_dist)
-    # bucket the nearby points of b by cell (counting sort, stable: ascending index in a cell)
     start = np.zeros(ncell + 1, np.int64)
+    members = np.empty(nn, np.int64)
+    if ncell > GRID_MAX_CELLS_PER_POINT * nn + GRID_MAX_CELLS:
+        start[:] = -1                     # too sparse: the caller searches by brute force
+        return x0, y0, mx, my, start, members
     for q in range(nn):
         start[gx[q] * (my + 1) + gy[q] + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
     fill = start[:ncell].copy()
-    members = np.empty(nn, np.int64)
     for q in range(nn):
         c = gx[q] * (my + 1) + gy[q]
         members[fill[c]] = near[q]
         fill[c] += 1
+    return x0, y0, mx, my, start, members
+
+
+@njit(cache=True)
+def _query(a, b, x0, y0, mx, my, start, members, h, max_dist):
+    """For every point of ``a`` its closest bucketed point of ``b`` within ``max_dist`` (else −1
+    and inf), searching the 3 × 3 cells around it (cell side h ≥ max_dist), ties to the lowest index."""
+    na = a.shape[0]
+    idx = np.full(na, -1, np.int64)
+    dist = np.full(na, np.inf)
     for i in range(na):
         ax = a[i, 0]
         ay = a[i, 1]
@@ -150,6 +127,61 @@ def closest_within(a, b, max_dist):
     return idx, dist
 
 
+GRID_MAX_CELLS_PER_POINT = 8
+GRID_MAX_CELLS = 1024
+
+
+@njit(cache=True)
+def _gridable(b, max_dist):
+    """Whether ``b`` can be bucketed for a ``max_dist`` search (finite gate and points)."""
+    if b.shape[0] == 0 or not (max_dist > 0.0) or not math.isfinite(max_dist):
+        return False
+    for j in range(b.shape[0]):
+        if not (math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])):
+            return False
+    return True
+
+
+@njit(cache=True)
+def closest_within(a, b, max_dist):
+    """For every point of ``a`` its closest point of ``b`` and that distance when it is within
+    ``max_dist`` (else −1 and inf): the index and distance :func:`closest_indices` gives (ties
+    to the lowest index), found among the points of ``b`` in the 3 × 3 grid cells (cell ≥
+    ``max_dist``) around each point — every point within ``max_dist`` is among them."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    if not _gridable(b, max_dist):
+        return _within_brute(a, b, max_dist)
+    h = max_dist * (1.0 + GRID_MARGIN)
+    # only the points of b within h of a's bounding box can be within max_dist of a point of a
+    lx = np.inf
+    ly = np.inf
+    ux = -np.inf
+    uy = -np.inf
+    for i in range(na):
+        if math.isfinite(a[i, 0]) and math.isfinite(a[i, 1]):
+            lx = min(lx, a[i, 0])
+            ly = min(ly, a[i, 1])
+            ux = max(ux, a[i, 0])
+            uy = max(uy, a[i, 1])
+    lx -= h
+    ly -= h
+    ux += h
+    uy += h
+    near = np.empty(nb, np.int64)
+    nn = 0
+    for j in range(nb):
+        if lx <= b[j, 0] <= ux and ly <= b[j, 1] <= uy:
+            near[nn] = j
+            nn += 1
+    if nn == 0:
+        return np.full(na, -1, np.int64), np.full(na, np.inf)
+    x0, y0, mx, my, start, members = _bucket(b, near, nn, h)
+    if start[0] < 0:                      # sparse: far-apart points, few pairs to test
+        return _within_brute(a, b, max_dist)
+    return _query(a, b, x0, y0, mx, my, start, members, h, max_dist)
+
+
 @njit(cache=True)
 def _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period):
     """Closest point of ``b`` to each point of ``a`` (:func:`closest_within`), kept (else −1)
@@ -179,14 +211,49 @@ def match_pairs(a, ang_a, b, ang_b, max_dist, angle_gate, period):
     """Gated closest-point pairs A→B then the new ones of B→A, as an (m, 2) int array (i_a, i_b)."""
     ab = _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period)
     ba = _gated(b, ang_b, a, ang_a, max_dist, angle_gate, period)
-    out = np.empty((a.shape[0] + b.shape[0], 2), np.int64)
+    return _pairs(ab, ba, a.shape[0], b.shape[0])
+
+
+@njit(cache=True)
+def host_grid(a, max_dist):
+    """All points of the host ``a`` bucketed once for :func:`match_pairs_on_grid` (an ICP keeps
+    its host fixed): (x0, y0, mx, my, start, members); ``start[0] < 0`` when ``a`` cannot be
+    bucketed (then :func:`match_pairs` is used)."""
+    if not _gridable(a, max_dist):
+        start = np.full(1, -1, np.int64)
+        return 0.0, 0.0, 0, 0, start, np.empty(0, np.int64)
+    near = np.arange(a.shape[0])
+    return _bucket(a, near, a.shape[0], max_dist * (1.0 + GRID_MARGIN))
+
+
+@njit(cache=True)
+def match_pairs_on_grid(a, ang_a, grid, b, ang_b, max_dist, angle_gate, period):
+    """:func:`match_pairs` with the B→A search in the host grid of :func:`host_grid` (the same
+    pairs: every point within the gate is among a query's 3 × 3 cells, ties to the lowest index)."""
+    x0, y0, mx, my, start, members = grid
+    if start[0] < 0:
+        return match_pairs(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    ab = _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period)
+    idx, _ = _query(b, a, x0, y0, mx, my, start, members, max_dist * (1.0 + GRID_MARGIN), max_dist)
+    ba = np.full(b.shape[0], -1, np.int64)
+    for j in range(b.shape[0]):
+        i = idx[j]
+        if i >= 0 and abs(wrap_period(ang_b[j] - ang_a[i], period)) <= angle_gate:
+            ba[j] = i
+    return _pairs(ab, ba, a.shape[0], b.shape[0])
+
+
+@njit(cache=True)
+def _pairs(ab, ba, na, nb):
+    """Pairs A→B, then the B→A ones not already there, as an (m, 2) int array (i_a, i_b)."""
+    out = np.empty((na + nb, 2), np.int64)
     k = 0
-    for i in range(a.shape[0]):
+    for i in range(na):
         if ab[i] >= 0:
             out[k, 0] = i
             out[k, 1] = ab[i]
             k += 1
-    for j in range(b.shape[0]):
+    for j in range(nb):
         i = ba[j]
         if i >= 0 and ab[i] != j:
             out[k, 0] = i
