@@ -116,3 +116,12 @@ def test_t_junction_traversed_twice_has_one_junction_near_truth():
     js = np.array([j["xy"] for j in d["junctions"]]).reshape(-1, 2)
     assert len(js) == 1, f"map junctions {js.tolist()}"
     assert np.min(np.hypot(*(js[0] - tj).T)) <= 0.4
+
+
+@pytest.mark.parametrize("field, value, says", [("n_particles", 0, "filter.n_particles"),
+                                                ("splice_window", 0.0, "filter.splice_window")])
+def test_bad_filter_settings_are_refused_by_name(field, value, says):
+    import dataclasses
+    cfg = MhmapConfig(filter=dataclasses.replace(FilterConfig(), **{field: value}))
+    with pytest.raises(ValueError, match=says):
+        ParticleFilterMapper(cfg)

@@ -78,6 +78,8 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.fcfg = cfg.filter
         if self.fcfg.n_particles < 1:
             raise ValueError(f"filter.n_particles must be >= 1, got {self.fcfg.n_particles}")
+        if not self.fcfg.splice_window > 0:
+            raise ValueError(f"filter.splice_window must be > 0 m, got {self.fcfg.splice_window}")
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.rng.integers(0, 2 ** 63 - 1)   # (was the per-item seed root; drawn so seeded runs keep their stream)
         self.map_params = cfg.mapping.skeleton_map
