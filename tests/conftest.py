@@ -3,8 +3,9 @@
 * ``pytest`` runs everything (CI and the README); ``pytest -m "not slow"`` is the newcomer's
   minute: it leaves out the Bullet physics (every ``bullet`` test is also ``slow``) and the long
   end-to-end runs marked ``slow``.
-* ``shared_worlds``: the six study worlds in ``../shared/worlds`` beside the checkout; a test that
-  needs them is skipped, with the reason, in a clone outside that layout.
+* ``shared_worlds``: the six study worlds in ``../shared/worlds`` beside the checkout, or, in a
+  clone outside that layout, the copy of them in ``tests/data/study_worlds`` (kept equal to them
+  by ``test_worlds.py``), so the tests that need them always run.
 * :func:`synthetic_experience` (seeded, cached per session) and :func:`body_sensed`, the
   body-swept sensing stand-in the filter tests feed the mappers with (``from conftest import``).
 """
@@ -19,6 +20,7 @@ from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 SHARED_WORLDS = Path(__file__).resolve().parents[2] / "shared" / "worlds"
+STUDY_WORLDS_COPY = Path(__file__).resolve().parent / "data" / "study_worlds"
 
 
 def pytest_collection_modifyitems(config, items):
@@ -31,9 +33,7 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def shared_worlds() -> list[Path]:
     files = sorted(SHARED_WORLDS.glob("*.json")) if SHARED_WORLDS.is_dir() else []
-    if not files:
-        pytest.skip(f"the study worlds are not beside this checkout ({SHARED_WORLDS} is missing or empty)")
-    return files
+    return files or sorted(STUDY_WORLDS_COPY.glob("*.json"))
 
 
 def body_sensed(record, width: float = 0.18):

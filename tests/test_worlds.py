@@ -33,6 +33,17 @@ def test_shared_worlds_present_and_load(shared_worlds):
         assert w.name == f.stem
 
 
+def test_study_worlds_copy_equals_the_shared_files():
+    """tests/data/study_worlds is the six shared study worlds byte for byte (checked against
+    ../shared/worlds where the checkout has it beside; the copy's own names otherwise)."""
+    from conftest import SHARED_WORLDS, STUDY_WORLDS_COPY
+    copy = {f.name: f.read_bytes() for f in STUDY_WORLDS_COPY.glob("*.json")}
+    assert sorted(copy) == sorted(f"{n}.json" for n in ("T_side_junction", "T_bottom_junction", "Y_junction",
+                                                           "cross_junction", "L_left_junction", "60_left_junction"))
+    shared = {f.name: f.read_bytes() for f in SHARED_WORLDS.glob("*.json")} if SHARED_WORLDS.is_dir() else copy
+    assert shared == copy
+
+
 def test_builtins_match_shared_geometry(shared_worlds):
     for f in shared_worlds:
         a, b = load_world(f), load_world(f.stem)
