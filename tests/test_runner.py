@@ -56,7 +56,7 @@ def test_passed():
 
 @pytest.mark.slow
 def test_dask_local_cluster_gives_the_joblib_rows(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed   # a dev dependency (pyproject): missing is a failure, not a skip
     local = run_sweep(TINY, synth_task, tmp_path / "joblib" / "t.jsonl", n_jobs=2, progress=False)
     assert all(r["status"] == "done" for r in local), [r.get("exit_reason") for r in local]
     assert local[0]["nodes"] == 3 and local[0]["topology_ok"]
