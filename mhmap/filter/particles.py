@@ -81,21 +81,16 @@ def splice_distance(splice: Curve, xy) -> float:
     return float(np.min(np.hypot(*(splice.points - xy[:2]).T)))
 
 
-def move_noise(n: int, rng: np.random.Generator) -> np.ndarray:
-    """The (n, 2) standard normal draws of step 1 (arc, heading), in particle order."""
-    return rng.normal(size=(n, 2))
-
-
-def move(particles: Sequence[PoseParticle], motion, splices_of, noise: np.ndarray,
+def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
          cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
     """Step 1: predicted pose = pose ∘ motion, projected on the particle's splice, displaced by
-    σ_u·noise[i, 0] along it, heading offset + σ_θ·noise[i, 1] (``noise`` from
-    :func:`move_noise`). ``splices_of(hyp)`` → list of Curves. Returns the moved particles and
-    the (N, 3) predicted (noise-free) poses."""
+    N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices_of(hyp)`` → list of Curves.
+    Returns the moved particles and the (N, 3) predicted (noise-free) poses."""
     motion = np.asarray(motion, float).reshape(3)
     out = []
     preds = np.array([compose(p.pose, motion) for p in particles]).reshape(-1, 3)
-    for p, (nu, nt) in zip(particles, np.asarray(noise, float).reshape(-1, 2)):
+    noise = rng.normal(size=(len(particles), 2))
+    for p, (nu, nt) in zip(particles, noise):
         splices = splices_of(p.hyp)
         pred = compose(p.pose, motion)
         if not splices:
@@ -175,8 +170,7 @@ def _q(v: float, q: float) -> float:
 def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = FilterConfig()):
     """Distinct ICP starts over all particles and their local splices.
 
-    Returns (jobs, per_particle, keys): per_particle[i] lists the job indices of particle i,
-    keys[j] is job j's (hyp, splice, quantized arc, quantized θ) — its fit depends on nothing else."""
+    Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
     index: dict = {}
     jobs: list[FitJob] = []
     per = []
@@ -200,7 +194,7 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
                 jobs.append(FitJob(p.hyp, s, start, start))
             mine.append(index[key])
         per.append(mine)
-    return jobs, per, list(index)
+    return jobs, per
 
 
 @dataclass(frozen=True)
@@ -365,8 +359,8 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
 
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
     splices_of = splices.__getitem__
-    moved, pred = move(particles, motion, splices_of, move_noise(len(particles), rng), cfg)
-    jobs, per, _ = icp_jobs(moved, splices_of, cfg)
+    moved, pred = move(particles, motion, splices_of, rng, cfg)
+    jobs, per = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)

@@ -195,20 +195,21 @@ class MapGraph:
         from scipy.sparse.csgraph import dijkstra
         from .localize import _same
         inside = np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius
-        local = np.full(len(P), -1, np.int64)
-        local[inside] = np.arange(int(inside.sum()))
-        if inside.sum() < 3:
+        n = int(inside.sum())
+        if n < 3:
             return []
-        E, first = np.unique(np.sort(E, axis=1), axis=0, return_index=True)   # csgraph sums repeats
-        W = W[first]
+        glob = np.flatnonzero(inside)
+        local = np.full(len(P), -1, np.int64)
+        local[glob] = np.arange(n)
         ea, eb = E[:, 0], E[:, 1]
         both = inside[ea] & inside[eb]
         leaving = inside[ea] != inside[eb]
-        n = int(inside.sum())
-        w = np.maximum(W[both], 1e-12)      # csgraph drops explicit zeros
-        adj = coo_matrix((w, (local[ea[both]], local[eb[both]])), shape=(n, n)).tocsr()
-        # the window's terminals: the map's terminals inside it, then the boundary crossings
-        ends = [int(np.argmin(np.hypot(*(P - t).T))) for t in self.global_terminals()
+        Ew, first = np.unique(np.sort(E[both], axis=1), axis=0, return_index=True)   # csgraph sums repeats
+        w = np.maximum(W[both][first], 1e-12)      # csgraph drops explicit zeros
+        adj = coo_matrix((w, (local[Ew[:, 0]], local[Ew[:, 1]])), shape=(n, n)).tocsr()
+        # the window's terminals: the map's terminals inside it (at their closest window point),
+        # then the boundary crossings
+        ends = [int(glob[np.argmin(np.hypot(*(P[glob] - t).T))]) for t in self.global_terminals()
                 if np.hypot(*(t - c)) <= radius]
         cross = np.unique(np.where(inside[ea], ea, eb)[leaving])
         cross = cross[np.argsort(-np.hypot(*(P[cross] - c).T), kind="stable")]   # outermost first
@@ -221,7 +222,6 @@ class MapGraph:
             return []
         src = local[np.asarray(ends)]
         _, pred = dijkstra(adj, directed=False, indices=src, return_predecessors=True)
-        glob = np.flatnonzero(inside)
         out: list[np.ndarray] = []
         sk = self.params.skeleton
         for a, b in itertools.combinations(range(len(ends)), 2):
