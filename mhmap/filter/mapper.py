@@ -65,8 +65,8 @@ class Hypothesis:
     born: int = 0                             # node at which it was created
     bin_scores: dict = field(default_factory=dict)    # child sid -> {bin: score}
     members_seen: dict = field(default_factory=dict)  # child sid -> member count at last scoring
-    splices: list = field(default_factory=list)          # this node's splices (Curves) ...
-    splice_arrays: list = field(default_factory=list)    # ... and their points (world frame)
+    splices: list = field(default_factory=list)          # this node's splices: Curves, and the
+    splice_arrays: list = field(default_factory=list)    # polylines (world) they came from
 
 
 class ParticleFilterMapper(BranchScoring, NodePlacement):
@@ -145,7 +145,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             out[p.hyp] += float(wi)
         return out
 
-    def _splices(self, h: Hypothesis, motion) -> list:
+    def _splices(self, h: Hypothesis, motion) -> None:
         """This node's splices of ``h``: its map's within ``splice_window`` (+ its particles' spread
         and the motion) of its previous node pose (8.10.2; experiments/results/speed.md)."""
         c = h.map.node_pose(self.order[-1])
@@ -157,7 +157,6 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         except SkeletonError:
             h.splice_arrays = []
         h.splices = to_curves(h.splice_arrays)
-        return h.splices
 
     def _reattach(self, p: PoseParticle) -> PoseParticle:
         sp = self.hyps[p.hyp].splices

@@ -47,7 +47,7 @@ class MapCaches:
     def _transformed(self, g: SkeletonGeometry, frame: np.ndarray) -> SkeletonGeometry:
         """``g.transformed(frame)``, kept by the geometry object and the exact frame: after a node
         only the regenerated skeletons (and moved frames) are transformed again, not the map."""
-        cache = self._shared.setdefault("world", {})
+        cache = self._shared["world"]
         key = (id(g), frame.tobytes())
         hit = cache.get(key)
         if hit is not None and hit[0] is g:
@@ -66,7 +66,7 @@ class MapCaches:
         for k, r in zip(members, rels):
             d = hashlib.blake2b(d + int(k).to_bytes(8, "little", signed=True) + r.tobytes(), digest_size=16).digest()
             digests.append(d)
-        cache = self._shared.setdefault("unions", {})
+        cache = self._shared["unions"]
         j, u = len(members), None
         while j > 0:
             hit = cache.get(digests[j - 1])

@@ -93,14 +93,11 @@ class MapGraph:
             for i, j, pl in geom.edges:
                 pl = np.asarray(pl, float)
                 idx = np.arange(n, n + len(pl), dtype=np.int64)
-                fresh = np.ones(len(pl), bool)
-                for pos, kn in ((0, i), (len(pl) - 1, j)):
-                    if kn in key_index:
-                        fresh[pos] = False
-                if not fresh[0]:
-                    idx[0] = key_index[i]
-                if len(pl) > 1 and not fresh[-1]:
-                    idx[-1] = key_index[j]
+                fresh = np.ones(len(pl), bool)          # False: a key node seen on an earlier edge
+                if i in key_index:
+                    fresh[0], idx[0] = False, key_index[i]
+                if len(pl) > 1 and j in key_index:
+                    fresh[-1], idx[-1] = False, key_index[j]
                 k = np.cumsum(fresh) - 1 + n                # new points numbered in order
                 idx = np.where(fresh, k, idx)
                 n += int(fresh.sum())
@@ -153,12 +150,15 @@ class MapGraph:
                 if len(pl) >= 3:
                     out.append(pl)
         if not out:
-            for sid in sorted(self.skeletons):
-                geom = self.world_geometry(sid)
-                if geom is not None:
-                    out.extend(s[2] for s in geom.splices if len(s[2]) >= 3)
+            out = [s for s in self._skeleton_splices() if len(s) >= 3]
         self._cache[key] = out
         return out
+
+    def _skeleton_splices(self) -> list[np.ndarray]:
+        """Every skeleton's own leaf-to-leaf splices in the world (the fallback when the merged
+        graph gives none)."""
+        return [np.asarray(s[2], float) for sid in sorted(self.skeletons)
+                if (geom := self.world_geometry(sid)) is not None for s in geom.splices]
 
     def local_splices(self, center, radius: float, dedupe: float) -> list[np.ndarray]:
         """The splices of the neighbourhood of ``center`` (8.10.2's neighbourhood rule, for the
@@ -179,14 +179,8 @@ class MapGraph:
             out = self._window_paths(P, E, W, c, radius, dedupe)
         if not out:
             from .localize import crop_splice
-            for sid in sorted(self.skeletons):
-                geom = self.world_geometry(sid)
-                if geom is None:
-                    continue
-                for s in geom.splices:
-                    cs = crop_splice(np.asarray(s[2], float), c, radius)
-                    if cs is not None and len(cs) >= 3:
-                        out.append(cs)
+            out = [cs for cs in (crop_splice(s, c, radius) for s in self._skeleton_splices())
+                   if cs is not None and len(cs) >= 3]
         self._cache[key] = out
         return out
 

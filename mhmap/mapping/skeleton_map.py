@@ -94,7 +94,7 @@ class SkeletonMap(MapGraph, MapCaches):
         return d
 
     def __setstate__(self, d):
-        d.setdefault("_shared", new_shared())
+        d["_shared"] = {**new_shared(), **d.get("_shared", {})}   # older pickles lack the newer caches
         self.__dict__.update(d)
 
     def _invalidate(self):

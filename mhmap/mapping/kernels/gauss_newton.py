@@ -49,12 +49,10 @@ def weighted_cost(a, b, pose, pairs, w):
 
 
 @njit(cache=True)
-def host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params):
-    """Pose (x, y, θ) of the source frame for (u, θ) = ``params`` on the host and its Jacobian
-    ∂pose/∂(u, θ) (3, 2). Host frame at arc u as :func:`mhmap.mapping.icp.host_frame`: linear
-    interpolation of the samples (``host_ang`` = unwrapped tangents), straight past the ends.
-    ``inv_ref`` = inverse of the source's reference point (x, y, tangent) in the source frame."""
-    u = params[0]
+def host_frame_rate(host_pts, host_dist, host_ang, u):
+    """Host frame (x, y, heading) at arc ``u`` and its rate d/du, as
+    :func:`mhmap.mapping.icp.host_frame`: linear interpolation of the samples (``host_ang`` =
+    unwrapped tangents), straight past the ends. Returns (hx, hy, h, dhx, dhy, dh)."""
     n = host_pts.shape[0]
     L = host_dist[n - 1]
     if u < 0.0:
@@ -91,6 +89,15 @@ def host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params):
         dhx = (host_pts[i, 0] - host_pts[i - 1, 0]) * inv
         dhy = (host_pts[i, 1] - host_pts[i - 1, 1]) * inv
         dh = (host_ang[i] - host_ang[i - 1]) * inv
+    return hx, hy, h, dhx, dhy, dh
+
+
+@njit(cache=True)
+def host_pose_jac(host_pts, host_dist, host_ang, inv_ref, params):
+    """Pose (x, y, θ) of the source frame for (u, θ) = ``params`` on the host and its Jacobian
+    ∂pose/∂(u, θ) (3, 2), the host frame from :func:`host_frame_rate`. ``inv_ref`` = inverse of
+    the source's reference point (x, y, tangent) in the source frame."""
+    hx, hy, h, dhx, dhy, dh = host_frame_rate(host_pts, host_dist, host_ang, params[0])
     phi = h + params[1]
     c = math.cos(phi)
     s = math.sin(phi)
