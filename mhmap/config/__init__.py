@@ -208,6 +208,15 @@ class ExploreConfig:
     junction_clear: float = 0.6    # [m] the hub of a junction: its arms start this far from it (room behind a turn)
     backoff_after: int = 2         # consecutive stalls before one step back (5.11.1, control.backoff)
     backoff_max: int = 2           # back-offs per place before a stall is a dead end
+    # probes: arms suspected from a sweep's swelling (3.6, 9.2; mhmap.explore.probes)
+    probe_confidence: float = 0.8  # swellings at least this confident (an L corner's diagonal: ~0.5)
+    probe_clear: float = 0.8       # [m] no map junction this close, the skeleton this far about it straight ...
+    probe_straight: float = 0.08   # [m] ... within this of its principal line
+    probe_offset: float = 0.05     # [m] the swelling at least this far to one side of the skeleton
+    probe_reach: float = 1.0       # [m] the probe's place beyond the skeleton on that side
+    probe_explained: float = 0.5   # [m] skeleton this close to the probe's place: the arm is mapped
+    probe_weight: float = 0.5      # the probe frontier's weight
+    probe_moves: int = 4           # steered moves towards one probe before it is given up
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
 from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
+from .probes import feature_landmarks, probe_frontiers
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +67,7 @@ class Explorer:
         self.steps: list[dict] = []
         self.landmarks: list[Landmark] = []
         self.memory: list[Landmark] = []         # frontiers seen, kept until the body has lain over them
+        self.features: list[Landmark] = []       # confident swellings felt (probes, mhmap.explore.probes)
         self.target: tuple | None = None
         self.target_since: int = 0
         self.clearing: str | None = None         # the clearing move chosen for the current target
@@ -85,6 +87,10 @@ class Explorer:
         st = dict(self.__dict__)
         st["body"] = st["sensor"] = None
         return st
+
+    def __setstate__(self, st):
+        st.setdefault("features", [])            # checkpoints from before the probes
+        self.__dict__.update(st)
 
     def _new_backoff(self) -> StallBackoff:
         return StallBackoff(self.ecfg.backoff_after, self.ecfg.backoff_max)
@@ -117,9 +123,23 @@ class Explorer:
             self.timings["sensing"] += t1 - t0
             self.timings["mapping"] += time.perf_counter() - t1
             self.nodes.append(rec)
+            self._feel(rec, sensed)
         views = hypotheses(self.mapper)
         self._remember(views)
         return views
+
+    def _feel(self, rec, sensed) -> None:
+        """Keep the node's confident swellings, once per place of the most probable map."""
+        new = feature_landmarks(rec, sensed, self.cfg.robot, self.cfg.gpac, self.ecfg.probe_confidence)
+        if not new:
+            return
+        ml = hypotheses(self.mapper)[0]
+        known = landmark_points(ml, self.features)
+        for f in new:
+            xy = f.world(ml)
+            if xy is not None and not within(known, xy, self.ecfg.same):
+                self.features.append(f)
+                known = np.vstack([known, xy[None]])
 
     # ------------------------------------------------------------------ remembered frontiers
     def _remember(self, views) -> None:
@@ -158,7 +178,7 @@ class Explorer:
         choice = self.choose(views)
         self.timings["deciding"] += time.perf_counter() - t0
         if choice is None:
-            self.exit_reason = "stuck" if any(m.kind != "dead" for m in self.landmarks) else "complete"
+            self.exit_reason = "stuck" if any(m.kind not in ("dead", "probed") for m in self.landmarks) else "complete"
             return None
         if self.forced:           # an extra clearing move after an oscillation (see judge)
             choice = Choice(choice.frontier, choice.cost, replace(choice.plan, move=Move(self.forced.pop(0), "straight"),
@@ -190,10 +210,14 @@ class Explorer:
 
     def open_frontiers(self, views=None) -> list[Frontier]:
         """The hypotheses' frontiers, and the remembered ones no map shows any more (owned by
-        the most probable hypothesis, weight ``memory_weight``) unless a landmark explains them."""
+        the most probable hypothesis, weight ``memory_weight``) unless a landmark explains them;
+        then the probes of the most probable map (:mod:`mhmap.explore.probes`)."""
         e = self.ecfg
         views = hypotheses(self.mapper) if views is None else views
         out = frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
+        if e.probe_weight >= e.min_weight:
+            out += [p for p in probe_frontiers(views[0], self.features, self.landmarks, e)
+                    if not any(np.hypot(*(np.asarray(f.xy) - p.xy)) <= e.same for f in out)]
         marks = landmark_points(views[0], self.landmarks)
         for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])
@@ -296,7 +320,10 @@ class Explorer:
         return Plan(Move(last["action"], last["steer"]), last["plan"], plan.route, plan.remaining, plan.travel)
 
     def _give_up(self, f: Frontier, views) -> None:
-        self.landmarks.append(self._here("gave_up", next(v for v in views if v.id == f.owner), f.xy))
+        """A frontier not reached is closed by a landmark there: ``gave_up`` (the exploration
+        ends ``stuck``), or ``probed`` for a probe the body could not turn into (no arm)."""
+        kind = "probed" if f.kind == "probe" else "gave_up"
+        self.landmarks.append(self._here(kind, next(v for v in views if v.id == f.owner), f.xy))
         log.info("explore: gave up the frontier at (%.2f, %.2f)", *f.xy)
         self.target = None
 
@@ -324,6 +351,12 @@ class Explorer:
             went.append(move.direction)
         went = went[-e.give_up_moves:]
         flips = sum(a != b for a, b in zip(went, went[1:]))
+        if event is None and choice.frontier.kind == "probe" and sum(
+                1 for r in self.steps[self.target_since:] + [{"steer": move.steer}]
+                if r["steer"] != "straight") >= e.probe_moves:
+            # steered at the probe this often and the map shows no arm there: none to turn into
+            self._give_up(choice.frontier, views)
+            event = "probed"
         if event is None and kept >= e.target_moves:
             # a target chased this long is not reached by this map (the moves keep undoing each
             # other over longer legs than the oscillation test sees)
@@ -358,6 +391,7 @@ class Explorer:
     def _record(self, choice: Choice, move: Move, felt: Felt, event, views) -> dict:
         rec = {"step": len(self.steps), "target": [round(float(v), 3) for v in choice.frontier.xy],
                "target_weight": round(choice.frontier.weight, 4), "target_cost": round(choice.cost, 3),
+               "target_kind": choice.frontier.kind,
                "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,
                "backoff": move.direction != choice.plan.move.direction,
                "status": felt.status, "nodes": len(self.nodes),

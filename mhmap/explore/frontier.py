@@ -70,11 +70,14 @@ class Landmark:
 @dataclass(frozen=True)
 class Frontier:
     """A place to explore: world ``xy`` in the hypothesis ``owner`` (the most probable one that
-    has it), the summed share ``weight`` of the hypotheses that have it, and their ids."""
+    has it), the summed share ``weight`` of the hypotheses that have it, and their ids; ``kind``
+    'terminal' (a skeleton's open end) or 'probe' (an arm suspected from a swelling,
+    :mod:`mhmap.explore.probes`)."""
     xy: tuple
     weight: float
     owner: int
     hyps: tuple
+    kind: str = "terminal"
 
     @property
     def disputed(self) -> bool:

@@ -1,0 +1,108 @@
+"""Probes (mhmap.explore.probes): a confident swelling beside a straight stretch of the map is an
+arm to turn into; at a bend, near a known junction or on the centreline it is not; a probe the
+body cannot turn into is given up without making the exploration stuck."""
+import numpy as np
+import pytest
+
+from mhmap.config import ExploreConfig, MhmapConfig
+from mhmap.explore.frontier import Landmark, body_points, hypotheses
+from mhmap.explore.probes import feature_landmarks, probe_frontiers, probe_point
+from mhmap.io.experience import NodeRecord
+from mhmap.sensing.features import Feature
+from scipy.spatial import cKDTree
+
+from test_explorer import MAIN, FakeMap, FakeMapper, dead, explorer_at
+
+
+class SkeletonFakeMap(FakeMap):
+    """FakeMap with the skeleton points and junctions the probes read."""
+
+    def __init__(self, polylines, terminals, node_pose=(0.0, 0.0, 0.0), junctions=()):
+        super().__init__(polylines, terminals, node_pose)
+        self.js = [{"xy": list(j)} for j in junctions]
+
+    def skeleton_points(self):
+        return self.P, np.zeros(len(self.P), int)
+
+    def junctions(self):
+        return [dict(j) for j in self.js]
+
+
+CFG = ExploreConfig()
+POSE = (-1.5, 0.0, 0.0)          # head at x = 1.425, behind a mouth at x = 2
+
+
+def feature_at(x, y, pose=POSE):
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    d = np.array([x - pose[0], y - pose[1]])
+    return Landmark("feature", 0, (float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])))
+
+
+def probe_of(m, xy):
+    return probe_point(np.asarray(xy, float), m.P, cKDTree(m.P), [np.asarray(j["xy"]) for j in m.js], CFG)
+
+
+def test_a_swelling_beside_a_straight_pipe_is_a_probe_on_its_side():
+    m = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)])
+    assert probe_of(m, (2.0, 0.18)) == pytest.approx((2.0, CFG.probe_reach), abs=1e-6)
+    assert probe_of(m, (2.0, -0.15)) == pytest.approx((2.0, -CFG.probe_reach), abs=1e-6)
+    # on the centreline the side is unknown: no probe
+    assert probe_of(m, (2.0, 0.01)) is None
+
+
+def test_no_probe_at_a_bend_or_a_known_junction():
+    bend = SkeletonFakeMap([[(-5.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (2.0, 4.0)]], [(-5.0, 0.0), (2.0, 4.0)])
+    assert probe_of(bend, (2.15, -0.15)) is None            # an L corner's swelling: the turn explains it
+    t = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], junctions=[(2.3, 0.0)])
+    assert probe_of(t, (2.0, 0.18)) is None                 # the arm is known: its terminal is the frontier
+
+
+def test_the_explorer_steers_into_a_probe_and_closes_it_when_the_arm_is_mapped():
+    m = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=POSE)
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0, POSE), dead(6.0, 0.0, POSE)]
+    ex.features.append(feature_at(2.0, 0.18))
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.frontier.kind == "probe" and c.frontier.xy == pytest.approx((2.0, 1.0), abs=1e-6)
+    assert (c.plan.kind, c.plan.move.direction, c.plan.move.steer) == ("ahead", "f", "left")
+    # once the map has the arm, the probe is explained and nothing is left
+    mapped = SkeletonFakeMap([MAIN, [(2.0, 0.0), (2.0, 3.0)]], [(-5.0, 0.0), (6.0, 0.0), (2.0, 3.0)],
+                             node_pose=POSE, junctions=[(2.0, 0.0)])
+    ex.mapper = FakeMapper([(mapped, 1.0)])
+    ex.landmarks.append(dead(2.0, 3.0, POSE))
+    assert ex.open_frontiers() == []
+
+
+def test_a_probe_given_up_is_probed_and_the_exploration_still_completes():
+    m = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=POSE)
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0, POSE), dead(6.0, 0.0, POSE)]
+    ex.features.append(feature_at(2.0, 0.18))
+    views = hypotheses(ex.mapper)
+    c = ex.choose(views)
+    ex._give_up(c.frontier, views)
+    assert ex.landmarks[-1].kind == "probed"
+    assert ex.step() is None and ex.exit_reason == "complete"
+    # the same with a terminal given up is stuck (unchanged)
+    ex2 = explorer_at(FakeMapper([(m, 1.0)]))
+    ex2.landmarks += [dead(-5.0, 0.0, POSE), Landmark("gave_up", 0, (7.5, 0.0))]
+    assert ex2.step() is None and ex2.exit_reason == "stuck"
+
+
+class Sensed:
+    def __init__(self, features):
+        self.features = features
+
+
+def test_feature_landmarks_keep_confident_swellings_in_the_gpac_frame():
+    cfg = MhmapConfig()
+    rest = np.linspace(-0.2, 0.2, cfg.robot.n_joints)        # a curved body: the frames differ
+    rec = NodeRecord(7, "front", "f", rest, rest[None, :], np.zeros((1, 3)), np.zeros(3))
+    from mhmap.geometry.kinematics import joint_points
+    jp = joint_points(rest, cfg.robot.seg_length, root=cfg.robot.body_index)     # node (body) frame
+    feats = [Feature("bloom", jp[30], 1.0, 2.5, 0, 0.0), Feature("arch", jp[10], 0.5, 1.4, 0, 0.0),
+             Feature("bend", jp[20], 1.0, 0.9, 0, 0.0)]
+    out = feature_landmarks(rec, Sensed(feats), cfg.robot, cfg.gpac, 0.8)
+    assert [m.kind for m in out] == ["feature"] and out[0].node == 7
+    # the same transform as the body's own joint points in its GPAC frame
+    assert np.allclose(out[0].xy, body_points(rest, cfg.robot, cfg.gpac)[30], atol=1e-9)
