@@ -266,3 +266,28 @@ def test_prior_kernels_equal_reference_and_zero_prior_is_plain(seed, mode):
     z = np.zeros_like(pw)
     np.testing.assert_allclose(K.icp_gn_prior(a, aa, b, ab, p0, *args, centre, z)[0], K.icp_gn(a, aa, b, ab, p0, *args)[0],
                                atol=0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_icp_full_prior_is_the_loop_then_the_placed_cost(seed):
+    """kernels.icp_full_prior (one call: the full-pose loop, θ wrapped, the eq. 6.5 cost at the
+    result on the same host bucketing) equals the loop followed by placed_cost, and its numpy twin."""
+    rng = np.random.default_rng(900 + seed)
+    host = _host(rng, 150)
+    a, aa = host.points, host.angles
+    b = resample_polyline(a[30:110], 60) - a[70]
+    ab = tangent_angles(b)
+    p0 = np.array([a[70, 0], a[70, 1], 2 * math.pi * (seed - 1)]) + rng.normal(0.0, [0.05, 0.05, 0.05])
+    pw = np.array([1 / 0.05 ** 2, 1 / 0.05 ** 2, 1 / 0.03 ** 2]) * (seed != 2)      # seed 2: no prior
+    gate = (0.2, math.pi / 4, math.pi)
+    pose, it, conv, cost, n = K.icp_full_prior(a, aa, b, ab, p0, *gate, 0.05, 0.001, 50, 1e-4, p0, pw)
+    p, it2, conv2 = K.icp_gn_prior(a, aa, b, ab, p0, 0, np.empty(0), np.empty(0), np.zeros(3), *gate, 0.05, 0.001,
+                                   50, 1e-4, p0, pw)
+    assert (it, conv) == (it2, conv2) and -math.pi < pose[2] <= math.pi
+    np.testing.assert_allclose(pose[:2], p[:2], atol=0)
+    assert math.cos(pose[2]) == pytest.approx(math.cos(p[2]), abs=1e-12)
+    c2, n2 = K.placed_cost(a, aa, b, ab, pose, *gate, 0.05, 0.001)
+    assert (cost, n) == (c2, n2) and n > 0
+    ref = R.icp_full_prior(a, aa, b, ab, p0, *gate, 0.05, 0.001, 50, 1e-4, p0, pw)
+    np.testing.assert_allclose(ref[0], pose, atol=1e-9)
+    assert ref[1:3] == (it, conv) and ref[3] == pytest.approx(cost, rel=1e-9) and ref[4] == n

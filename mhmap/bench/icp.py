@@ -57,6 +57,11 @@ def main(args) -> int:
                     last[m] = call(m)
                     times[m].append(time.perf_counter() - t0)
             gn_t = np.min(times["gn"])
+            b2b = []                                     # back to back, as the filter calls it
+            for _ in range(5 * repeats):
+                t0 = time.perf_counter()
+                call("gn")
+                b2b.append(time.perf_counter() - t0)
             for m in METHODS:
                 r = last[m]
                 err = float(np.hypot(*(r.pose[:2] - frame[:2])))
@@ -67,6 +72,8 @@ def main(args) -> int:
                     diff = f"{np.hypot(*(g[:2] - r.pose[:2])) * 1e6:.2f}, {abs(wrap_angle(g[2] - r.pose[2])) * 1e6:.2f}"
                 print(f"{form:<8}{n:>5}{m:>8}{med * 1e3:>13.3f}{tmin * 1e3:>10.3f}{r.iterations:>7d}{err * 1e3:>14.3f}"
                       f"{tmin / gn_t:>7.1f}x{diff:>30}")
+            print(f"{form:<8}{n:>5}{'gn b2b':>8}{np.median(b2b) * 1e3:>13.3f}{np.min(b2b) * 1e3:>10.3f}"
+                  f"{last['gn'].iterations:>7d}{'':>14}{np.min(b2b) / gn_t:>7.1f}x{'(gn calls back to back)':>30}")
         # batched starts, one numba call
         starts = np.array([[3.0 + 0.05 * k, 0.02 * (k - 4)] for k in range(8)])
         icp_utheta_many(host, src, starts)

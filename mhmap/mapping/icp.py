@@ -191,13 +191,12 @@ def prior_weights(prior_sigma, k: int, method: str) -> np.ndarray | None:
     = no prior on that parameter). The prior needs a GN method."""
     if prior_sigma is None:
         return None
-    sig = np.asarray(prior_sigma, np.float64).reshape(-1)
-    if sig.shape != (k,) or np.any(np.isnan(sig)) or np.any(sig < 0):
+    sig = np.asarray(prior_sigma, np.float64).reshape(-1).tolist()     # a few floats: plain Python is faster
+    if len(sig) != k or any(math.isnan(v) or v < 0 for v in sig):
         raise ICPError(f"prior_sigma: expected {k} non-negative σ values, got {prior_sigma!r}")
     if method == "nm":
         raise ICPError("prior_sigma: the motion prior is implemented for method 'gn'/'gn_ref' only")
-    ok = (sig > 0) & np.isfinite(sig)
-    return np.where(ok, 1.0 / np.where(ok, sig, 1.0) ** 2, 0.0)
+    return np.array([1.0 / (v * v) if 0 < v < math.inf else 0.0 for v in sig])
 
 
 def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConfig(), *,
@@ -223,12 +222,17 @@ def icp_full(target, source, init_pose=(0.0, 0.0, 0.0), cfg: ICPConfig = ICPConf
     p0 = init if prior is None else np.asarray(prior, np.float64).reshape(3)
     if method == "nm":
         params, it, conv = _run(a, ang_a, b, ang_b, to_pose, init, _NM_STEP, cfg)
+        pose = np.array([params[0], params[1], float(wrap_angle(params[2]))])
+        cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
     else:
-        ps, its, convs = _gn(method, a, ang_a, b, ang_b, init[None, :], 0, _EMPTY, _EMPTY, np.zeros(3), cfg, p0, pw)
-        params, it, conv = ps[0], int(its[0]), bool(convs[0])
-    pose = np.array([params[0], params[1], float(wrap_angle(params[2]))])
-    cost, n = cost_at(a, ang_a, b, ang_b, pose, cfg)
-    return ICPResult(pose=pose, cost=cost if n else math.inf, n_matches=n, iterations=it, converged=conv)
+        # the loop and the cost at its result in one call (kernels.icp_full_prior)
+        mod = K if method == "gn" else KR
+        pose, it, conv, cost, n = mod.icp_full_prior(
+            a, ang_a, b, ang_b, init, float(cfg.match_dist), float(cfg.angle_gate), float(tangent_period(cfg)),
+            float(cfg.cov_along), float(cfg.cov_across), int(cfg.max_iter), float(cfg.cost_tol), p0,
+            np.zeros(3) if pw is None else pw)
+    return ICPResult(pose=pose, cost=float(cost) if n else math.inf, n_matches=int(n), iterations=int(it),
+                     converged=bool(conv))
 
 
 # ---------------------------------------------------------------- (u, θ) form, section 6.2.1

@@ -7,6 +7,8 @@ the speed ratio. See the kernel module for the definitions (section 6.2.2, eqs. 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -287,6 +289,17 @@ def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref
             break
         p_prev2, p_prev, prev = p_prev, p.copy(), cost
     return p, it, converged
+
+
+def icp_full_prior(a, ang_a, b, ang_b, init, max_dist, angle_gate, period, cov_along, cov_across, max_iter, cost_tol,
+                   prior0, prior_w):
+    """One full-pose ICP and the eq. 6.5 cost at its result (θ wrapped), as the kernel."""
+    empty = np.empty(0)
+    p, it, conv = icp_gn_prior(a, ang_a, b, ang_b, init, 0, empty, empty, np.zeros(3), max_dist, angle_gate, period,
+                               cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
+    pose = np.array([p[0], p[1], math.atan2(math.sin(p[2]), math.cos(p[2]))])
+    cost, n = placed_cost(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across)
+    return pose, it, conv, cost, n
 
 
 def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,

@@ -32,6 +32,7 @@ from .gauss_newton import (  # noqa: F401 (one namespace: kernels.name)
     _placed,
     icp_gn_prior,
     icp_gn_many_prior,
+    icp_full_prior,
     icp_gn,
     icp_gn_many,
     placed_cost,

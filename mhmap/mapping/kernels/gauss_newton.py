@@ -350,6 +350,14 @@ def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref
     deterministic, so when the parameters come back to those of two iterations before (within
     ``CYCLE_TOL``) the rest of the run would only repeat the pair: the loop stops there (not
     converged) and returns the lower-cost member of the pair."""
+    return _icp_on_grid(host_grid(a, max_dist), a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref,
+                        max_dist, angle_gate, period, cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
+
+
+@njit(cache=True)
+def _icp_on_grid(grid, a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref, max_dist, angle_gate, period,
+                 cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
+    """:func:`icp_gn_prior` with the host already bucketed (``grid`` = :func:`host_grid` of ``a``)."""
     na = a.shape[0]
     p = params0.copy()
     prev = np.inf
@@ -357,7 +365,6 @@ def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref
     p_prev2 = p.copy()         # and the one before
     converged = False
     it = 0
-    grid = host_grid(a, max_dist)          # the host is fixed: bucketed once
     for it in range(1, max_iter + 1):
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
         tb, tang = _placed(pose, b, ang_b)
@@ -380,6 +387,24 @@ def icp_gn_prior(a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, inv_ref
         p_prev = p.copy()
         prev = cost
     return p, it, converged
+
+
+@njit(cache=True)
+def icp_full_prior(a, ang_a, b, ang_b, init, max_dist, angle_gate, period, cov_along, cov_across, max_iter, cost_tol,
+                   prior0, prior_w):
+    """One full-pose (x, y, θ) ICP (:func:`icp_gn_prior`, mode 0) and the eq. 6.5 cost of the
+    source placed at its result, in one call on one bucketing of the host: (pose with θ wrapped to
+    (−π, π], iterations, converged, cost, matches) — what :func:`mhmap.mapping.icp.icp_full`
+    returned from the loop followed by :func:`placed_cost` (the same pairs: match_pairs_on_grid)."""
+    grid = host_grid(a, max_dist)
+    empty = np.empty(0, np.float64)
+    p, it, conv = _icp_on_grid(grid, a, ang_a, b, ang_b, init.copy(), 0, empty, empty, np.zeros(3), max_dist,
+                               angle_gate, period, cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
+    pose = p.copy()
+    pose[2] = math.atan2(math.sin(p[2]), math.cos(p[2]))
+    tb, tang = _placed(pose, b, ang_b)
+    pairs = match_pairs_on_grid(a, ang_a, grid, tb, tang, max_dist, angle_gate, period)
+    return pose, it, conv, gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across), pairs.shape[0]
 
 
 @njit(cache=True)
