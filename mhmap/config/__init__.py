@@ -209,7 +209,7 @@ class ExploreConfig:
     backoff_after: int = 2         # consecutive stalls before one step back (5.11.1, control.backoff)
     backoff_max: int = 2           # back-offs per place before a stall is a dead end
     # probes: arms suspected from a sweep's swelling (3.6, 9.2; mhmap.explore.probes)
-    probe_confidence: float = 0.8  # swellings at least this confident (an L corner's diagonal: ~0.5)
+    probe_confidence: float = 0.7  # swellings at least this confident (an L corner's diagonal: ~0.5)
     probe_clear: float = 0.8       # [m] no map junction this close, the skeleton this far about it straight ...
     probe_straight: float = 0.08   # [m] ... within this of its principal line
     probe_offset: float = 0.05     # [m] the swelling at least this far to one side of the skeleton

@@ -10,7 +10,7 @@ node that felt it, and while the map does not explain it, asks the body to turn 
 
 A feature becomes a *probe* frontier in the most probable map when:
 
-* its confidence is at least ``probe_confidence`` — the diagonal of an L corner swells by about
+* its confidence is at least ``probe_confidence`` (0.7) — the diagonal of an L corner swells by about
   √2 (confidence ≈ 0.5), a junction's mouth by 2–3 (confidence 1);
 * the skeleton about its nearest skeleton point ``c`` is a straight pipe: no map junction within
   ``probe_clear`` and the skeleton points within ``probe_clear`` lie within ``probe_straight`` of
