@@ -216,8 +216,9 @@ class Explorer:
         views = hypotheses(self.mapper) if views is None else views
         out = frontiers(views, self.landmarks, explained=e.explained, same=e.same, min_weight=e.min_weight)
         if e.probe_weight >= e.min_weight:
+            taken = np.array([f.xy for f in out]).reshape(-1, 2)
             out += [p for p in probe_frontiers(views[0], self.features, self.landmarks, e)
-                    if not any(np.hypot(*(np.asarray(f.xy) - p.xy)) <= e.same for f in out)]
+                    if not within(taken, p.xy, e.same)]
         marks = landmark_points(views[0], self.landmarks)
         for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])
@@ -351,9 +352,8 @@ class Explorer:
             went.append(move.direction)
         went = went[-e.give_up_moves:]
         flips = sum(a != b for a, b in zip(went, went[1:]))
-        if event is None and choice.frontier.kind == "probe" and sum(
-                1 for r in self.steps[self.target_since:] + [{"steer": move.steer}]
-                if r["steer"] != "straight") >= e.probe_moves:
+        steered = sum(r["steer"] != "straight" for r in self.steps[self.target_since:]) + (move.steer != "straight")
+        if event is None and choice.frontier.kind == "probe" and steered >= e.probe_moves:
             # steered at the probe this often and the map shows no arm there: none to turn into
             self._give_up(choice.frontier, views)
             event = "probed"

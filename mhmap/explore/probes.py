@@ -94,7 +94,7 @@ def probe_frontiers(view: HypothesisView, features: list[Landmark], landmarks: l
         p = probe_point(xy, pts, tree, junctions, cfg)
         if p is None or tree.query(p)[0] <= cfg.probe_explained or within(marks, p, cfg.explained):
             continue
-        if any(np.hypot(*(p - q)) <= cfg.same for q in out):
+        if within(np.array(out).reshape(-1, 2), p, cfg.same):
             continue
         out.append(p)
     return [Frontier((float(p[0]), float(p[1])), cfg.probe_weight, view.id, (view.id,), "probe") for p in out]

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .matching import wrap_period, match_pairs, match_pairs_on_grid, host_grid, _pair_info, gicp_cost
+from .matching import wrap_period, match_pairs_on_grid, host_grid, _pair_info, gicp_cost
 
 # ---------------------------------------------------------------- Gauss-Newton / LM minimization of eq. 6.5
 #
@@ -402,9 +402,8 @@ def icp_full_prior(a, ang_a, b, ang_b, init, max_dist, angle_gate, period, cov_a
                                angle_gate, period, cov_along, cov_across, max_iter, cost_tol, prior0, prior_w)
     pose = p.copy()
     pose[2] = math.atan2(math.sin(p[2]), math.cos(p[2]))
-    tb, tang = _placed(pose, b, ang_b)
-    pairs = match_pairs_on_grid(a, ang_a, grid, tb, tang, max_dist, angle_gate, period)
-    return pose, it, conv, gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across), pairs.shape[0]
+    cost, n = _placed_cost_on_grid(a, ang_a, grid, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across)
+    return pose, it, conv, cost, n
 
 
 @njit(cache=True)
@@ -446,8 +445,15 @@ def icp_gn_many(a, ang_a, b, ang_b, starts, mode, host_dist, host_ang, inv_ref, 
 @njit(cache=True)
 def placed_cost(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across):
     """Eq. 6.5 cost and match count of source ``b`` (own frame) placed at ``pose`` on ``a``:
-    :func:`match_pairs` of the placed source, then :func:`gicp_cost` (what
-    :func:`mhmap.mapping.icp.cost_at` computes, in one call)."""
+    the pairs of the placed source (:func:`match_pairs_on_grid`, the pairs of :func:`match_pairs`),
+    then :func:`gicp_cost` (what :func:`mhmap.mapping.icp.cost_at` computes, in one call)."""
+    return _placed_cost_on_grid(a, ang_a, host_grid(a, max_dist), b, ang_b, pose, max_dist, angle_gate, period,
+                                cov_along, cov_across)
+
+
+@njit(cache=True)
+def _placed_cost_on_grid(a, ang_a, grid, b, ang_b, pose, max_dist, angle_gate, period, cov_along, cov_across):
+    """:func:`placed_cost` with the host already bucketed (``grid`` = :func:`host_grid` of ``a``)."""
     tb, tang = _placed(pose, b, ang_b)
-    pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
+    pairs = match_pairs_on_grid(a, ang_a, grid, tb, tang, max_dist, angle_gate, period)
     return gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across), pairs.shape[0]
