@@ -291,3 +291,45 @@ def test_icp_full_prior_is_the_loop_then_the_placed_cost(seed):
     ref = R.icp_full_prior(a, aa, b, ab, p0, *gate, 0.05, 0.001, 50, 1e-4, p0, pw)
     np.testing.assert_allclose(ref[0], pose, atol=1e-9)
     assert ref[1:3] == (it, conv) and ref[3] == pytest.approx(cost, rel=1e-9) and ref[4] == n
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 1000, 4099])
+def test_pairwise_sum_is_numpys_sum_bit_for_bit(n):
+    x = np.random.default_rng(n).normal(size=n) * 10.0 ** np.random.default_rng(n + 1).integers(-3, 4, n)
+    assert K.pairwise_sum(x) == x.sum()
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("period", [math.pi, 2 * math.pi])
+def test_overlap_metrics_equal_reference(seed, period):
+    rng = np.random.default_rng(seed)
+    for t in range(20):
+        a, aa, b, ab = pair(rng, int(rng.integers(10, 200)), int(rng.integers(10, 150)))
+        pose = rng.normal(0.0, [0.1, 0.1, 0.15]) if t % 4 else np.zeros(3)
+        args = (a, aa, b, ab, pose, 0.2, math.pi / 4, period, 0.2, 0.0025, 0.0004)
+        k, r = K.overlap_metrics(*args), R.overlap_metrics(*args)
+        assert k[0] == r[0] and k[1] == r[1] and k[2] == r[2] and k[4] == r[4]   # bit for bit
+        assert k[3] == pytest.approx(r[3], rel=1e-12, abs=1e-12)                 # cost: summed in another order
+        assert 0.0 <= k[4] <= 1.0
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_divergence_code_equals_reference_and_compute_divergence(seed):
+    from mhmap.config import DivergenceConfig, ICPConfig
+    from mhmap.mapping.divergence import compute_divergence, divergence_kind
+    from mhmap.mapping.icp import tangent_period
+    rng = np.random.default_rng(seed)
+    div, icp = DivergenceConfig(), ICPConfig()
+    seen = set()
+    for t in range(60):
+        host = random_curve(rng, int(rng.integers(5, 200)))
+        start = host[rng.integers(0, len(host))]
+        curve = start + random_curve(rng, int(rng.integers(3, 120))) * (1.0 + 0.5 * (t % 3))
+        pose = rng.normal(0.0, [0.3, 0.3, 0.3])
+        kind = compute_divergence(host, curve, pose, div, icp).kind
+        assert divergence_kind(host, curve, pose, div, icp) == kind
+        code = R.divergence_code(host, tangent_angles(host), curve, tangent_angles(curve), pose, div.div_dist,
+                                 div.div_ang, tangent_period(icp), -1.0)
+        assert ("contained", "extending", "diverging")[code] == kind
+        seen.add(kind)
+    assert len(seen) >= 2          # the sample exercises more than one outcome

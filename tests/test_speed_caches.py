@@ -216,7 +216,6 @@ def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
     from mhmap.mapping import kernels as K
     from mhmap.mapping import kernels_ref as R
     from mhmap.geometry.runs import longest_run
-    from mhmap.mapping.overlap import _wrap, contiguity
     from mhmap.mapping.icp import tangent_period
     rng = np.random.default_rng(seed)
     icp, div = ICPConfig(), DivergenceConfig()
@@ -231,10 +230,11 @@ def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
             assert np.array_equal(i1, i2) and np.array_equal(d1, d2)
         a_s, a_o = tangent_angles(s), tangent_angles(o)
         idx, dist = K.closest_indices(s, o)      # contiguity as it was computed before
-        ok = (dist <= div.contig_gate) & (np.abs(_wrap(a_s - a_o[idx], tangent_period(icp))) <= icp.angle_gate)
-        other = contiguity(o, a_o, s, a_s, icp, div)
+        ok = (dist <= div.contig_gate) & (np.abs(R.wrap_period(a_s - a_o[idx], tangent_period(icp))) <= icp.angle_gate)
         ref = longest_run(ok) / len(s)
-        own = contiguity(s, a_s, o, a_o, icp, div)
+        args = (icp.match_dist, icp.angle_gate, tangent_period(icp), div.contig_gate, icp.cov_along, icp.cov_across)
+        other = K.overlap_metrics(o, a_o, s, a_s, np.zeros(3), *args)[4]
+        own = K.overlap_metrics(s, a_s, o, a_o, np.zeros(3), *args)[4]
         assert own == other
         if np.sum(np.hypot(*np.diff(s, axis=0).T)) <= np.sum(np.hypot(*np.diff(o, axis=0).T)):
             assert own == ref

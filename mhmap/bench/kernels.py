@@ -1,6 +1,7 @@
 """``mhmap bench kernels``: each curve-registration numba kernel against its numpy reference
-(matching, the closest points within a gate and to one point, the eq. 6.5 cost, and the
-Gauss-Newton normal equations / LM minimization of one ICP iteration).
+(matching, the closest points within a gate and to one point, the eq. 6.5 cost, the
+Gauss-Newton normal equations / LM minimization of one ICP iteration, the overlap metrics of a
+placed curve and the 7.1 divergence kind).
 
 Both are warmed up first (numba compiled or loaded from cache), then timed on the same inputs in
 this one run; the table prints the median time per call and the ratio reference / kernel.
@@ -55,6 +56,7 @@ def main(args) -> int:
         ip = K.interior_pairs(pairs, n, n)
         w = K.gicp_weights(aa, ab, pose[2], ip, 0.05, 0.001)
         eye, none = np.eye(3), np.zeros(0)
+        ov_args = (0.2, gate, per, 0.2, 0.05, 0.001)
         cases = {
             "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
                             lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
@@ -67,6 +69,10 @@ def main(args) -> int:
             "gn_normal": (lambda: K.gn_normal(a, b, pose, eye, ip, w), lambda: R.gn_normal(a, b, pose, eye, ip, w)),
             "gn_minimize": (lambda: K.gn_minimize(a, b, pose, 0, a, none, none, pose, ip, w, 1e-4),
                             lambda: R.gn_minimize(a, b, pose, 0, a, none, none, pose, ip, w, 1e-4)),
+            "overlap_metrics": (lambda: K.overlap_metrics(a, aa, b, ab, pose, *ov_args),
+                                lambda: R.overlap_metrics(a, aa, b, ab, pose, *ov_args)),
+            "divergence_code": (lambda: K.divergence_code(a, aa, b, ab, pose, 0.3, math.pi / 6, per, -1.0),
+                                lambda: R.divergence_code(a, aa, b, ab, pose, 0.3, math.pi / 6, per, -1.0)),
         }
         for name, (fast, ref) in cases.items():
             tk = median_time(fast, repeats, budget)

@@ -42,7 +42,7 @@ from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping import kernels as K
-from ..mapping.divergence import compute_divergence
+from ..mapping.divergence import CONTAINED, divergence_kind
 from ..mapping.icp import ICPError, host_frame, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
@@ -213,7 +213,7 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
     sp = ctx.splices[job.hyp][job.splice]
     f, loc = ctx.filter, ctx.loc
     ov = compare(sp, ctx.curve, pose, ctx.icp, ctx.div)
-    dv = compute_divergence(sp, ctx.curve, pose, ctx.div, ctx.icp)
+    kind = divergence_kind(sp, ctx.curve, pose, ctx.div, ctx.icp)
     pred = np.asarray(job.predicted)
     pos_dist = float(math.hypot(pose[0] - pred[0], pose[1] - pred[1]))
     hd = float(abs(wrap_angle(pose[2] - pred[2])))
@@ -227,14 +227,14 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
         reason = f"posDist {pos_dist:.2f} >= {loc.max_pos_dist}"
     elif ang > loc.max_ang_diff:
         reason = f"angDiff {ang:.2f} > {loc.max_ang_diff}"
-    util = utility(ang, ov.contig_frac, pos_dist, dv.kind != "contained")
+    util = utility(ang, ov.contig_frac, pos_dist, kind != CONTAINED)
     if reason:
         ll = REJECTED_LOGL
     else:   # fit quality; the motion bias is added per particle in apply_fits
         ll = (-0.5 * (ov.overlap_mean / f.fit_sigma) ** 2 - 0.5 * (ang / f.fit_sigma_ang) ** 2
               + math.log(max(ov.contig_frac, 1e-9)))
     return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(ov.n_matches),
-               float(ov.overlap_mean), float(ov.contig_frac), float(ang), pos_dist, hd, dv.kind,
+               float(ov.overlap_mean), float(ov.contig_frac), float(ang), pos_dist, hd, kind,
                not reason, reason, float(util), float(ll))
 
 

@@ -129,6 +129,21 @@ def compute_divergence(host, curve, pose=(0.0, 0.0, 0.0), cfg: DivergenceConfig 
     return _make(_kind(points, ext), points, ext, tip_d, tip_a, dist, dist > cfg.div_dist)
 
 
+_KINDS = (CONTAINED, EXTENDING, DIVERGING)
+
+
+def divergence_kind(host, curve, pose=(0.0, 0.0, 0.0), cfg: DivergenceConfig = DivergenceConfig(),
+                    icp: ICPConfig = ICPConfig(), ext_tol: float | None = None) -> str:
+    """The ``kind`` of :func:`compute_divergence` alone (one numba call:
+    :func:`mhmap.mapping.kernels.divergence_code`), for callers that need no divergence point."""
+    h, ang_h = curve_arrays(host, "host")
+    c0, ang_c0 = curve_arrays(curve, "curve")
+    code = K.divergence_code(h, ang_h, c0, ang_c0, np.ascontiguousarray(pose, np.float64).reshape(3),
+                             float(cfg.div_dist), float(cfg.div_ang), float(tangent_period(icp)),
+                             -1.0 if ext_tol is None else float(ext_tol))
+    return _KINDS[int(code)]
+
+
 def _polylines(skeleton) -> list[np.ndarray]:
     """A skeleton as a list of (n, 2) polylines (an (n, 2) array is one polyline)."""
     if isinstance(skeleton, np.ndarray) and skeleton.ndim == 2:

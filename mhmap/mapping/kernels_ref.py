@@ -337,3 +337,67 @@ def placed_cost(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cov_alon
     tb = np.column_stack([x + c * b[:, 0] - s * b[:, 1], y + s * b[:, 0] + c * b[:, 1]])
     pairs = match_pairs(a, ang_a, tb, np.asarray(ang_b) + th, max_dist, angle_gate, period)
     return gicp_cost(a, ang_a, b, ang_b, np.asarray(pose, np.float64), pairs, cov_along, cov_across), len(pairs)
+
+
+def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along, cov_across):
+    """(n_matches, overlap_sum, ang_sum, cost, contig_frac) of ``b`` placed at ``pose`` on ``a``
+    (numpy; the definitions are in :func:`mhmap.mapping.kernels.overlap_metrics`)."""
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(th), math.sin(th)
+    b = np.asarray(b, np.float64)
+    tb = np.empty_like(b)
+    tb[:, 0] = x + c * b[:, 0] - s * b[:, 1]
+    tb[:, 1] = y + s * b[:, 0] + c * b[:, 1]
+    tang = np.asarray(ang_b) + th
+    pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
+
+    def arc(p):
+        return float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
+
+    if arc(tb) <= arc(a):
+        sh, ang_s, o, ang_o = tb, tang, a, ang_a
+    else:
+        sh, ang_s, o, ang_o = a, ang_a, tb, tang
+    idx, dist = closest_within(sh, o, contig_gate)
+    dang = np.abs(wrap_period(ang_s - ang_o[np.maximum(idx, 0)], period))
+    ok = np.concatenate(([False], (dist <= contig_gate) & (dang <= angle_gate), [False])).astype(np.int8)
+    edges = np.diff(ok)
+    runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    contig = int(runs.max(initial=0)) / len(sh)
+    if len(pairs) == 0:
+        return 0, 0.0, 0.0, 0.0, contig
+    d = np.hypot(*(a[pairs[:, 0]] - tb[pairs[:, 1]]).T)
+    da = np.abs(wrap_period(ang_a[pairs[:, 0]] - tang[pairs[:, 1]], period))
+    cost = gicp_cost(a, ang_a, b, ang_b, np.asarray(pose, np.float64), pairs, cov_along, cov_across)
+    return len(pairs), float(d.sum()), float(da.sum()), float(cost), contig
+
+
+def divergence_code(h, ang_h, c0, ang_c0, pose, div_dist, div_ang, period, ext_tol):
+    """0 contained, 1 extending, 2 diverging: the kind of the 7.1 test of ``c0`` placed at
+    ``pose`` on host ``h`` (numpy; the definitions are in :mod:`mhmap.mapping.divergence`)."""
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    co, sn = math.cos(th), math.sin(th)
+    c0 = np.asarray(c0, np.float64)
+    tips = c0[[0, -1]]
+    tips = np.column_stack([x + co * tips[:, 0] - sn * tips[:, 1], y + sn * tips[:, 0] + co * tips[:, 1]])
+    ang = np.asarray(ang_c0)[[0, -1]] + th
+    h = np.asarray(h, np.float64)
+    nh = len(h)
+    if ext_tol < 0:
+        ext_tol = 0.5 * float(np.cumsum(np.hypot(*np.diff(h, axis=0).T))[-1]) / (nh - 1)
+    idx, dist = closest_indices(tips, h)
+    extending = False
+    for t in range(2):
+        j = int(idx[t])
+        dang = abs(float(wrap_period(ang[t] - ang_h[j], period)))
+        beyond = 0.0
+        if j in (0, nh - 1):
+            out = h[0] - h[1] if j == 0 else h[-1] - h[-2]
+            nrm = math.hypot(out[0], out[1])
+            if nrm != 0.0:
+                beyond = float((tips[t, 0] - h[j, 0]) * (out[0] / nrm) + (tips[t, 1] - h[j, 1]) * (out[1] / nrm))
+        if j in (0, nh - 1) and beyond > ext_tol:
+            extending = True
+        elif dist[t] > div_dist and dang > div_ang:
+            return 2
+    return 1 if extending else 0

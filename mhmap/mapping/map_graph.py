@@ -109,10 +109,12 @@ class MapGraph:
         P = np.vstack(pts) if pts else np.zeros((0, 2))
         own = np.concatenate(owner) if owner else np.zeros(0, int)
         E = np.vstack(edges).astype(np.int64) if edges else np.zeros((0, 2), np.int64)
-        if len(P):
-            pairs = [(a, b) for a, b in cKDTree(P).query_pairs(self.div.merge_dist) if own[a] != own[b]]
-            if pairs:
-                E = np.vstack([E, np.array(pairs, np.int64)])
+        if len(P):   # the cross links, in (a, b) order (a < b)
+            pairs = cKDTree(P).query_pairs(self.div.merge_dist, output_type="ndarray")
+            pairs = pairs[own[pairs[:, 0]] != own[pairs[:, 1]]]
+            if len(pairs):
+                pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+                E = np.vstack([E, pairs.astype(np.int64)])
         W = np.hypot(*(P[E[:, 0]] - P[E[:, 1]]).T) if len(E) else np.zeros(0)
         self._cache[key] = (P, E, W)
         return P, E, W

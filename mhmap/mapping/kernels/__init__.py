@@ -55,3 +55,4 @@ from .matching import (  # noqa: F401
     closest_sample,
     min_distance,
     GRID_MARGIN)
+from .overlap import divergence_code, overlap_metrics, pairwise_sum  # noqa: F401,E402

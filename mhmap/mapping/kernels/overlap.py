@@ -1,0 +1,208 @@
+"""The curve-overlap metrics of :func:`mhmap.mapping.overlap.compare` in one call (sections 6.2.2,
+8.10.5, 8.11; the conventions are in :mod:`mhmap.mapping.kernels`).
+
+Sums are numpy's pairwise sums (:func:`pairwise_sum`), so the metrics are bit-for-bit those of
+the numpy reference (:func:`mhmap.mapping.kernels_ref.overlap_metrics`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .matching import closest_indices, closest_within, gicp_cost, match_pairs, wrap_period
+
+_BLOCK = 128     # numpy's pairwise-summation block (PW_BLOCKSIZE)
+
+
+@njit(cache=True)
+def _block_sum(x, lo, n):
+    """numpy's sum of a block of ``n`` ≤ 128 values from ``x[lo]``: sequential below 8, else
+    eight interleaved partial sums combined as a tree, then the remainder."""
+    if n < 8:
+        s = 0.0
+        for i in range(lo, lo + n):
+            s += x[i]
+        return s
+    r0 = x[lo]
+    r1 = x[lo + 1]
+    r2 = x[lo + 2]
+    r3 = x[lo + 3]
+    r4 = x[lo + 4]
+    r5 = x[lo + 5]
+    r6 = x[lo + 6]
+    r7 = x[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += x[lo + i]
+        r1 += x[lo + i + 1]
+        r2 += x[lo + i + 2]
+        r3 += x[lo + i + 3]
+        r4 += x[lo + i + 4]
+        r5 += x[lo + i + 5]
+        r6 += x[lo + i + 6]
+        r7 += x[lo + i + 7]
+        i += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        s += x[lo + i]
+        i += 1
+    return s
+
+
+@njit(cache=True)
+def pairwise_sum(x):
+    """Sum of a 1-d float64 array as numpy sums it (``x.sum()``: blocks of 128 halved
+    recursively, the halves' sums added). Written with an explicit stack: numba's cached
+    recursive functions crash on reload."""
+    n = x.shape[0]
+    if n <= _BLOCK:
+        return _block_sum(x, 0, n)
+    lo_s = np.empty(64, np.int64)
+    n_s = np.empty(64, np.int64)
+    st_s = np.zeros(64, np.int64)
+    vals = np.empty(64, np.float64)
+    top = 0
+    nv = 0
+    lo_s[0] = 0
+    n_s[0] = n
+    st_s[0] = 0
+    while top >= 0:
+        lo = lo_s[top]
+        m = n_s[top]
+        if m <= _BLOCK:
+            vals[nv] = _block_sum(x, lo, m)
+            nv += 1
+            top -= 1
+            continue
+        h = m // 2
+        h -= h % 8
+        if st_s[top] == 0:
+            st_s[top] = 1
+            top += 1
+            lo_s[top], n_s[top], st_s[top] = lo, h, 0
+        elif st_s[top] == 1:
+            st_s[top] = 2
+            top += 1
+            lo_s[top], n_s[top], st_s[top] = lo + h, m - h, 0
+        else:
+            nv -= 1
+            vals[nv - 1] = vals[nv - 1] + vals[nv]
+            top -= 1
+    return vals[0]
+
+
+@njit(cache=True)
+def _arc(p):
+    n = p.shape[0]
+    seg = np.empty(max(n - 1, 0), np.float64)
+    for i in range(n - 1):
+        seg[i] = math.hypot(p[i + 1, 0] - p[i, 0], p[i + 1, 1] - p[i, 1])
+    return pairwise_sum(seg)
+
+
+@njit(cache=True)
+def _contig_run(s, ang_s, o, ang_o, gate, angle_gate, period):
+    """Longest run of points of ``s`` whose closest point of ``o`` lies within ``gate`` and
+    passes the tangent gate (8.11 getContiguity, before dividing by len(s))."""
+    idx, dist = closest_within(s, o, gate)
+    best = 0
+    run = 0
+    for i in range(s.shape[0]):
+        j = idx[i] if idx[i] >= 0 else 0
+        ok = dist[i] <= gate and abs(wrap_period(ang_s[i] - ang_o[j], period)) <= angle_gate
+        if ok:
+            run += 1
+            if run > best:
+                best = run
+        else:
+            run = 0
+    return best
+
+
+@njit(cache=True)
+def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along, cov_across):
+    """Curve ``b`` (own frame) placed at ``pose`` on ``a``: (n_matches, overlap_sum, ang_sum,
+    cost, contig_frac) — the bidirectional gated matches, the sum of their distances and of
+    their wrapped tangent differences, the eq. 6.5 cost over them, and the contiguity fraction
+    of the shorter curve (by arc length; ``b`` on ties)."""
+    x = pose[0]
+    y = pose[1]
+    th = pose[2]
+    c = math.cos(th)
+    sn = math.sin(th)
+    nb = b.shape[0]
+    tb = np.empty_like(b)
+    tang = np.empty(nb, np.float64)
+    for j in range(nb):
+        tb[j, 0] = x + c * b[j, 0] - sn * b[j, 1]
+        tb[j, 1] = y + sn * b[j, 0] + c * b[j, 1]
+        tang[j] = ang_b[j] + th
+    pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
+    if _arc(tb) <= _arc(a):
+        run = _contig_run(tb, tang, a, ang_a, contig_gate, angle_gate, period)
+        contig = run / nb
+    else:
+        run = _contig_run(a, ang_a, tb, tang, contig_gate, angle_gate, period)
+        contig = run / a.shape[0]
+    m = pairs.shape[0]
+    if m == 0:
+        return 0, 0.0, 0.0, 0.0, contig
+    d = np.empty(m, np.float64)
+    da = np.empty(m, np.float64)
+    for k in range(m):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        d[k] = math.hypot(a[i, 0] - tb[j, 0], a[i, 1] - tb[j, 1])
+        da[k] = abs(wrap_period(ang_a[i] - tang[j], period))
+    cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
+    return m, pairwise_sum(d), pairwise_sum(da), cost, contig
+
+
+@njit(cache=True)
+def divergence_code(h, ang_h, c0, ang_c0, pose, div_dist, div_ang, period, ext_tol):
+    """The kind of :func:`mhmap.mapping.divergence.compute_divergence` alone, as a code:
+    0 contained, 1 extending, 2 diverging (``ext_tol`` < 0: half the host's mean spacing)."""
+    x = pose[0]
+    y = pose[1]
+    th = pose[2]
+    co = math.cos(th)
+    sn = math.sin(th)
+    n = c0.shape[0]
+    c = np.empty_like(c0)
+    for k in range(n):
+        c[k, 0] = x + co * c0[k, 0] - sn * c0[k, 1]
+        c[k, 1] = y + sn * c0[k, 0] + co * c0[k, 1]
+    nh = h.shape[0]
+    if ext_tol < 0.0:
+        arc = 0.0
+        for i in range(nh - 1):
+            arc += math.hypot(h[i + 1, 0] - h[i, 0], h[i + 1, 1] - h[i, 1])
+        ext_tol = 0.5 * arc / (nh - 1)
+    tips = np.empty((2, 2), np.float64)
+    tips[0, 0] = c[0, 0]
+    tips[0, 1] = c[0, 1]
+    tips[1, 0] = c[n - 1, 0]
+    tips[1, 1] = c[n - 1, 1]
+    idx, dist = closest_indices(tips, h)
+    extending = False
+    for t in range(2):
+        k = 0 if t == 0 else n - 1
+        j = idx[t]
+        dang = abs(wrap_period(ang_c0[k] + th - ang_h[j], period))
+        beyond = 0.0
+        if j == 0 or j == nh - 1:
+            if j == 0:
+                ox = h[0, 0] - h[1, 0]
+                oy = h[0, 1] - h[1, 1]
+            else:
+                ox = h[nh - 1, 0] - h[nh - 2, 0]
+                oy = h[nh - 1, 1] - h[nh - 2, 1]
+            nrm = math.hypot(ox, oy)
+            if nrm != 0.0:
+                beyond = (tips[t, 0] - h[j, 0]) * (ox / nrm) + (tips[t, 1] - h[j, 1]) * (oy / nrm)
+        if (j == 0 or j == nh - 1) and beyond > ext_tol:
+            extending = True
+        elif dist[t] > div_dist and dang > div_ang:
+            return 2
+    return 1 if extending else 0
