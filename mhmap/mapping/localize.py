@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 from ..config import DivergenceConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve
 from ..geometry.poses import wrap_angle
-from .divergence import compute_divergence
+from .divergence import CONTAINED, DIVERGING, EXTENDING, divergence_kind
 from .icp import ICPResult, icp_full, pose_from_utheta, reference_point, utheta_from_pose
 from .overlap import compare
 
@@ -72,9 +72,11 @@ def crop_splice(splice: np.ndarray, xy, radius: float) -> np.ndarray | None:
 
 
 def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    if abs(len(a) - len(b)) > max(3, 0.1 * len(a)):     # the cheap half of the test first
+        return False
     da, _ = cKDTree(b).query(a)
     db, _ = cKDTree(a).query(b)
-    return max(float(da.mean()), float(db.mean())) < tol and abs(len(a) - len(b)) <= max(3, 0.1 * len(a))
+    return max(float(da.mean()), float(db.mean())) < tol
 
 
 def choose_splices(splices, pose, params: LocalizeConfig = LocalizeConfig()) -> list[np.ndarray]:
@@ -106,16 +108,16 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
              icp: ICPConfig, div: DivergenceConfig, loc: LocalizeConfig, allow_extension: bool) -> Candidate:
     """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
     ov = compare(host, curve, pose, icp, div)
-    dv = compute_divergence(host, curve, pose, div, icp)
+    kind = divergence_kind(host, curve, pose, div, icp)
     pos_dist = float(np.hypot(pose[0] - pred_pose[0], pose[1] - pred_pose[1]))
     ang_dist = abs(float(wrap_angle(pose[2] - pred_pose[2])))
-    ext_div = dv.is_extension or dv.is_divergence
+    ext_div = kind != CONTAINED
     ang = ov.ang_diff if math.isfinite(ov.ang_diff) else math.pi
     u = utility(ang, ov.contig_frac, pos_dist, ext_div)
     reason = None
-    if dv.is_extension and not allow_extension:
+    if kind == EXTENDING and not allow_extension:
         reason = "extension"
-    elif dv.is_divergence and not allow_extension:
+    elif kind == DIVERGING and not allow_extension:
         reason = "divergence"
     elif ov.contig_frac <= loc.min_contig_frac:
         reason = "contiguity"
@@ -124,7 +126,7 @@ def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index:
     elif ang > loc.max_ang_diff:
         reason = "angle"
     return Candidate(np.asarray(pose, float), splice_index, float(arc), float(res_cost), ov.n_matches, ov.contig_frac,
-                     ang, ov.overlap_sum, pos_dist, ang_dist, dv.kind, u, reason)
+                     ang, ov.overlap_sum, pos_dist, ang_dist, kind, u, reason)
 
 
 def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfig(),
