@@ -1,4 +1,5 @@
-"""Plain-numpy references of the curve-registration kernels in :mod:`mhmap.mapping.kernels`.
+"""Plain-numpy references of the curve-registration kernels in :mod:`mhmap.mapping.kernels`
+(and networkx references of its pixel-tree kernels, at the end).
 
 Each function here computes exactly what its numba twin computes (same gates, same tie rule:
 the first of equally close points wins, same output order), written with whole-array numpy
@@ -401,3 +402,152 @@ def divergence_code(h, ang_h, c0, ang_c0, pose, div_dist, div_ang, period, ext_t
         elif dist[t] > div_dist and dang > div_ang:
             return 2
     return 1 if extending else 0
+
+
+# ---------------------------------------------------------------- the skeleton's pixel tree
+# (mhmap.mapping.kernels.skeleton_tree): networkx, as mhmap.mapping.skeleton used it
+
+def tree_graph(adj, adjw, deg, alive):
+    """The networkx tree of arrays ``adj``/``adjw``/``deg``/``alive`` with the same node order
+    (index order) and adjacency order: its edges are added in an order that puts every node's
+    neighbours in their listed order (an edge goes in when it heads both ends' remaining lists)."""
+    import networkx as nx
+    n = len(deg)
+    g = nx.Graph()
+    g.add_nodes_from(i for i in range(n) if alive[i])
+    head = np.zeros(n, np.int64)
+
+    def ready(i):
+        if head[i] < deg[i]:
+            j = int(adj[i, head[i]])
+            if head[j] < deg[j] and int(adj[j, head[j]]) == i:
+                return j
+        return None
+
+    todo = [i for i in range(n) if alive[i]][::-1]
+    while todo:
+        i = todo.pop()
+        j = ready(i)
+        if j is None:
+            continue
+        g.add_edge(i, j, weight=float(adjw[i, head[i]]))
+        head[i] += 1
+        head[j] += 1
+        todo += [j, i]
+    if not np.array_equal(head, np.asarray(deg)):
+        raise ValueError("no edge order gives these adjacency orders")
+    return g
+
+
+def _tree_arrays(t, n, width):
+    """``adj``, ``adjw``, ``deg``, ``alive`` of a networkx tree on nodes 0..n−1."""
+    adj = np.full((n, width), -1, np.int64)
+    adjw = np.zeros((n, width))
+    deg = np.zeros(n, np.int64)
+    alive = np.zeros(n, bool)
+    for i in t.nodes:
+        alive[i] = True
+        for s, (j, d) in enumerate(t.adj[i].items()):
+            adj[i, s], adjw[i, s] = j, d["weight"]
+        deg[i] = len(t.adj[i])
+    return adj, adjw, deg, alive
+
+
+def mst_edges(nb):
+    """``nx.minimum_spanning_edges`` (Kruskal) of the pixel graph ``nb`` (E, S, SE, SW
+    neighbours, edges added pixel by pixel in that order), in the order accepted."""
+    import networkx as nx
+    nb = np.asarray(nb, np.int64)
+    g = nx.Graph()
+    g.add_nodes_from(range(len(nb)))
+    w = [1.0, 1.0, math.sqrt(2.0), math.sqrt(2.0)]
+    ks, ds = np.nonzero(nb >= 0)
+    g.add_edges_from((int(k), int(nb[k, d]), {"weight": w[d], "step": int(d)})
+                     for k, d in zip(ks.tolist(), ds.tolist()))
+    acc = list(nx.minimum_spanning_edges(g, algorithm="kruskal", data=True))
+    edges = np.array([(u, v) for u, v, _ in acc], np.int64).reshape(-1, 2)
+    return edges, np.array([d["step"] for _, _, d in acc], np.int64)
+
+
+def tree_adjacency(n, edges, weights, width):
+    """The networkx tree of ``edges`` added in order, as arrays."""
+    import networkx as nx
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from((int(u), int(v), {"weight": float(w)}) for (u, v), w in zip(edges, weights))
+    adj, adjw, deg, _ = _tree_arrays(g, n, width)
+    return adj, adjw, deg
+
+
+def prune_spurs(adj, adjw, deg, alive, min_branch):
+    """:func:`mhmap.mapping.skeleton.prune_spurs` (networkx) of the tree, as arrays."""
+    from .skeleton import prune_spurs as prune_nx
+    t = prune_nx(tree_graph(adj, adjw, deg, alive), min_branch)
+    return _tree_arrays(t, len(deg), adj.shape[1])
+
+
+def tree_chains(adj, deg, alive):
+    """The key nodes and chains of :func:`mhmap.mapping.skeleton.skeleton_from_tree`
+    (networkx), flattened as :func:`mhmap.mapping.kernels.tree_chains` gives them."""
+    from .skeleton import _key_chains
+    key, paths = _key_chains(tree_graph(adj, np.ones(adj.shape), deg, alive))
+    flat = [n for p in paths for n in p]
+    off = np.concatenate([[0], np.cumsum([len(p) for p in paths])]).astype(np.int64)
+    return np.array(key, np.int64), np.array(flat, np.int64), off
+
+
+# ---------------------------------------------------------------- polyline smoothing
+# (mhmap.mapping.kernels.polyline): numpy and scipy, as mhmap.mapping.skeleton used them
+
+def resample_polyline(pts, n):
+    """:func:`mhmap.geometry.curves.resample_polyline`, (0, 2) where it raises."""
+    from ..geometry.curves import CurveError, resample_polyline as resample
+    try:
+        return resample(pts, n)
+    except CurveError:
+        return np.zeros((0, 2))
+
+
+def smooth_polyline(pts, spacing, weights, keep_ends):
+    """The skeleton's smoothing with scipy's ``correlate1d`` of ``weights`` (mode nearest; what
+    ``gaussian_filter1d`` runs) — (points, ok) as the kernel returns them."""
+    from scipy.ndimage import correlate1d
+    from ..geometry.curves import CurveError, resample_polyline as resample
+    pts = np.asarray(pts, float)
+    L = float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
+    if L < 1e-9:
+        return pts[:1].copy(), True
+    n = max(2, int(round(L / spacing)) + 1)
+    try:
+        r = resample(pts, n)
+    except CurveError:
+        return np.zeros((0, 2)), False
+    if len(weights) > 0 and n > 4:
+        s = np.column_stack([correlate1d(r[:, 0], weights, mode="nearest"),
+                             correlate1d(r[:, 1], weights, mode="nearest")])
+        if keep_ends:
+            s[0], s[-1] = r[0], r[-1]
+        r = s
+    return r, True
+
+
+def tip_tangent(tip_line, tip_trim, tip_window):
+    """The trimming and tip tangent of ``skeleton._extrapolate_numpy``, as the kernel returns
+    them: (m points kept, trimmed, v_x, v_y)."""
+    tip_line = np.asarray(tip_line, float)
+    dd = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(tip_line, axis=0).T))])
+    trimmed = bool(dd[-1] > tip_trim + tip_window)
+    if trimmed:
+        tip_line = tip_line[dd <= dd[-1] - tip_trim]
+    back = tip_line[::-1]
+    d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(back, axis=0).T))])
+    k = int(np.searchsorted(d, tip_window))
+    k = min(max(k, 1), len(back) - 1)
+    v = tip_line[-1] - back[k]
+    return len(tip_line), trimmed, float(v[0]), float(v[1])
+
+
+def extend_tip(tip_line, end, n):
+    """The extension of ``skeleton._extrapolate_numpy`` from the line's tip to ``end``."""
+    tip = tip_line[-1]
+    return np.vstack([tip_line, tip + np.outer(np.linspace(0, 1, n)[1:], end - tip)])

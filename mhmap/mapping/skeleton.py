@@ -8,9 +8,12 @@ Steps (Algorithm 9 / 6.3.1):
    ``SkeletonConfig.closing``) is the same shape up to the alpha radius and needs no point fill.
 2. The polygon is rasterized at the posture-image cell size (OpenCV ``fillPoly``) and thinned
    (scikit-image ``skeletonize``).
-3. The skeleton pixels become a graph (8-neighbours, networkx), reduced to its minimum spanning
-   tree; leaf spurs shorter than ``min_branch`` are pruned (6.3.1 snips leaves; pruning spurs by
-   length removes the same hull-bump artefacts and keeps real branches).
+3. The skeleton pixels become a graph (8-neighbours), reduced to its minimum spanning tree; leaf
+   spurs shorter than ``min_branch`` are pruned (6.3.1 snips leaves; pruning spurs by length
+   removes the same hull-bump artefacts and keeps real branches). The tree lives in arrays
+   (:class:`PixelTree`) worked by numba kernels (:mod:`mhmap.mapping.kernels.skeleton_tree`)
+   that reproduce the networkx code beside them (:func:`pixel_tree`, :func:`prune_spurs`,
+   :func:`skeleton_from_tree`) to the order of nodes and neighbours: the same skeletons.
 4. The tree is cut into polylines between key nodes (leaves and branch nodes), each resampled
    and smoothed, and every leaf polyline is extrapolated along its tip tangent to the polygon
    boundary (6.3.1).
@@ -22,6 +25,7 @@ a child skeleton with its branch point without regenerating it).
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
@@ -40,6 +44,7 @@ from ..config import SkeletonConfig
 from ..geometry.curves import resample_polyline
 from ..geometry.poses import transform_points
 from ..errors import MhmapError
+from . import kernels as K
 
 log = logging.getLogger(__name__)
 
@@ -73,8 +78,9 @@ def polyline_length(p) -> float:
     return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
 
 
-def smooth_polyline(pts, spacing: float, sigma: float, keep_ends: bool = True) -> np.ndarray:
-    """Resample ``pts`` every ``spacing`` metres and Gaussian-smooth (ends kept fixed)."""
+def smooth_polyline_numpy(pts, spacing: float, sigma: float, keep_ends: bool = True) -> np.ndarray:
+    """:func:`smooth_polyline` in numpy and scipy (the reference of its kernel; used where the
+    kernel declines: fewer than 2 distinct points, which raises here)."""
     pts = np.asarray(pts, float)
     L = polyline_length(pts)
     if L < 1e-9:
@@ -88,6 +94,36 @@ def smooth_polyline(pts, spacing: float, sigma: float, keep_ends: bool = True) -
             s[0], s[-1] = r[0], r[-1]
         r = s
     return r
+
+
+_NO_WEIGHTS = np.zeros(0)
+
+
+@functools.lru_cache(maxsize=16)
+def _gaussian_weights(sigma: float) -> np.ndarray:
+    """The kernel ``gaussian_filter1d(·, sigma)`` applies (radius int(4σ + 0.5), scipy's
+    truncation), read off as its response to a unit impulse: exactly the weights it uses."""
+    r = int(4.0 * sigma + 0.5)
+    e = np.zeros(2 * r + 1)
+    e[r] = 1.0
+    w = gaussian_filter1d(e, sigma, mode="nearest")
+    w.flags.writeable = False
+    return w
+
+
+def smooth_polyline(pts, spacing: float, sigma: float, keep_ends: bool = True) -> np.ndarray:
+    """Resample ``pts`` every ``spacing`` metres and Gaussian-smooth (ends kept fixed); one
+    numba call (:func:`mhmap.mapping.kernels.smooth_polyline`), bit for bit
+    :func:`smooth_polyline_numpy`."""
+    pts = np.asarray(pts, float)
+    if pts.ndim == 2 and pts.shape[1] == 2:
+        w = _gaussian_weights(float(sigma)) if sigma > 0 else _NO_WEIGHTS
+        out, ok = K.smooth_polyline(np.ascontiguousarray(pts), float(spacing), w, bool(keep_ends))
+        if ok:
+            # numpy's own float64 descriptor (a cached kernel's arrays carry an unpickled copy:
+            # equal, but pickles of the geometry would differ)
+            return out.view(np.float64)
+    return smooth_polyline_numpy(pts, spacing, sigma, keep_ends)
 
 
 @dataclass(frozen=True)
@@ -199,28 +235,81 @@ def rasterize(poly: Polygon, cell: float) -> tuple[np.ndarray, np.ndarray]:
     return img, origin
 
 
-def pixel_tree(img: np.ndarray, origin: np.ndarray, cell: float) -> nx.Graph:
-    """Minimum spanning tree of the 8-connected skeleton pixels of ``img`` (nodes carry 'xy')."""
+_STEPS = ((0, 1), (1, 0), (1, 1), (1, -1))    # E, S, SE, SW
+
+
+def _skeleton_pixels(img: np.ndarray, origin: np.ndarray, cell: float):
+    """The skeleton pixels of ``img`` (row-major), their world positions and each one's E, S, SE
+    and SW neighbour (−1: none), the edge weights of those steps."""
     sk = skeletonize(img.astype(bool))
     rr, cc = np.nonzero(sk)
     if len(rr) == 0:
         raise SkeletonError("the skeletonized image is empty")
-    g = nx.Graph()
     xy = origin + cell * np.column_stack([cc, rr]).astype(float)
-    g.add_nodes_from((k, {"xy": xy[k]}) for k in range(len(rr)))
-    # 8-neighbour edges, each pixel (row-major order) to its E, S, SE and SW neighbours in that
-    # order — the insertion order decides the spanning tree among equal weights
     label = np.full((sk.shape[0] + 2, sk.shape[1] + 2), -1, np.int64)
     label[rr + 1, cc + 1] = np.arange(len(rr))
-    steps = ((0, 1), (1, 0), (1, 1), (1, -1))
-    nb = np.column_stack([label[rr + 1 + dr, cc + 1 + dc] for dr, dc in steps])
-    weights = [math.hypot(dr, dc) * cell for dr, dc in steps]
+    nb = np.column_stack([label[rr + 1 + dr, cc + 1 + dc] for dr, dc in _STEPS])
+    weights = [math.hypot(dr, dc) * cell for dr, dc in _STEPS]
+    return xy, nb, weights
+
+
+def pixel_tree(img: np.ndarray, origin: np.ndarray, cell: float) -> nx.Graph:
+    """Minimum spanning tree of the 8-connected skeleton pixels of ``img`` (nodes carry 'xy'):
+    the networkx reference of :func:`pixel_tree_arrays`, and its path for a disconnected
+    skeleton."""
+    xy, nb, weights = _skeleton_pixels(img, origin, cell)
+    g = nx.Graph()
+    g.add_nodes_from((k, {"xy": xy[k]}) for k in range(len(xy)))
+    # 8-neighbour edges, each pixel (row-major order) to its E, S, SE and SW neighbours in that
+    # order — the insertion order decides the spanning tree among equal weights
     ks, ds = np.nonzero(nb >= 0)
     g.add_edges_from((int(k), int(nb[k, d]), {"weight": weights[d]}) for k, d in zip(ks.tolist(), ds.tolist()))
     if not nx.is_connected(g):
         comp = max(nx.connected_components(g), key=len)
         g = g.subgraph(comp).copy()
     return nx.minimum_spanning_tree(g)
+
+
+@dataclass
+class PixelTree:
+    """A pixel tree on arrays (the layout of :mod:`mhmap.mapping.kernels.skeleton_tree`): node
+    i at ``xy[i]``, its neighbours ``adj[i, :deg[i]]`` in networkx's adjacency order with the
+    edge weights ``adjw``; ``alive`` the nodes not pruned. Node order is index order."""
+    xy: np.ndarray
+    adj: np.ndarray
+    adjw: np.ndarray
+    deg: np.ndarray
+    alive: np.ndarray
+
+    @classmethod
+    def from_graph(cls, t: nx.Graph) -> "PixelTree":
+        """The arrays of a networkx tree whose nodes carry 'xy' (nodes renumbered in its node
+        order, adjacency and weights in its order)."""
+        nodes = list(t.nodes)
+        pos = {n: i for i, n in enumerate(nodes)}
+        width = max([8] + [d for _, d in t.degree])
+        adj = np.full((len(nodes), width), -1, np.int64)
+        adjw = np.zeros((len(nodes), width))
+        deg = np.zeros(len(nodes), np.int64)
+        for i, n in enumerate(nodes):
+            for s, (m, d) in enumerate(t.adj[n].items()):
+                adj[i, s], adjw[i, s] = pos[m], d["weight"]
+            deg[i] = len(t.adj[n])
+        xy = np.array([t.nodes[n]["xy"] for n in nodes], float).reshape(-1, 2)
+        return cls(xy, adj, adjw, deg, np.ones(len(nodes), bool))
+
+
+def pixel_tree_arrays(img: np.ndarray, origin: np.ndarray, cell: float) -> PixelTree:
+    """:func:`pixel_tree` on arrays: the same tree (nodes, adjacency order, weights), Kruskal's
+    accepted edges found by :func:`mhmap.mapping.kernels.mst_edges`. A disconnected skeleton
+    (rare) goes through :func:`pixel_tree` (its largest component, networkx's node order)."""
+    xy, nb, weights = _skeleton_pixels(img, origin, cell)
+    n = len(xy)
+    edges, step = K.mst_edges(nb)
+    if len(edges) != n - 1:
+        return PixelTree.from_graph(pixel_tree(img, origin, cell))
+    adj, adjw, deg = K.tree_adjacency(n, edges, np.array(weights)[step], 8)
+    return PixelTree(xy, adj, adjw, deg, np.ones(n, bool))
 
 
 def _chain(t: nx.Graph, start, nxt):
@@ -254,8 +343,46 @@ def prune_spurs(t: nx.Graph, min_branch: float) -> nx.Graph:
         t.remove_nodes_from(path[:-1])
 
 
+def prune_spurs_arrays(t: PixelTree, min_branch: float) -> PixelTree:
+    """:func:`prune_spurs` on arrays (:func:`mhmap.mapping.kernels.prune_spurs`)."""
+    adj, adjw, deg, alive = K.prune_spurs(t.adj, t.adjw, t.deg, t.alive, float(min_branch))
+    return PixelTree(t.xy, adj, adjw, deg, alive)
+
+
 def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.ndarray:
-    """Extend a polyline (ending at its tip) along the tip tangent to the polygon boundary."""
+    """Extend a polyline (ending at its tip) along the tip tangent to the polygon boundary: the
+    trimming and the tangent (:func:`mhmap.mapping.kernels.tip_tangent`) and the extension
+    (:func:`mhmap.mapping.kernels.extend_tip`) in numba, the rest as :func:`_extrapolate_numpy`
+    (bit for bit the same)."""
+    if len(tip_line) < 2:
+        return tip_line
+    m, trimmed, vx, vy = K.tip_tangent(np.ascontiguousarray(tip_line, float), p.tip_trim, p.tip_window)
+    if trimmed:
+        tip_line = tip_line[:m].copy()
+    tip = tip_line[-1]
+    v = np.array([vx, vy])
+    nv = math.hypot(vx, vy)
+    if nv < 1e-9:
+        return tip_line
+    v /= nv
+    ray = LineString([tip, tip + v * p.max_extrapolation])
+    inter = ray.intersection(poly)
+    end = None
+    if not inter.is_empty:
+        geoms = getattr(inter, "geoms", [inter])
+        for g in geoms:
+            c = np.asarray(g.coords)
+            if len(c) >= 2 and np.linalg.norm(c[0] - tip) < 1e-6:
+                end = c[-1]
+                break
+    if end is None or np.linalg.norm(end - tip) < p.spacing * 0.5:
+        return tip_line
+    n = max(2, int(math.ceil(np.linalg.norm(end - tip) / p.spacing)) + 1)
+    return K.extend_tip(np.ascontiguousarray(tip_line, float), np.ascontiguousarray(end, float), n).view(np.float64)
+
+
+def _extrapolate_numpy(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.ndarray:
+    """:func:`_extrapolate` in numpy (the reference of its kernels)."""
     if len(tip_line) < 2:
         return tip_line
     dd = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(tip_line, axis=0).T))])
@@ -288,14 +415,10 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
     return np.vstack([tip_line, ext])
 
 
-def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
-    """Key nodes, smoothed edge polylines (leaf tips extrapolated) and splices of a pixel tree."""
-    if t.number_of_nodes() == 1 or t.number_of_edges() == 0:
-        n0 = next(iter(t.nodes))
-        xy = np.asarray(t.nodes[n0]["xy"], float)
-        return SkeletonGeometry(nodes=xy.reshape(1, 2), edges=(), leaves=(0,), branches=(), splices=(), polygon=poly)
+def _key_chains(t: nx.Graph):
+    """The key nodes of a networkx tree (degree ≠ 2, node order) and its chains between them,
+    each once (the reference of :func:`mhmap.mapping.kernels.tree_chains`)."""
     key = [n for n in t.nodes if t.degree(n) != 2]
-    kid = {n: i for i, n in enumerate(key)}
     seen = set()
     raw_edges = []
     for n in key:
@@ -306,18 +429,60 @@ def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonConfig = Sk
                 continue
             seen.add(sig)
             raw_edges.append(path)
+    return key, raw_edges
+
+
+def skeleton_from_tree(t: nx.Graph, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
+    """Key nodes, smoothed edge polylines (leaf tips extrapolated) and splices of a pixel tree
+    (networkx; the reference of :func:`skeleton_from_arrays`)."""
+    if t.number_of_nodes() == 1 or t.number_of_edges() == 0:
+        n0 = next(iter(t.nodes))
+        xy = np.asarray(t.nodes[n0]["xy"], float)
+        return SkeletonGeometry(nodes=xy.reshape(1, 2), edges=(), leaves=(0,), branches=(), splices=(), polygon=poly)
+    key, raw_edges = _key_chains(t)
+    kid = {n: i for i, n in enumerate(key)}
     leaves = [kid[n] for n in key if t.degree(n) == 1]
     branches = [kid[n] for n in key if t.degree(n) >= 3]
     nodes = np.array([t.nodes[n]["xy"] for n in key], float)
+    chains = [(kid[path[0]], kid[path[-1]], np.array([t.nodes[n]["xy"] for n in path], float),
+               t.degree(path[0]) == 1, t.degree(path[-1]) == 1) for path in raw_edges]
+    return _tree_geometry(nodes, chains, leaves, branches, poly, p)
+
+
+def skeleton_from_arrays(t: PixelTree, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
+    """:func:`skeleton_from_tree` of a tree on arrays (chains by
+    :func:`mhmap.mapping.kernels.tree_chains`): the same geometry."""
+    alive = np.flatnonzero(t.alive)
+    if len(alive) == 1 or not t.deg[alive].any():
+        xy = np.asarray(t.xy[alive[0]], float)
+        return SkeletonGeometry(nodes=xy.reshape(1, 2), edges=(), leaves=(0,), branches=(), splices=(), polygon=poly)
+    key, flat, off = K.tree_chains(t.adj, t.deg, t.alive)
+    kid = np.full(len(t.deg), -1, np.int64)
+    kid[key] = np.arange(len(key))
+    kdeg = t.deg[key]
+    leaves = np.flatnonzero(kdeg == 1).tolist()
+    branches = np.flatnonzero(kdeg >= 3).tolist()
+    nodes = t.xy[key]
+    off = off.tolist()
+    chains = []
+    for c in range(len(off) - 1):
+        path = flat[off[c]:off[c + 1]]
+        a, b = int(path[0]), int(path[-1])
+        chains.append((int(kid[a]), int(kid[b]), t.xy[path], bool(t.deg[a] == 1), bool(t.deg[b] == 1)))
+    return _tree_geometry(nodes, chains, leaves, branches, poly, p)
+
+
+def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> SkeletonGeometry:
+    """The geometry of a cut tree: ``chains`` (i, j, the pixel positions from key node i to key
+    node j, whether i is a leaf, whether j is) smoothed, leaf ends extrapolated to ``poly``, leaf
+    nodes moved to the tips, then the splices."""
     edges = []
-    for path in raw_edges:
-        i, j = kid[path[0]], kid[path[-1]]
-        pts = np.array([t.nodes[n]["xy"] for n in path], float)
+    for i, j, pts, i_leaf, j_leaf in chains:
         pl = smooth_polyline(pts, p.spacing, p.smooth)
         # leaf ends: extrapolate to the boundary
-        if poly is not None and t.degree(path[-1]) == 1:
+        if poly is not None and j_leaf:
             pl = _extrapolate(pl, poly, p)
-        if poly is not None and t.degree(path[0]) == 1:
+        if poly is not None and i_leaf:
             pl = _extrapolate(pl[::-1], poly, p)[::-1]
         edges.append((i, j, pl))
     nodes = nodes.copy()
@@ -359,6 +524,14 @@ def generate_skeleton(hulls: Sequence, params: SkeletonConfig = SkeletonConfig()
 
 def skeleton_of_shape(poly: Polygon, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
     """Algorithm 9 after the union: raster, medial axis, pixel tree, pruned, splices."""
+    img, origin = rasterize(poly, params.cell)
+    t = pixel_tree_arrays(img, origin, params.cell)
+    t = prune_spurs_arrays(t, params.min_branch)
+    return skeleton_from_arrays(t, poly, params)
+
+
+def skeleton_of_shape_nx(poly: Polygon, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
+    """:func:`skeleton_of_shape` with the pixel tree in networkx (the reference: same result)."""
     img, origin = rasterize(poly, params.cell)
     t = pixel_tree(img, origin, params.cell)
     t = prune_spurs(t, params.min_branch)

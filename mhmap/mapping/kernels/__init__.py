@@ -1,4 +1,5 @@
-"""numba kernels of curve registration (section 6.2.2, eqs. 6.4–6.5).
+"""numba kernels of curve registration (section 6.2.2, eqs. 6.4–6.5) and of the skeleton's pixel
+tree and polyline smoothing (:mod:`.skeleton_tree`, :mod:`.polyline`, section 7.2.2).
 
 Small, typed loops compiled with ``cache=True``; each has a plain-numpy twin of the same name in
 :mod:`mhmap.mapping.kernels_ref` (tests check equivalence, ``mhmap bench kernels`` the speed).
@@ -56,3 +57,5 @@ from .matching import (  # noqa: F401
     min_distance,
     GRID_MARGIN)
 from .overlap import divergence_code, overlap_metrics, pairwise_sum  # noqa: F401,E402
+from .skeleton_tree import mst_edges, prune_spurs, tree_adjacency, tree_chains  # noqa: F401,E402
+from .polyline import extend_tip, resample_polyline, smooth_polyline, tip_tangent  # noqa: F401,E402
