@@ -14,6 +14,7 @@ from mhmap.config import SkeletonConfig
 from mhmap.mapping import kernels as K
 from mhmap.mapping import kernels_ref as R
 from mhmap.mapping import skeleton as S
+from mhmap.mapping import skeleton_nx as SN
 
 P = SkeletonConfig()
 
@@ -133,7 +134,7 @@ def _check_tree_pipeline(img, origin, poly):
     assert all(list(g.adj[pos[n]]) == [pos[m] for m in t_nx.adj[n]] for n in t_nx)
     # pruning
     p = S.prune_spurs_arrays(t, P.min_branch)
-    p_nx = S.prune_spurs(t_nx, P.min_branch)
+    p_nx = SN.prune_spurs(t_nx, P.min_branch)
     for a, b in zip((p.adj, p.adjw, p.deg, p.alive), R.prune_spurs(t.adj, t.adjw, t.deg, t.alive, P.min_branch)):
         assert np.array_equal(a, b)
     ref = S.PixelTree.from_graph(p_nx)
@@ -147,7 +148,7 @@ def _check_tree_pipeline(img, origin, poly):
     # chains and geometry
     for a, b in zip(K.tree_chains(p.adj, p.deg, p.alive), R.tree_chains(p.adj, p.deg, p.alive)):
         assert np.array_equal(a, b)
-    _assert_same_geometry(S.skeleton_from_arrays(p, poly, P), S.skeleton_from_tree(p_nx, poly, P))
+    _assert_same_geometry(S.skeleton_from_arrays(p, poly, P), SN.skeleton_from_tree(p_nx, poly, P))
     return int((~p.alive).sum())
 
 
@@ -200,7 +201,7 @@ def test_a_spur_is_pruned_and_ties_go_to_the_first_leaf():
 @pytest.mark.parametrize("name", sorted(SHAPES))
 def test_skeleton_of_shape_equals_networkx(name):
     poly = SHAPES[name]()
-    _assert_same_geometry(S.skeleton_of_shape(poly, P), S.skeleton_of_shape_nx(poly, P))
+    _assert_same_geometry(S.skeleton_of_shape(poly, P), SN.skeleton_of_shape_nx(poly, P))
 
 
 def test_a_disconnected_skeleton_takes_the_largest_part_as_networkx_does():
@@ -298,7 +299,7 @@ def test_extrapolate_is_the_numpy_code_bit_for_bit(seed):
         for cfg in (P, SkeletonConfig(tip_trim=0.05, tip_window=0.1), SkeletonConfig(max_extrapolation=3.0),
                     SkeletonConfig(tip_trim=0.0, tip_window=0.0)):
             a = S._extrapolate(line, poly, cfg)
-            b = S._extrapolate_numpy(line, poly, cfg)
+            b = SN._extrapolate_numpy(line, poly, cfg)
             assert a.shape == b.shape and a.dtype is b.dtype and np.array_equal(a, b)
             k, r = K.tip_tangent(np.ascontiguousarray(line), cfg.tip_trim, cfg.tip_window), \
                 R.tip_tangent(line, cfg.tip_trim, cfg.tip_window)

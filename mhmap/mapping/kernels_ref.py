@@ -481,15 +481,15 @@ def tree_adjacency(n, edges, weights, width):
 
 def prune_spurs(adj, adjw, deg, alive, min_branch):
     """:func:`mhmap.mapping.skeleton.prune_spurs` (networkx) of the tree, as arrays."""
-    from .skeleton import prune_spurs as prune_nx
+    from .skeleton_nx import prune_spurs as prune_nx
     t = prune_nx(tree_graph(adj, adjw, deg, alive), min_branch)
     return _tree_arrays(t, len(deg), adj.shape[1])
 
 
 def tree_chains(adj, deg, alive):
-    """The key nodes and chains of :func:`mhmap.mapping.skeleton.skeleton_from_tree`
+    """The key nodes and chains of :func:`mhmap.mapping.skeleton_nx.skeleton_from_tree`
     (networkx), flattened as :func:`mhmap.mapping.kernels.tree_chains` gives them."""
-    from .skeleton import _key_chains
+    from .skeleton_nx import _key_chains
     key, paths = _key_chains(tree_graph(adj, np.ones(adj.shape), deg, alive))
     flat = [n for p in paths for n in p]
     off = np.concatenate([[0], np.cumsum([len(p) for p in paths])]).astype(np.int64)
@@ -532,7 +532,7 @@ def smooth_polyline(pts, spacing, weights, keep_ends):
 
 
 def tip_tangent(tip_line, tip_trim, tip_window):
-    """The trimming and tip tangent of ``skeleton._extrapolate_numpy``, as the kernel returns
+    """The trimming and tip tangent of ``skeleton_nx._extrapolate_numpy``, as the kernel returns
     them: (m points kept, trimmed, v_x, v_y)."""
     tip_line = np.asarray(tip_line, float)
     dd = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(tip_line, axis=0).T))])
@@ -548,6 +548,6 @@ def tip_tangent(tip_line, tip_trim, tip_window):
 
 
 def extend_tip(tip_line, end, n):
-    """The extension of ``skeleton._extrapolate_numpy`` from the line's tip to ``end``."""
+    """The extension of ``skeleton_nx._extrapolate_numpy`` from the line's tip to ``end``."""
     tip = tip_line[-1]
     return np.vstack([tip_line, tip + np.outer(np.linspace(0, 1, n)[1:], end - tip)])
