@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..geometry.poses import transform_points
+from ..geometry.poses import compose, transform_points
 from ..mapping.overlap import compare
 from ..mapping.skeleton import polyline_length
 from ..mapping.skeleton_map import SkeletonMap
@@ -37,11 +37,14 @@ class BranchScoring:
             return cache[b]
         m = h.map
         arc = min(max(b * self.fcfg.branch_bin_width, 0.0), polyline_length(host))
-        cand = m.with_branch(child, m.branch_on_parent(child, arc))
-        g = cand.world_geometry(child)
+        # the child's polylines with its branch point at ``arc`` (what m.with_branch(...)'s world
+        # geometry holds, without copying the map or moving the child's polygon and splices)
+        g = m.skeletons[child].geometry
         score = 0.0
         if g is not None and g.edges:
-            pts = np.vstack(g.polylines)
+            par = m.skeletons[child].parent
+            frame = compose(m.world_frame(par), m.branch_on_parent(child, arc))
+            pts = np.vstack([transform_points(frame, pl) for _, _, pl in g.edges])
             ov = compare(host, pts, (0.0, 0.0, 0.0), self.cfg.mapping.icp, self.cfg.mapping.divergence)
             score = branch_score(ov.n_matches, ov.overlap_mean, self.cfg.mapping.icp.match_dist)
         cache[b] = score
