@@ -215,25 +215,6 @@ def test_a_disconnected_skeleton_takes_the_largest_part_as_networkx_does():
         assert np.array_equal(getattr(t, f), getattr(ref, f)), f
 
 
-def _smooth_reference(pts, spacing, sigma, keep_ends=True):
-    """skeleton.smooth_polyline as it was before its kernel (numpy, scipy's gaussian_filter1d)."""
-    from scipy.ndimage import gaussian_filter1d
-    from mhmap.geometry.curves import resample_polyline
-    pts = np.asarray(pts, float)
-    L = float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
-    if L < 1e-9:
-        return pts[:1].copy()
-    n = max(2, int(round(L / spacing)) + 1)
-    r = resample_polyline(pts, n)
-    if sigma > 0 and n > 4:
-        s = np.column_stack([gaussian_filter1d(r[:, 0], sigma, mode="nearest"),
-                             gaussian_filter1d(r[:, 1], sigma, mode="nearest")])
-        if keep_ends:
-            s[0], s[-1] = r[0], r[-1]
-        r = s
-    return r
-
-
 def _polylines(seed, count=60):
     """Pixel chains (steps of one cell, some diagonal, some repeated points), random walks,
     lengths at half-spacing ties, tiny and single-point lines."""
@@ -258,7 +239,7 @@ def test_smooth_polyline_is_the_numpy_scipy_code_bit_for_bit(seed):
         for spacing, sigma, keep in ((0.05, 4.0, True), (0.05, 4.0, False), (0.05, 1.5, True), (0.1, 0.0, True),
                                      (0.03, 0.2, True), (0.5, 4.0, True)):
             a = S.smooth_polyline(pts, spacing, sigma, keep)
-            b = _smooth_reference(pts, spacing, sigma, keep)
+            b = S.smooth_polyline_numpy(pts, spacing, sigma, keep)
             assert a.shape == b.shape and a.dtype is b.dtype and np.array_equal(a, b)
             w = S._gaussian_weights(sigma) if sigma > 0 else np.zeros(0)
             k = K.smooth_polyline(np.ascontiguousarray(pts), spacing, w, keep)
@@ -280,7 +261,7 @@ def test_smooth_polyline_without_two_distinct_points_raises_as_before():
     from mhmap.geometry.curves import CurveError
     pts = np.column_stack([np.arange(20) * 9e-10, np.zeros(20)])      # 17 nm long, every step < 1e-9
     with pytest.raises(CurveError):
-        _smooth_reference(pts, 1e-9, 4.0)
+        S.smooth_polyline_numpy(pts, 1e-9, 4.0)
     with pytest.raises(CurveError):
         S.smooth_polyline(pts, 1e-9, 4.0)
 

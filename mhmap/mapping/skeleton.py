@@ -318,6 +318,24 @@ def prune_spurs_arrays(t: PixelTree, min_branch: float) -> PixelTree:
     return PixelTree(t.xy, adj, adjw, deg, alive)
 
 
+def boundary_end(tip, v, poly: Polygon, p: SkeletonConfig):
+    """Where the ray from a leaf ``tip`` along the unit tangent ``v`` leaves the polygon (at most
+    ``max_extrapolation`` on) and the number of samples to it, or (None, 0) when it stays within
+    half a spacing of the tip."""
+    ray = LineString([tip, tip + v * p.max_extrapolation])
+    inter = ray.intersection(poly)
+    end = None
+    if not inter.is_empty:
+        for g in getattr(inter, "geoms", [inter]):
+            c = np.asarray(g.coords)
+            if len(c) >= 2 and np.linalg.norm(c[0] - tip) < 1e-6:
+                end = c[-1]
+                break
+    if end is None or np.linalg.norm(end - tip) < p.spacing * 0.5:
+        return None, 0
+    return end, max(2, int(math.ceil(np.linalg.norm(end - tip) / p.spacing)) + 1)
+
+
 def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.ndarray:
     """Extend a polyline (ending at its tip) along the tip tangent to the polygon boundary: the
     trimming and the tangent (:func:`mhmap.mapping.kernels.tip_tangent`) and the extension
@@ -334,19 +352,9 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
     if nv < 1e-9:
         return tip_line
     v /= nv
-    ray = LineString([tip, tip + v * p.max_extrapolation])
-    inter = ray.intersection(poly)
-    end = None
-    if not inter.is_empty:
-        geoms = getattr(inter, "geoms", [inter])
-        for g in geoms:
-            c = np.asarray(g.coords)
-            if len(c) >= 2 and np.linalg.norm(c[0] - tip) < 1e-6:
-                end = c[-1]
-                break
-    if end is None or np.linalg.norm(end - tip) < p.spacing * 0.5:
+    end, n = boundary_end(tip, v, poly, p)
+    if end is None:
         return tip_line
-    n = max(2, int(math.ceil(np.linalg.norm(end - tip) / p.spacing)) + 1)
     return K.extend_tip(np.ascontiguousarray(tip_line, float), np.ascontiguousarray(end, float), n).view(np.float64)
 
 

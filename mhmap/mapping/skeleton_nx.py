@@ -8,10 +8,10 @@ import math
 
 import networkx as nx
 import numpy as np
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import Polygon
 
 from ..config import SkeletonConfig
-from .skeleton import SkeletonGeometry, _tree_geometry, pixel_tree, rasterize
+from .skeleton import SkeletonGeometry, _tree_geometry, boundary_end, pixel_tree, rasterize
 
 
 def _chain(t: nx.Graph, start, nxt):
@@ -62,19 +62,9 @@ def _extrapolate_numpy(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -
     if nv < 1e-9:
         return tip_line
     v /= nv
-    ray = LineString([tip, tip + v * p.max_extrapolation])
-    inter = ray.intersection(poly)
-    end = None
-    if not inter.is_empty:
-        geoms = getattr(inter, "geoms", [inter])
-        for g in geoms:
-            c = np.asarray(g.coords)
-            if len(c) >= 2 and np.linalg.norm(c[0] - tip) < 1e-6:
-                end = c[-1]
-                break
-    if end is None or np.linalg.norm(end - tip) < p.spacing * 0.5:
+    end, n = boundary_end(tip, v, poly, p)
+    if end is None:
         return tip_line
-    n = max(2, int(math.ceil(np.linalg.norm(end - tip) / p.spacing)) + 1)
     ext = tip + np.outer(np.linspace(0, 1, n)[1:], end - tip)
     return np.vstack([tip_line, ext])
 

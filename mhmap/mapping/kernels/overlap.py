@@ -121,22 +121,30 @@ def _contig_run(s, ang_s, o, ang_o, gate, angle_gate, period):
 
 
 @njit(cache=True)
+def _placed_points(pose, pts):
+    """``pts`` given in frame ``pose`` = (x, y, θ), expressed in the parent frame."""
+    x = pose[0]
+    y = pose[1]
+    c = math.cos(pose[2])
+    sn = math.sin(pose[2])
+    out = np.empty_like(pts)
+    for j in range(pts.shape[0]):
+        out[j, 0] = x + c * pts[j, 0] - sn * pts[j, 1]
+        out[j, 1] = y + sn * pts[j, 0] + c * pts[j, 1]
+    return out
+
+
+@njit(cache=True)
 def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along, cov_across):
     """Curve ``b`` (own frame) placed at ``pose`` on ``a``: (n_matches, overlap_sum, ang_sum,
     cost, contig_frac) — the bidirectional gated matches, the sum of their distances and of
     their wrapped tangent differences, the eq. 6.5 cost over them, and the contiguity fraction
     of the shorter curve (by arc length; ``b`` on ties)."""
-    x = pose[0]
-    y = pose[1]
     th = pose[2]
-    c = math.cos(th)
-    sn = math.sin(th)
     nb = b.shape[0]
-    tb = np.empty_like(b)
+    tb = _placed_points(pose, b)
     tang = np.empty(nb, np.float64)
     for j in range(nb):
-        tb[j, 0] = x + c * b[j, 0] - sn * b[j, 1]
-        tb[j, 1] = y + sn * b[j, 0] + c * b[j, 1]
         tang[j] = ang_b[j] + th
     pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
     if _arc(tb) <= _arc(a):
@@ -163,16 +171,9 @@ def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cont
 def divergence_code(h, ang_h, c0, ang_c0, pose, div_dist, div_ang, period, ext_tol):
     """The kind of :func:`mhmap.mapping.divergence.compute_divergence` alone, as a code:
     0 contained, 1 extending, 2 diverging (``ext_tol`` < 0: half the host's mean spacing)."""
-    x = pose[0]
-    y = pose[1]
     th = pose[2]
-    co = math.cos(th)
-    sn = math.sin(th)
     n = c0.shape[0]
-    c = np.empty_like(c0)
-    for k in range(n):
-        c[k, 0] = x + co * c0[k, 0] - sn * c0[k, 1]
-        c[k, 1] = y + sn * c0[k, 0] + co * c0[k, 1]
+    c = _placed_points(pose, c0)
     nh = h.shape[0]
     if ext_tol < 0.0:
         arc = 0.0
