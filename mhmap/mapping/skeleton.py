@@ -319,9 +319,13 @@ def prune_spurs_arrays(t: PixelTree, min_branch: float) -> PixelTree:
 
 
 def boundary_end(tip, v, poly: Polygon, p: SkeletonConfig):
-    """Where the ray from a leaf ``tip`` along the unit tangent ``v`` leaves the polygon (at most
-    ``max_extrapolation`` on) and the number of samples to it, or (None, 0) when it stays within
-    half a spacing of the tip."""
+    """Where the ray from a leaf ``tip`` along the tangent ``v`` (normalized here) leaves the
+    polygon (at most ``max_extrapolation`` on) and the number of samples to it, or (None, 0)
+    when ``v`` vanishes or the ray stays within half a spacing of the tip."""
+    nv = math.hypot(v[0], v[1])
+    if nv < 1e-9:
+        return None, 0
+    v = v / nv
     ray = LineString([tip, tip + v * p.max_extrapolation])
     inter = ray.intersection(poly)
     end = None
@@ -348,10 +352,6 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
         tip_line = tip_line[:m].copy()
     tip = tip_line[-1]
     v = np.array([vx, vy])
-    nv = math.hypot(vx, vy)
-    if nv < 1e-9:
-        return tip_line
-    v /= nv
     end, n = boundary_end(tip, v, poly, p)
     if end is None:
         return tip_line

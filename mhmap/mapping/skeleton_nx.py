@@ -4,7 +4,6 @@ skeletons, order included). Only the disconnected-skeleton fallback of
 :func:`mhmap.mapping.skeleton.pixel_tree_arrays` runs networkx (:func:`mhmap.mapping.skeleton.pixel_tree`)."""
 from __future__ import annotations
 
-import math
 
 import networkx as nx
 import numpy as np
@@ -58,10 +57,6 @@ def _extrapolate_numpy(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -
     k = int(np.searchsorted(d, p.tip_window))
     k = min(max(k, 1), len(back) - 1)
     v = tip - back[k]
-    nv = math.hypot(*v)
-    if nv < 1e-9:
-        return tip_line
-    v /= nv
     end, n = boundary_end(tip, v, poly, p)
     if end is None:
         return tip_line
