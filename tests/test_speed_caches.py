@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from mhmap.filter.curves import NodeCurve
+from mhmap.geometry.curves import ExactCurve
 from mhmap.geometry.curves import Curve, tangent_angles
 from mhmap.mapping.icp import curve_arrays, host_frame, unwrapped_angles
 from mhmap.mapping.skeleton import pixel_tree
@@ -53,7 +53,7 @@ def test_node_curve_gives_the_arrays_of_a_point_array():
     rng = np.random.default_rng(3)
     pts = np.cumsum(rng.normal(0, 0.05, (40, 2)), axis=0)
     p0, a0 = curve_arrays(pts)
-    p1, a1 = curve_arrays(NodeCurve(pts))
+    p1, a1 = curve_arrays(ExactCurve(pts))
     assert np.array_equal(p0, p1) and np.array_equal(a0, a1)
     assert np.array_equal(a1, tangent_angles(pts))
 

@@ -8,7 +8,7 @@ machine load hits them alike (on a shared machine the minimum is the steadier fi
 a few ms get pre-empted); prints iterations, the final position error, the speed ratios (of the
 minima) of NM and the numpy twin to the numba GN, and each method's pose difference from GN. Also times
 ``icp_utheta_many`` (8 starts in one call) per start. Forms marked * take the source as the
-particle filter passes it, a :class:`~mhmap.filter.curves.NodeCurve` that carries its tangents
+particle filter passes it, a :class:`~mhmap.geometry.curves.ExactCurve` that carries its tangents
 (the unmarked forms compute them from the point array on every call).
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 
 from ..geometry.curves import Curve, resample_polyline
 from ..geometry.poses import compose, inverse, transform_points, wrap_angle
-from ..filter.curves import NodeCurve
+from ..geometry.curves import ExactCurve
 from ..mapping.icp import icp_full, icp_utheta, icp_utheta_many
 
 METHODS = ("gn", "gn_ref", "nm")
@@ -41,7 +41,7 @@ def main(args) -> int:
     for n in (50, 100, 200):
         host, src, frame = _case(n)
         guess = compose(frame, [0.1, 0.1, 0.1])
-        node = NodeCurve(src)
+        node = ExactCurve(src)
         forms = (("x,y,th", lambda m: icp_full(host, src, guess, method=m)),
                  ("x,y,th*", lambda m: icp_full(host, node, guess, method=m)),
                  ("u,th", lambda m: icp_utheta(host, src, guess, method=m)),

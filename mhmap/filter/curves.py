@@ -7,7 +7,7 @@ from bisect import bisect_left
 
 import numpy as np
 
-from ..geometry.curves import Curve, tangent_angles
+from ..geometry.curves import Curve
 from ..mapping import kernels as K
 
 
@@ -46,19 +46,6 @@ class SpliceCurve(Curve):
         x = self._x[i - 1] + t * (self._x[i] - self._x[i - 1])
         y = self._y[i - 1] + t * (self._y[i] - self._y[i - 1])
         return np.array([x, y, self._seg[i]])
-
-
-class NodeCurve(Curve):
-    """A node's spatial curve exactly as given (no resampling), with the tangent angles that
-    :func:`mhmap.mapping.icp.curve_arrays` gives a point array (``tangent_angles``) computed
-    once: every ICP start and every evaluation of a node's fits reads the same curve."""
-
-    def __init__(self, points):
-        pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 2))
-        self.points = pts
-        self.angles = np.ascontiguousarray(tangent_angles(pts), np.float64)
-        self.dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-        self.length = float(self.dist[-1])
 
 
 def to_curves(polylines) -> list[Curve]:

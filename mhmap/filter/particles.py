@@ -39,14 +39,14 @@ from typing import Sequence
 import numpy as np
 
 from ..config import DivergenceConfig, FilterConfig, ICPConfig, LocalizeConfig
-from ..geometry.curves import Curve
+from ..geometry.curves import Curve, ExactCurve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping import kernels as K
 from ..mapping.divergence import CONTAINED, divergence_kind
 from ..mapping.icp import ICPError, host_frame, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
-from .curves import NodeCurve, SpliceCurve
+from .curves import SpliceCurve
 
 REJECTED_LOGL = -200.0
 _ORIGIN = np.zeros(3)
@@ -200,7 +200,7 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
 @dataclass(frozen=True)
 class FitContext:
     """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
-    curve: Curve                      # the spatial curve in the node frame (NodeCurve)
+    curve: Curve                      # the spatial curve in the node frame (ExactCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
     icp: ICPConfig
@@ -362,7 +362,7 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     moved, pred = move(particles, motion, splices_of, rng, cfg)
     jobs, per = icp_jobs(moved, splices_of, cfg)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
-    src = NodeCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
+    src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
     pairs = map_chunks(fit_jobs, ctx, jobs, n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
                        backend=cfg.backend if backend is None else backend)

@@ -87,3 +87,17 @@ class Curve:
     def frame_at_half(self) -> np.ndarray:
         """The local frame at half arc length, eq. 4.22."""
         return self.point_at(self.length / 2.0)
+
+
+class ExactCurve(Curve):
+    """A curve exactly as given (no smoothing, no resampling), with the tangent angles that
+    :func:`mhmap.mapping.icp.curve_arrays` gives a point array (``tangent_angles``) computed
+    once: a curve that many ICP starts and evaluations read (a node's spatial curve, a splice
+    localized on) is prepared once."""
+
+    def __init__(self, points):
+        pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 2))
+        self.points = pts
+        self.angles = np.ascontiguousarray(tangent_angles(pts), np.float64)
+        self.dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        self.length = float(self.dist[-1])

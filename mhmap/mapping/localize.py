@@ -27,10 +27,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..config import DivergenceConfig, ICPConfig, LocalizeConfig
-from ..geometry.curves import Curve
+from ..geometry.curves import Curve, ExactCurve
 from ..geometry.poses import wrap_angle
 from .divergence import CONTAINED, DIVERGING, EXTENDING, divergence_kind
-from .icp import ICPResult, icp_full, pose_from_utheta, reference_point, utheta_from_pose
+from .icp import ICPResult, curve_arrays, icp_full, pose_from_utheta, reference_point, utheta_from_pose
 from .overlap import compare
 
 
@@ -104,7 +104,7 @@ def initial_arcs(host: Curve, pred_pose, ref, params: LocalizeConfig, spaced: bo
     return arcs, dth0
 
 
-def evaluate(host: np.ndarray, curve: np.ndarray, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
+def evaluate(host, curve, pose, pred_pose, splice_index: int, arc: float, res_cost: float,
              icp: ICPConfig, div: DivergenceConfig, loc: LocalizeConfig, allow_extension: bool) -> Candidate:
     """Metrics, filter and utility of 8.10.5 for ``curve`` placed at ``pose`` on ``host``."""
     ov = compare(host, curve, pose, icp, div)
@@ -140,12 +140,15 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
     (σ = ``params.prior_sigma_arc`` / ``prior_sigma_theta``) as a MAP term, so in a featureless
     pipe the fit stays near the prediction along the pipe and the overlap sets the heading."""
     pred_pose = np.asarray(pred_pose, float)
-    curve = np.asarray(curve, float)
+    # the node curve and each host as given, their tangents computed once for every start's ICP
+    # and evaluation (the arrays curve_arrays would give each call)
+    curve = ExactCurve(curve_arrays(np.asarray(curve, float), "source")[0])
     hosts = choose_splices(splices, pred_pose, params) if neighbourhood else [np.asarray(s, float) for s in splices]
     _, ref = reference_point(curve)
     out = []
     for si, h in enumerate(hosts):
         host = Curve(h, spline=False, samples=len(h))
+        exact = None          # made (and checked, as compare checks it) at the first evaluation
         arcs, dth0 = initial_arcs(host, pred_pose, ref, params, spaced)
         kw = {}
         if motion_prior:
@@ -157,7 +160,9 @@ def localize(curve: np.ndarray, pred_pose, splices, *, icp: ICPConfig = ICPConfi
             arc = utheta_from_pose(host, r.pose, ref)[0]
             if r.n_matches == 0:
                 continue
-            out.append(evaluate(h, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension))
+            if exact is None:
+                exact = ExactCurve(curve_arrays(h, "curve_a")[0])
+            out.append(evaluate(exact, curve, r.pose, pred_pose, si, arc, r.cost, icp, div, loc, allow_extension))
     return out
 
 

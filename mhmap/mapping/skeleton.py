@@ -257,7 +257,11 @@ def pixel_tree(img: np.ndarray, origin: np.ndarray, cell: float) -> nx.Graph:
     """Minimum spanning tree of the 8-connected skeleton pixels of ``img`` (nodes carry 'xy'):
     the networkx reference of :func:`pixel_tree_arrays`, and its path for a disconnected
     skeleton."""
-    xy, nb, weights = _skeleton_pixels(img, origin, cell)
+    return _graph_tree(*_skeleton_pixels(img, origin, cell))
+
+
+def _graph_tree(xy, nb, weights) -> nx.Graph:
+    """The networkx spanning tree of skeleton pixels given as :func:`_skeleton_pixels` returns them."""
     g = nx.Graph()
     g.add_nodes_from((k, {"xy": xy[k]}) for k in range(len(xy)))
     # 8-neighbour edges, each pixel (row-major order) to its E, S, SE and SW neighbours in that
@@ -307,7 +311,7 @@ def pixel_tree_arrays(img: np.ndarray, origin: np.ndarray, cell: float) -> Pixel
     n = len(xy)
     edges, step = K.mst_edges(nb)
     if len(edges) != n - 1:
-        return PixelTree.from_graph(pixel_tree(img, origin, cell))
+        return PixelTree.from_graph(_graph_tree(xy, nb, weights))
     adj, adjw, deg = K.tree_adjacency(n, edges, np.array(weights)[step], 8)
     return PixelTree(xy, adj, adjw, deg, np.ones(n, bool))
 
@@ -347,7 +351,8 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
     (bit for bit the same)."""
     if len(tip_line) < 2:
         return tip_line
-    m, trimmed, vx, vy = K.tip_tangent(np.ascontiguousarray(tip_line, float), p.tip_trim, p.tip_window)
+    tip_line = np.ascontiguousarray(tip_line, float)
+    m, trimmed, vx, vy = K.tip_tangent(tip_line, p.tip_trim, p.tip_window)
     if trimmed:
         tip_line = tip_line[:m].copy()
     tip = tip_line[-1]
@@ -355,7 +360,7 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
     end, n = boundary_end(tip, v, poly, p)
     if end is None:
         return tip_line
-    return K.extend_tip(np.ascontiguousarray(tip_line, float), np.ascontiguousarray(end, float), n).view(np.float64)
+    return K.extend_tip(tip_line, np.ascontiguousarray(end, float), n).view(np.float64)
 
 
 def skeleton_from_arrays(t: PixelTree, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:

@@ -4,7 +4,6 @@ skeletons, order included). Only the disconnected-skeleton fallback of
 :func:`mhmap.mapping.skeleton.pixel_tree_arrays` runs networkx (:func:`mhmap.mapping.skeleton.pixel_tree`)."""
 from __future__ import annotations
 
-
 import networkx as nx
 import numpy as np
 from shapely.geometry import Polygon
