@@ -220,25 +220,21 @@ def tree_chains(adj, deg, alive):
     for a in range(nkey):
         start = key[a]
         for s in range(deg[start]):
-            # walk first: keep the chain only if its end comes later in node order
+            # walk and write; keep the chain only if its end comes later in node order
+            nodes[m] = start
             prev = start
             cur = adj[start, s]
+            e = m + 1
+            nodes[e] = cur
+            e += 1
             while deg[cur] == 2:
                 t = _next(adj, prev, cur)
                 prev, cur = cur, adj[cur, t]
+                nodes[e] = cur
+                e += 1
             if cur < start:
                 continue
-            nodes[m] = start
-            m += 1
-            prev = start
-            cur = adj[start, s]
-            nodes[m] = cur
-            m += 1
-            while deg[cur] == 2:
-                t = _next(adj, prev, cur)
-                prev, cur = cur, adj[cur, t]
-                nodes[m] = cur
-                m += 1
+            m = e
             p += 1
             offsets[p] = m
     return key, nodes[:m], offsets[:p + 1]
