@@ -187,3 +187,14 @@ def test_chosen_bin_prior_keeps_flat_scores_at_the_divergence_point():
                                np.random.default_rng(0))
     g.scores = flat
     assert off._chosen_bin(g, 0, 69) == 64           # 0 switches the prior off
+
+
+def test_population_record_line_rounds_and_names_non_finite_values():
+    """The record's JSON: floats rounded to 6 decimals whether Python or numpy, NaN as null,
+    ±inf as strings, tuples and arrays as lists, keys sorted — the same bytes on every path."""
+    from mhmap.filter.population import record_line
+    rec = {"b": 1.23456789, "a": [float("nan"), float("inf"), -float("inf")],
+           "n": np.float64(2.0000004), "f": np.float32(0.5), "t": (True, np.bool_(False), 3, np.int64(4)),
+           "arr": np.array([1.0, np.nan]), "d": {1: None, "s": "x"}}
+    assert record_line(rec) == ('{"a":[null,"inf","-inf"],"arr":[1.0,null],"b":1.234568,'
+                                '"d":{"1":null,"s":"x"},"f":0.5,"n":2.0,"t":[true,false,3,4]}')

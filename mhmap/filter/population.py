@@ -9,6 +9,7 @@ decimals so the file is compact and byte-stable.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -18,6 +19,15 @@ FILENAME = "population.jsonl"
 
 
 def _clean(o: Any) -> Any:
+    t = type(o)     # the plain types first: a record is thousands of Python floats
+    if t is float:
+        return round(o, 6) if math.isfinite(o) else (None if o != o else ("inf" if o > 0 else "-inf"))
+    if t is dict:
+        return {str(k): _clean(v) for k, v in o.items()}
+    if t is list or t is tuple:
+        return [_clean(v) for v in o]
+    if t is int or t is bool or t is str or o is None:
+        return o
     if isinstance(o, dict):
         return {str(k): _clean(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
