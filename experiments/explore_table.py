@@ -20,12 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.runner import passed
+
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction", "L_left_junction",
           "60_left_junction"]
-
-
-def _passes(r: dict) -> bool:
-    return bool(r.get("topology_ok")) and r.get("coverage", 0) >= 0.9 and r.get("centreline_error", 1) <= 0.10
 
 
 def run_explore(world: str, seed: int, out: Path) -> dict:
@@ -36,7 +34,7 @@ def run_explore(world: str, seed: int, out: Path) -> dict:
     ev = evaluate(out, world)
     return {"kind": "explore", "world": world, "seed": seed, "exit_reason": s["exit_reason"], "moves": s["moves"],
             "nodes": s["nodes"], "visited": s["visited"], "wall_s": round(time.perf_counter() - t0, 1),
-            **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")}, "pass": _passes(ev)}
+            **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")}, "pass": passed(ev)}
 
 
 def run_synth(world: str, seed: int, out: Path) -> dict:
@@ -50,7 +48,7 @@ def run_synth(world: str, seed: int, out: Path) -> dict:
     ev = evaluate(out, world)
     return {"kind": "synth", "world": world, "seed": seed, "moves": moves, "nodes": len(exp),
             "wall_s": round(time.perf_counter() - t0, 1),
-            **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")}, "pass": _passes(ev)}
+            **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")}, "pass": passed(ev)}
 
 
 def run_navigation(world: str, run_dir: Path, out: Path) -> list[dict]:

@@ -162,7 +162,7 @@ def _json_default(v):
 
 def passed(r: dict) -> bool:
     cl = r.get("centreline_error")
-    return bool(r.get("status") == "done" and r.get("topology_ok") and (r.get("coverage") or 0) >= PASS_COVERAGE
+    return bool(r.get("status", "done") == "done" and r.get("topology_ok") and (r.get("coverage") or 0) >= PASS_COVERAGE
                 and cl is not None and not (isinstance(cl, float) and math.isnan(cl)) and cl <= PASS_CENTRELINE)
 
 
