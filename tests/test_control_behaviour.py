@@ -84,3 +84,20 @@ def test_stability_window_variance_and_hold():
 def test_segment_prescriptive_mask():
     m = segment_prescriptive_stable(np.array([0, 1, 0, 0], bool))
     assert list(m) == [True, False, False, True, True]
+
+
+def test_segment_local_stability_by_cumulative_sum_equals_the_slice_loop():
+    """Local stability (5.10) is read every control tick; the cumulative-sum windows must give
+    exactly the segment-by-segment slices of the reference, for any joint count and radius."""
+    from mhmap.control.stability import _windows_all, segment_local_stable_ref
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        n, r = int(rng.integers(1, 45)), int(rng.integers(0, 6))
+        js = rng.random(n) < rng.random()
+        assert np.array_equal(_windows_all(js, r), segment_local_stable_ref(js, r)), (n, r, js)
+    mon = StabilityMonitor(39)
+    mon.prime(np.zeros(39))
+    mon.stable_for[[0, 17, 38]] = 0                   # three joints not yet stable
+    got = mon.segment_local_stable(radius=1)
+    assert np.array_equal(got, segment_local_stable_ref(mon.joint_stable(), 1))
+    assert not got[:3].any() and got[3] and not got[16:20].any() and got[20] and not got[37:].any()

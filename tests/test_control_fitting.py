@@ -57,3 +57,15 @@ def test_next_point_none_beyond_end():
 def test_bad_period_refused():
     with pytest.raises(ValueError, match="period"):
         AnchorCurve((0.1,), 0.0)
+
+
+def test_bisection_step_in_plain_floats_gives_numpys_bits():
+    """next_point's bisection evaluates the crossing function at one angle with math instead of
+    numpy; every value must be the same float as the numpy expression, so fits are unchanged."""
+    from mhmap.control.fitting import _g, _g_scalar
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        c = AnchorCurve(tuple(rng.uniform(-0.3, 0.3, int(rng.integers(1, 5)))), float(rng.uniform(0.2, 1.5)),
+                        phase=float(rng.choice([0.0, np.pi / 2])), sign=float(rng.choice([-1.0, 1.0])))
+        px, py, b = float(rng.uniform(-0.5, 3.0)), float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-1.57, 1.57))
+        assert float(_g(c, px, py, 0.15, np.float64(b))) == _g_scalar(c, tuple(map(float, c.amplitudes)), px, py, 0.15, b)

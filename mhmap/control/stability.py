@@ -63,15 +63,41 @@ class StabilityMonitor:
 
     def segment_local_stable(self, radius: int = 1) -> np.ndarray:
         """Per segment i (N = n_joints + 1): all joints within ``radius`` of its two joints
-        (i−1 and i) are stable (local stability)."""
-        js = self.joint_stable()
-        n_seg = self.n + 1
-        out = np.zeros(n_seg, bool)
-        for i in range(n_seg):
-            lo = max(0, i - 1 - radius)
-            hi = min(self.n - 1, i + radius)
-            out[i] = bool(np.all(js[lo:hi + 1]))
-        return out
+        (i−1 and i) are stable (local stability). Counted with one cumulative sum of the
+        unstable joints (called every control tick; :func:`segment_local_stable_ref` is the
+        segment-by-segment loop it replaces)."""
+        return _windows_all(self.joint_stable(), radius)
+
+
+_WINDOWS: dict = {}
+
+
+def _windows_all(js: np.ndarray, radius: int) -> np.ndarray:
+    """out[i] = all(js[max(0, i−1−r) : min(n−1, i+r) + 1]) for i in 0..n (n = len(js)): the
+    unstable joints counted between the window's ends of one cumulative sum."""
+    n = len(js)
+    ends = _WINDOWS.get((n, radius))
+    if ends is None:
+        i = np.arange(n + 1)
+        lo = np.maximum(0, i - 1 - radius)
+        hi = np.maximum(np.minimum(n - 1, i + radius) + 1, lo)       # an empty window: hi == lo
+        ends = _WINDOWS[(n, radius)] = (lo, hi)
+    bad = np.zeros(n + 1, np.int64)
+    np.cumsum(~np.asarray(js, bool), out=bad[1:])
+    return bad[ends[1]] == bad[ends[0]]
+
+
+def segment_local_stable_ref(js, radius: int = 1) -> np.ndarray:
+    """The reference of :meth:`StabilityMonitor.segment_local_stable`: per segment, the joints
+    of its neighbourhood checked one slice at a time."""
+    js = np.asarray(js, bool)
+    n = len(js)
+    out = np.zeros(n + 1, bool)
+    for i in range(n + 1):
+        lo = max(0, i - 1 - radius)
+        hi = min(n - 1, i + radius)
+        out[i] = bool(np.all(js[lo:hi + 1]))
+    return out
 
 
 def segment_prescriptive_stable(bits) -> np.ndarray:
