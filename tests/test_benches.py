@@ -27,3 +27,24 @@ def test_bench_filter_prints_the_worker_ratio(capsys):
     out = capsys.readouterr().out
     assert "2 workers vs 1 (speed-up): 10: x" in out and "40: x" in out
     assert "profile of one 40 x 11 update" in out
+
+
+def test_gait_bench_times_the_physics_and_puts_pybullet_back():
+    """The gait bench's split of a tick: a wrapper counts and times stepSimulation while it is
+    active and restores pybullet's own function afterwards; the control kernels report their
+    reference's time beside theirs."""
+    import pybullet
+    from sim.bench.gait import _PhysicsTimer, control_kernels
+    orig = pybullet.stepSimulation
+    cid = pybullet.connect(pybullet.DIRECT)
+    try:
+        with _PhysicsTimer() as t:
+            for _ in range(5):
+                pybullet.stepSimulation(physicsClientId=cid)
+        assert t.calls == 5 and t.seconds > 0
+    finally:
+        pybullet.disconnect(cid)
+    assert pybullet.stepSimulation is orig
+    rows = control_kernels(reps=20)
+    assert [r[0] for r in rows] == ["segment local stability, 39 joints", "anchor-curve crossing, one angle"]
+    assert all(new > 0 and ref > 0 for _, new, ref in rows)
