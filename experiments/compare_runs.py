@@ -18,11 +18,10 @@ centreline error ≤ 0.10 m (:func:`experiments.runner.passed`).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
-from experiments.runner import passed as passes
+from experiments.runner import json_lines, passed as passes
 
 
 class RowsError(ValueError):
@@ -36,13 +35,7 @@ def load_rows(path) -> dict:
     if not p.exists():
         raise RowsError(f"{p}: no such row file")
     out = {}
-    for n, line in enumerate(p.read_text().splitlines(), 1):
-        if not line.strip():
-            continue
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise RowsError(f"{p}:{n}: not a JSON row ({exc})") from None
+    for n, r in json_lines(p, RowsError):
         if "world" not in r or "seed" not in r:
             raise RowsError(f"{p}:{n}: a row needs 'world' and 'seed', got keys {sorted(r)}")
         group = r["kind"] if "kind" in r else f"generated:{r.get('condition', '?')}:{r.get('mapper', '?')}"

@@ -58,19 +58,26 @@ class Task:
                 "condition": self.condition, "mapper": self.mapper}
 
 
+def json_lines(path, error=None, hint: str = ""):
+    """(line number, object) of each non-blank line of a JSON-lines file; a line that is not
+    JSON raises ``error`` (default :class:`SweepError`) naming the file and the line."""
+    for n, line in enumerate(Path(path).read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise (error or SweepError)(f"{path}:{n}: not a JSON row ({exc.msg}){hint}") from None
+        yield n, r
+
+
 def read_rows(table) -> dict:
     """Rows of a table file by key (the last row of a key wins); a missing file is empty."""
     table = Path(table)
     rows = {}
     if not table.exists():
         return rows
-    for n, line in enumerate(table.read_text().splitlines(), 1):
-        if not line.strip():
-            continue
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise SweepError(f"{table}:{n}: not a JSON row ({exc.msg}); fix or delete the line") from None
+    for n, r in json_lines(table, SweepError, "; fix or delete the line"):
         if "key" not in r:
             raise SweepError(f"{table}:{n}: row has no 'key' (a table written before experiments.runner? "
                              f"use a new --out or delete {table.name})")
