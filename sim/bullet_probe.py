@@ -158,6 +158,8 @@ class BulletProbe:
         except Exception:
             self.close()
             raise
+        self._read_at = -1           # the tick whose joint angles _phi holds (read_angles)
+        self._phi = np.zeros(self._nj)
         # PID state of Algorithm 1
         self._alpha = np.zeros(self._nj)
         self._max_torque = np.full(self._nj, float(robot.max_torque))
@@ -275,9 +277,14 @@ class BulletProbe:
         return self._nj
 
     def read_angles(self) -> np.ndarray:
-        """Actual joint angles φ (n_joints,) in the project's convention (φ = −q)."""
-        states = pb.getJointStates(self.body, self._joints, physicsClientId=self._cid)
-        return -np.fromiter((s[0] for s in states), float, self._nj)
+        """Actual joint angles φ (n_joints,) in the project's convention (φ = −q). Read once per
+        tick: the state changes only in :meth:`step` (the brain's read and the PID's read of one
+        tick are the same values)."""
+        if self._read_at != self.ticks:
+            states = pb.getJointStates(self.body, self._joints, physicsClientId=self._cid)
+            self._phi = -np.fromiter((s[0] for s in states), float, self._nj)
+            self._read_at = self.ticks
+        return self._phi.copy()
 
     def set_targets(self, alpha, max_torque=None) -> None:
         """Target angles α (n_joints,), clipped to the joint range; maximum torques m (scalar or

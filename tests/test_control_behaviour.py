@@ -101,3 +101,18 @@ def test_segment_local_stability_by_cumulative_sum_equals_the_slice_loop():
     got = mon.segment_local_stable(radius=1)
     assert np.array_equal(got, segment_local_stable_ref(mon.joint_stable(), 1))
     assert not got[:3].any() and got[3] and not got[16:20].any() and got[20] and not got[37:].any()
+
+
+def test_window_variance_kernel_gives_numpys_bits():
+    """The stability window's variance (eq. 5.8) runs every tick for two monitors; the numba
+    kernel must equal numpy's ``buf[:k].var(axis=0)`` exactly, so stability decisions do not move."""
+    from mhmap.control.stability import window_variance
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        k = int(rng.integers(1, 21))
+        buf = rng.normal(0.0, rng.uniform(1e-4, 1.0), (20, 39)) + rng.normal(0.0, 1.0, 39)
+        assert np.array_equal(window_variance(buf, k), buf[:k].var(axis=0))
+    mon = StabilityMonitor(39)
+    for t in range(7):
+        mon.update(np.full(39, 0.01 * t))
+    assert np.array_equal(mon.variance(), mon.buf[:7].var(axis=0))

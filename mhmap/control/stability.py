@@ -9,9 +9,29 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..config import StabilityConfig
+
+
+@numba.njit(cache=True)
+def window_variance(buf: np.ndarray, k: int) -> np.ndarray:
+    """Population variance of the first ``k`` rows of ``buf`` per column (eq. 5.8), summed row
+    by row as numpy's ``buf[:k].var(axis=0)`` does, so the same bits (its reference; test)."""
+    n = buf.shape[1]
+    out = np.empty(n)
+    for j in range(n):
+        s = 0.0
+        for i in range(k):
+            s += buf[i, j]
+        m = s / k
+        q = 0.0
+        for i in range(k):
+            d = buf[i, j] - m
+            q += d * d
+        out[j] = q / k
+    return out
 
 
 class StabilityMonitor:
@@ -51,7 +71,7 @@ class StabilityMonitor:
     def variance(self) -> np.ndarray:
         """σ² of eq. 5.8 over the window (population variance); zeros before any sample."""
         k = min(self.count, self.K)
-        return self.buf[:k].var(axis=0) if k else np.zeros(self.n)
+        return window_variance(self.buf, k) if k else np.zeros(self.n)
 
     def joint_stable(self) -> np.ndarray:
         """Per joint: variance below S_v for at least S_t."""
