@@ -21,7 +21,7 @@ import argparse
 import math
 from pathlib import Path
 
-from experiments.runner import json_lines, passed as passes
+from experiments.runner import json_lines, passed
 
 
 class RowsError(ValueError):
@@ -69,9 +69,9 @@ def compare(base: dict, cand: dict) -> list[dict]:
         keys = sorted(k for k in base if k[0] == g and k in cand)
         b = [base[k] for k in keys]
         c = [cand[k] for k in keys]
-        better = [k for k, x, y in zip(keys, b, c) if not passes(x) and passes(y)]
-        worse = [k for k, x, y in zip(keys, b, c) if passes(x) and not passes(y)]
-        out.append({"group": g, "runs": len(keys), "base_pass": sum(map(passes, b)), "cand_pass": sum(map(passes, c)),
+        better = [k for k, x, y in zip(keys, b, c) if not passed(x) and passed(y)]
+        worse = [k for k, x, y in zip(keys, b, c) if passed(x) and not passed(y)]
+        out.append({"group": g, "runs": len(keys), "base_pass": sum(map(passed, b)), "cand_pass": sum(map(passed, c)),
                     "better": better, "worse": worse, "p": sign_test(len(better), len(worse)),
                     "base_coverage": _mean(b, "coverage"), "cand_coverage": _mean(c, "coverage"),
                     "base_centreline": _mean(b, "centreline_error"), "cand_centreline": _mean(c, "centreline_error"),

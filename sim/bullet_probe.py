@@ -207,10 +207,10 @@ class BulletProbe:
                               physicsClientId=c)
             self.wall_ids.append(wid)
 
-    def _build_snake(self, floor_damping: float) -> None:
+    def _segment_shapes(self) -> tuple[int, int]:
+        """The collision shape of one segment (box or capsule) and its visual (−1 without a GUI)."""
         c = self._cid
         r = self.robot
-        n = r.n_segments
         l = r.seg_length
         half = [l / 2.0, r.seg_width / 2.0, SEGMENT_HEIGHT / 2.0]
         if self.shape == "box":
@@ -226,6 +226,13 @@ class BulletProbe:
         if pb.getConnectionInfo(c).get("connectionMethod") == pb.GUI:
             vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, visualFramePosition=[l / 2.0, 0, 0],
                                        rgbaColor=[0.2, 0.4, 0.9, 1], physicsClientId=c)
+        return box, vis
+
+    def _build_snake(self, floor_damping: float) -> None:
+        c = self._cid
+        n = self.robot.n_segments
+        l = self.robot.seg_length
+        box, vis = self._segment_shapes()
         eps_mass = 1e-3
         masses, shapes, visuals, pos, orn, ipos, iorn, parents, jtypes, axes = ([] for _ in range(10))
         # virtual root chain: x slider, y slider, heading hinge carrying segment 0
@@ -250,6 +257,12 @@ class BulletProbe:
         nb = pb.getNumJoints(self.body, physicsClientId=c)
         if nb != N_ROOT + self._nj:
             raise BulletProbeError(f"snake has {nb} joints, expected {N_ROOT + self._nj}")
+        self._set_up_joints(floor_damping)
+
+    def _set_up_joints(self, floor_damping: float) -> None:
+        """Friction, damping and limits of the snake's links; the free root joints' motors off;
+        the straight body placed with its midpoint (segment N/2's rear end) at world.start."""
+        c = self._cid
         self._root_joints = list(range(N_ROOT))
         self._joints = list(range(N_ROOT, N_ROOT + self._nj))
         self._all_joints = self._root_joints + self._joints
@@ -263,9 +276,8 @@ class BulletProbe:
         # the root joints are free: disable their default motors
         pb.setJointMotorControlArray(self.body, self._root_joints, pb.VELOCITY_CONTROL,
                                      targetVelocities=[0.0] * N_ROOT, forces=[0.0] * N_ROOT, physicsClientId=c)
-        # place the straight body with its midpoint (segment N/2's rear end) at world.start
         start = np.asarray(self.world.start, float).reshape(3)
-        tail = segment_poses(np.zeros(self._nj), l, root=self.robot.body_index, root_pose=start)[0]
+        tail = segment_poses(np.zeros(self._nj), self.robot.seg_length, root=self.robot.body_index, root_pose=start)[0]
         for j, v in zip(self._root_joints, tail):
             pb.resetJointState(self.body, j, float(v), 0.0, physicsClientId=c)
         for j in self._joints:

@@ -68,4 +68,4 @@ def test_bisection_step_in_plain_floats_gives_numpys_bits():
         c = AnchorCurve(tuple(rng.uniform(-0.3, 0.3, int(rng.integers(1, 5)))), float(rng.uniform(0.2, 1.5)),
                         phase=float(rng.choice([0.0, np.pi / 2])), sign=float(rng.choice([-1.0, 1.0])))
         px, py, b = float(rng.uniform(-0.5, 3.0)), float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-1.57, 1.57))
-        assert float(_g(c, px, py, 0.15, np.float64(b))) == _g_scalar(c, tuple(map(float, c.amplitudes)), px, py, 0.15, b)
+        assert float(_g(c, px, py, 0.15, np.float64(b))) == _g_scalar(c, px, py, 0.15, b)

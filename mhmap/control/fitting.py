@@ -55,14 +55,15 @@ def _g(curve: AnchorCurve, px, py, l, beta):
     return qy - curve.y(qx)
 
 
-def _g_scalar(curve: AnchorCurve, amps: tuple, px: float, py: float, l: float, beta: float) -> float:
+def _g_scalar(curve: AnchorCurve, px: float, py: float, l: float, beta: float) -> float:
     """:func:`_g` at one angle in plain floats (the bisection's 30 steps per crossing): the
     same operations in the same order, so the same bits (libm's sin/cos, as numpy's here;
     test against :func:`_g`)."""
     qx = px + l * math.cos(beta)
     qy = py + l * math.sin(beta)
+    amps = curve.amplitudes
     i = min(max(int(math.floor(qx / curve.period)), 0), len(amps) - 1)
-    return qy - curve.sign * amps[i] * math.sin(2.0 * math.pi * qx / curve.period + curve.phase)
+    return qy - curve.sign * float(amps[i]) * math.sin(2.0 * math.pi * qx / curve.period + curve.phase)
 
 
 def next_point(curve: AnchorCurve, p, l: float, samples: int = 48, refine: int = 30):
@@ -73,14 +74,13 @@ def next_point(curve: AnchorCurve, p, l: float, samples: int = 48, refine: int =
     beta = np.linspace(-np.pi / 2, np.pi / 2, samples)
     g = _g(curve, px, py, l, beta)
     cross = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)[0]
-    amps = tuple(float(a) for a in curve.amplitudes)
     best = None
     for k in cross:
         lo, hi = float(beta[k]), float(beta[k + 1])
         glo = float(g[k])
         for _ in range(refine):
             mid = 0.5 * (lo + hi)
-            gm = _g_scalar(curve, amps, px, py, l, mid)
+            gm = _g_scalar(curve, px, py, l, mid)
             if gm == gm and (gm > 0) - (gm < 0) == (glo > 0) - (glo < 0) and gm != 0:   # np.sign's test
                 lo, glo = mid, gm
             else:

@@ -19,15 +19,8 @@ FILENAME = "population.jsonl"
 
 
 def _clean(o: Any) -> Any:
-    t = type(o)     # the plain types first: a record is thousands of Python floats
-    if t is float:
+    if type(o) is float:     # plain floats first: a record is thousands of them, last in the chain below
         return round(o, 6) if math.isfinite(o) else (None if o != o else ("inf" if o > 0 else "-inf"))
-    if t is dict:
-        return {str(k): _clean(v) for k, v in o.items()}
-    if t is list or t is tuple:
-        return [_clean(v) for v in o]
-    if t is int or t is bool or t is str or o is None:
-        return o
     if isinstance(o, dict):
         return {str(k): _clean(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):

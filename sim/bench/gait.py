@@ -25,10 +25,9 @@ def control_kernels(reps: int = 2000) -> list[tuple[str, float, float]]:
     from mhmap.control.stability import _windows_all, segment_local_stable_ref
     js = np.random.default_rng(0).random(39) < 0.9
     c = AnchorCurve((0.1, 0.2, 0.15), 0.6)
-    amps = tuple(float(a) for a in c.amplitudes)
     return [("segment local stability, 39 joints", _per_call(lambda: _windows_all(js, 1), reps),
              _per_call(lambda: segment_local_stable_ref(js, 1), reps // 10)),
-            ("anchor-curve crossing, one angle", _per_call(lambda: _g_scalar(c, amps, 0.3, 0.05, 0.15, 0.4), reps),
+            ("anchor-curve crossing, one angle", _per_call(lambda: _g_scalar(c, 0.3, 0.05, 0.15, 0.4), reps),
              _per_call(lambda: _g(c, 0.3, 0.05, 0.15, np.float64(0.4)), reps))]
 
 
@@ -67,23 +66,22 @@ def main(args) -> int:
     quick = bool(getattr(args, "quick", False))
     n_steps = 1 if quick else 3
     probe = BulletProbe(load_world("straight"))
-    timer = _PhysicsTimer().__enter__()
     t_all = time.perf_counter()
     try:
-        d = Driver(probe)
-        cfg = GaitConfig()
-        t = time.time(); initial_anchor(d, True, cfg); t_init = time.time() - t
-        st, ticks = [], []
-        for _ in range(n_steps):
+        with _PhysicsTimer() as timer:
+            d = Driver(probe)
+            cfg = GaitConfig()
+            t = time.time(); initial_anchor(d, True, cfg); t_init = time.time() - t
+            st, ticks = [], []
+            for _ in range(n_steps):
+                t0, k0 = time.time(), d.ticks
+                concertina_step(d, True, cfg)
+                st.append(time.time() - t0); ticks.append(d.ticks - k0)
             t0, k0 = time.time(), d.ticks
-            concertina_step(d, True, cfg)
-            st.append(time.time() - t0); ticks.append(d.ticks - k0)
-        t0, k0 = time.time(), d.ticks
-        d.run(PokeWalls(d, Side(d.n, True), cfg), cfg.settle.step_max_ticks)
-        t_sweep, k_sweep = time.time() - t0, d.ticks - k0
-    finally:
+            d.run(PokeWalls(d, Side(d.n, True), cfg), cfg.settle.step_max_ticks)
+            t_sweep, k_sweep = time.time() - t0, d.ticks - k0
         wall = time.perf_counter() - t_all
-        timer.__exit__(None, None, None)
+    finally:
         probe.close()
     sim_rate = sum(ticks) * 0.01 / max(sum(st), 1e-9)
     print(f"initial anchor: {t_init:.2f} s wall")
