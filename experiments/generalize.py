@@ -13,7 +13,10 @@ Tune on the generator seeds 1000–1059 and report on 2000–2059 (not tuned on)
 * ``explore`` — the kinematic body driven by the Explorer (``sim.exploration.explore_world``,
   the closed loop of DESIGN.md "The robot loop"); needs that function on the branch.
 
-Conditions: ``nominal``; ``noisy`` = joint σ 0.01 rad and motion noise × 2. A run passes when
+Conditions: ``nominal``; ``noisy`` = joint σ 0.01 rad and motion noise × 2; ``exact`` = no joint
+and no motion noise (the odometry is the truth: a mapper that makes such a map worse than dead
+reckoning, which is exact here, introduces its own error — experiments/results/map_accuracy.md,
+session 12). A run passes when
 the topology is right, coverage ≥ 0.9 and the centreline error ≤ 0.10 m. Rows go to
 ``--out``/results.jsonl through ``experiments.runner`` (finished runs reused); the summary to
 ``--out``/table.md (and ``--md``), the failures' ``map_over_walls.png`` to ``--pictures``.
@@ -30,7 +33,8 @@ from experiments.runner import Task, add_backend_args, passed, run_sweep, save_s
 from sim.generator import CLASSES, generate_world
 
 CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
-              "noisy": dict(joint_noise=0.01, motion_scale=2.0)}
+              "noisy": dict(joint_noise=0.01, motion_scale=2.0),
+              "exact": dict(joint_noise=0.0, motion_scale=0.0)}
 SOURCES = ("synth", "explore")
 
 
