@@ -41,6 +41,9 @@ class FakeMap:
     def global_terminals(self):
         return self.terms
 
+    def skeleton_points(self):
+        return self.P, np.zeros(len(self.P), int)
+
     def node_pose(self, k):
         return self.pose
 
@@ -192,3 +195,22 @@ def test_no_turn_into_an_arm_with_too_little_room_behind():
     ex.landmarks += [dead(-3.0, 0.0, pose), dead(7.8, 0.0, pose)]
     c = ex.choose(hypotheses(ex.mapper))
     assert c.plan.kind == "behind" and c.plan.move.steer in ("left", "right")
+
+
+def test_remembered_frontier_is_kept_until_the_map_covers_the_place_the_body_lies_over():
+    """A remembered frontier (one no map shows any more) is checked off only when the body lies
+    over it *and* the most probable map covers it: the head that entered an arm whose short new
+    branch was merged back into the main pipe has not mapped the arm."""
+    m = FakeMap([[(-5.0, 1.0), (6.0, 1.0)]], [(-5.0, 1.0), (6.0, 1.0)])   # the map 1 m beside the body
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 1.0), dead(6.0, 1.0)]
+    ex.memory = [Landmark("seen", 0, (2.0, 0.0))]         # on the body line (tail x -2.925 .. head x 2.925)
+    ex._remember(hypotheses(ex.mapper))
+    assert len(ex.memory) == 1                            # body over it, map not: still to explore
+    assert any(np.allclose(f.xy, (2.0, 0.0)) for f in ex.open_frontiers())
+    m2 = FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)])      # now the map passes there
+    ex2 = explorer_at(FakeMapper([(m2, 1.0)]))
+    ex2.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0)]
+    ex2.memory = [Landmark("seen", 0, (2.0, 0.0)), Landmark("seen", 0, (2.0, -3.0))]
+    ex2._remember(hypotheses(ex2.mapper))
+    assert [mm.xy for mm in ex2.memory] == [(2.0, -3.0)]  # checked; the one away from the body stays

@@ -185,3 +185,61 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
             (f.motion_sigma_ang * k, f.icp_prior_sigma_theta * k, f.motion_sigma_pos)
         assert (a, b, c) == pytest.approx(want), (node, what)
     assert {n < 4 for n in nodes} == {True, False}       # both kinds of node were fitted
+
+
+def test_fit_gain_follows_the_nodes_heading_sigma():
+    """K = σθ² / (σθ² + σ_fit²): 1/2 at the nominal σ (σ_fit = 0.02 rad), 0 with exact odometry,
+    4/5 at twice the nominal σ; σ_fit 0 gives the fit alone; a bad σ_fit is refused by name."""
+    from mhmap.mapping.motion_noise import fit_gain
+    cfg = MhmapConfig()
+    rec = NodeRecord(node=5, sweep="front", action="f", rest_phi=np.zeros(39), snapshots=np.zeros((1, 39)),
+                     snapshot_poses=np.zeros((1, 3)), motion=np.zeros(3), extra={})
+    assert fit_gain(rec, cfg) == 0.5                      # no σ recorded: the nominal one
+    rec.extra["motion_sigma"] = [0.0, 0.0, 0.0]
+    assert fit_gain(rec, cfg) == 0.0                      # not clamped: exact odometry is kept
+    rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
+    assert fit_gain(rec, cfg) == pytest.approx(0.8)
+    alone = dataclasses.replace(cfg, mapping=dataclasses.replace(
+        cfg.mapping, localize=dataclasses.replace(cfg.mapping.localize, fit_sigma_theta=0.0)))
+    assert fit_gain(rec, alone) == 1.0
+    bad = dataclasses.replace(cfg, mapping=dataclasses.replace(
+        cfg.mapping, localize=dataclasses.replace(cfg.mapping.localize, fit_sigma_theta=-0.1)))
+    with pytest.raises(MotionNoiseError, match="fit_sigma_theta"):
+        fit_gain(rec, bad)
+
+
+def test_blend_pose_weighs_fit_against_prediction():
+    from mhmap.filter.placement import blend_pose
+    pred = np.array([1.0, 2.0, 3.1])
+    fit = np.array([1.2, 1.8, -3.1])                     # +0.083 rad across the ±π seam
+    out = blend_pose(pred, fit, 0.5)
+    assert out[:2] == pytest.approx([1.1, 1.9])
+    assert out[2] == pytest.approx(3.1 + 0.5 * (2 * math.pi - 6.2))
+    assert blend_pose(pred, fit, 0.0) == pytest.approx(pred)
+    assert blend_pose(pred, fit, 1.0) is not None and np.array_equal(blend_pose(pred, fit, 1.0), fit)
+
+
+def test_exact_odometry_keeps_its_straight_map():
+    """With exact odometry (σ 0 recorded) a front node's motion fit no longer moves it off the
+    prediction: on a seeded straight pipe every fitted node of the pf map stays within 1 mm and
+    0.001 rad of its true pose relative to the start (the fits alone put them centimetres off)."""
+    from mhmap.filter.mapper import ParticleFilterMapper
+    from mhmap.sensing.pipeline import SpatialSensor
+    from sim.synthetic import SyntheticSource
+    exp = SyntheticSource("straight", seed=4, motion_noise=np.zeros(3)).run("forward", max_nodes=12)
+    cfg = MhmapConfig(filter=FilterConfig(n_particles=8))
+    cfg = dataclasses.replace(cfg, mapping=dataclasses.replace(cfg.mapping, relocalize=False))   # the motion fit alone
+    sensor = SpatialSensor(cfg)
+    errs = {}
+    for name, c in (("blend", cfg), ("fit alone", dataclasses.replace(cfg, mapping=dataclasses.replace(
+            cfg.mapping, localize=dataclasses.replace(cfg.mapping.localize, fit_sigma_theta=0.0))))):
+        m = ParticleFilterMapper(c, np.random.default_rng(0))
+        m.set_origin(np.asarray(exp.meta["start"], float))
+        for r in exp.nodes:
+            m.add_node(r, sensor.process(r))
+        est = m.poses
+        tru = np.array([r.truth_gpac_pose for r in exp.nodes])
+        e0 = est[0] - tru[0]                              # the start's own alignment error
+        errs[name] = max(abs(float(((est[i] - tru[i] - e0)[2] + math.pi) % (2 * math.pi) - math.pi))
+                         for i in range(len(exp.nodes)))
+    assert errs["blend"] < 1e-3 < 5e-3 < errs["fit alone"], errs

@@ -44,6 +44,15 @@ class LocalizeConfig:
     motion_gate: float = 0.12         # motion fits farther than this from the prediction are refused [m]
     motion_sigma_theta: float = 0.03  # σ of the heading bias [rad]
     motion_gate_theta: float = 0.06   # heading changes beyond this are refused [rad]
+    # Decision (not in the text; experiments/results/map_accuracy.md, session 12): the motion fit
+    # is a measurement with its own error — the skeleton it is fitted to is shaped, at the
+    # frontier, by the last front hull alone, so a fit follows the previous node's error (with
+    # exact odometry the fitted maps were worse than dead reckoning). A node whose fit extends
+    # the map takes pred + K (fit − pred), K = σθ² / (σθ² + fit_sigma_theta²) of the node's own
+    # motion σθ (1/2 at the nominal σ; 0 with exact odometry); a fit contained in the map (mapped
+    # pipe behind the frontier: backtracking, navigation) is taken whole. 0 here: every fit
+    # whole (K = 1). Used by the particle filter's node placement.
+    fit_sigma_theta: float = 0.02     # [rad]
     # MAP motion prior inside ICP (8.6; see icp_utheta): σ of the arc and heading offset about
     # the prediction. The synthetic odometry has σ (0.03, 0.01, 0.02) per gait step; the arc σ
     # covers the along-pipe error plus the host's arc-length distortion, the heading σ the

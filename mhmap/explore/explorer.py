@@ -20,6 +20,7 @@ from ..body import Felt, Move
 from ..config import MhmapConfig
 from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
+from ..mapping.skeleton import SkeletonError
 from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
 from .probes import feature_landmarks, probe_frontiers
@@ -143,17 +144,25 @@ class Explorer:
 
     # ------------------------------------------------------------------ remembered frontiers
     def _remember(self, views) -> None:
-        """Keep every frontier seen until the body has lain over it or a landmark explains
-        it: a side arm's spur can flicker out of the skeleton between two nodes (seen on the
-        way out, gone on the next sweep), and must not be forgotten for that."""
+        """Keep every frontier seen until the body has lain over it while the most probable map
+        covers it, or a landmark explains it: a side arm's spur can flicker out of the skeleton
+        between two nodes (seen on the way out, gone on the next sweep), and must not be
+        forgotten for that; nor when the head has just entered the arm but the short new branch
+        was merged back into its parent (8.12) — the body lies over the spot and no map shows the
+        arm (T_bottom s2 with the motion-fit gain of LocalizeConfig.fit_sigma_theta: the lower
+        arm was never mapped)."""
         ml = views[0]
         e = self.ecfg
         body = self.body_world(ml)
+        try:
+            skel = ml.map.skeleton_points()[0]
+        except SkeletonError:
+            skel = np.zeros((0, 2))
         keep = []
         for m in self.memory:
             xy = m.world(ml)
-            if xy is None or np.min(np.hypot(*(body - xy).T)) <= e.memory_checked:
-                continue          # the body lies there now: it has been checked
+            if xy is None or (within(body, xy, e.memory_checked) and within(skel, xy, e.memory_checked)):
+                continue          # the body lies there now and the map has it: it has been checked
             keep.append(m)
         self.memory = keep
         known = [m.world(ml) for m in self.memory]

@@ -13,7 +13,10 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
    experiments/results/filter_table.md, round 3: topology 30 -> 33 of 35 runs), started at the
    weighted mean of its particles.
    The 8.6 terms of steps 1–2 (the particles' motion bias and ICP prior, the motion and 8.10
-   fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`).
+   fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`), and
+   a motion fit that extends the map is weighed against the prediction by the gain
+   K = σθ² / (σθ² + σ_fit²) of that σ (``LocalizeConfig.fit_sigma_theta``; 1/2 at the nominal σ,
+   0 with exact odometry).
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
    once per distinct bin by the child-on-parent overlap, 8.15) and *no-branch* (the node
@@ -41,7 +44,7 @@ from ..config import MhmapConfig
 from ..geometry.poses import compose, relative
 from ..mapping.divergence import DIVERGING
 from ..mapping.localize import best, localize
-from ..mapping.motion_noise import node_filter, node_params
+from ..mapping.motion_noise import fit_gain, node_filter, node_params
 from ..mapping.skeleton import SkeletonError
 from ..mapping.node_geometry import node_geometry
 from ..mapping.skeleton_map import SkeletonMap
@@ -98,6 +101,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.population = PopulationLog(population_path)
         self._node_f = self.fcfg                 # the current node's σ-scaled 8.6 terms (add_node)
         self._node_lp = self.loc_params
+        self._fit_gain = 1.0                     # the current node's motion-fit weight (add_node)
         self.timings: list[dict] = []
 
     # ------------------------------------------------------------------ protocol
@@ -181,6 +185,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         # particles' motion bias and ICP prior, and the hypotheses' motion / 8.10 fit gates
         self._node_f = node_filter(record, self.cfg)
         self._node_lp = node_params(record, self.cfg, self.loc_params)
+        self._fit_gain = fit_gain(record, self.cfg)
         if not self.hyps:
             self._first_node(k, ng, rec)
             self._finish(rec, resampled=False, ess=float(self.fcfg.n_particles), dropped=[], t0=t0)

@@ -9,11 +9,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry.poses import compose, inverse
+from ..mapping.divergence import CONTAINED
 from ..mapping.localize import contained_fit, motion_fit
 from ..mapping.skeleton import SkeletonError
 
 if TYPE_CHECKING:
     from .mapper import Hypothesis
+
+
+def blend_pose(pred, fit, gain: float) -> np.ndarray:
+    """``pred`` + ``gain`` (``fit`` − ``pred``), the heading difference wrapped; ``fit`` itself
+    at gain 1 (LocalizeConfig.fit_sigma_theta)."""
+    fit = np.asarray(fit, float)
+    if gain == 1.0:
+        return fit
+    pred = np.asarray(pred, float)
+    d = fit - pred
+    d[2] = math.atan2(math.sin(d[2]), math.cos(d[2]))
+    return pred + gain * d
 
 
 class NodePlacement:
@@ -23,7 +36,9 @@ class NodePlacement:
         """MOTIONONSKELETONS (Algorithm 11) per hypothesis, as the junction mapper's step 2: one
         ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
         node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
-        the motion gate; the accepted fit (else ``pred``) becomes the node pose and the
+        the motion gate; the accepted fit (else ``pred``) — weighed against ``pred`` by the node's
+        fit gain when it extends the map (:func:`blend_pose`,
+        :func:`mhmap.mapping.motion_noise.fit_gain`) — becomes the node pose and the
         hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
         kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
         junction mapper — so resampling between the two sweeps does not move the rest posture."""
@@ -34,6 +49,8 @@ class NodePlacement:
             except SkeletonError:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
+        if b is not None and b.kind != CONTAINED:     # a fit that extends the map: weighed (fit_gain)
+            new = blend_pose(pred, new, getattr(self, "_fit_gain", 1.0))
         self._move_particles(idx, x, new)
         rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,
                                               "shift": round(float(np.hypot(*(new[:2] - x[:2]))), 4),

@@ -107,6 +107,20 @@ def node_params(record, cfg, params: LocalizeConfig) -> LocalizeConfig:
     return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
 
 
+def fit_gain(record, cfg) -> float:
+    """The weight K of a node's motion fit against its motion prediction (a one-step Kalman
+    gain on the heading): K = σθ² / (σθ² + σ_fit²), σθ the node's own motion heading σ
+    (:func:`node_sigma`, not clamped: an exact odometry gets K = 0) and σ_fit =
+    ``cfg.mapping.localize.fit_sigma_theta`` (0: K = 1, the fit alone)."""
+    f = float(cfg.mapping.localize.fit_sigma_theta)
+    if not (math.isfinite(f) and f >= 0):
+        raise MotionNoiseError(f"mapping.localize.fit_sigma_theta must be finite and >= 0, got {f!r}")
+    if f == 0:
+        return 1.0
+    s = float(node_sigma(record, cfg.motion)[2])
+    return s * s / (s * s + f * f)
+
+
 def node_filter(record, cfg) -> FilterConfig:
     """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ."""
     m = cfg.motion
