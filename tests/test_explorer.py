@@ -214,3 +214,27 @@ def test_remembered_frontier_is_kept_until_the_map_covers_the_place_the_body_lie
     ex2.memory = [Landmark("seen", 0, (2.0, 0.0)), Landmark("seen", 0, (2.0, -3.0))]
     ex2._remember(hypotheses(ex2.mapper))
     assert [mm.xy for mm in ex2.memory] == [(2.0, -3.0)]  # checked; the one away from the body stays
+
+
+def test_a_given_up_phantom_closes_only_its_own_place():
+    """A frontier given up at a junction (T_bottom s1: the skeleton's bulge into the far wall)
+    does not close the real arm's terminal that appears 0.72 m from it, as a dead end would;
+    and once every map has lost the phantom, running out of frontiers is ``complete``."""
+    down = [(2.0, 0.0), (2.0, -0.8)]
+    m = FakeMap([MAIN, down], [(-5.0, 0.0), (6.0, 0.0), (2.0, -0.8)])
+    given = Landmark("gave_up", 0, (2.355, -0.178))
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), given]
+    assert [f.xy for f in ex.open_frontiers()] == [(2.0, -0.8)]
+    ex.landmarks[-1] = dead(2.355, -0.178)                 # a dead end there would close it
+    assert ex.open_frontiers() == []
+    # the phantom's own terminal is closed by the give-up; while it stands, the end is stuck
+    ph = FakeMap([MAIN, [(2.0, 0.0), (2.355, -0.178)]], [(-5.0, 0.0), (6.0, 0.0), (2.355, -0.1)])
+    ex2 = explorer_at(FakeMapper([(ph, 1.0)]))
+    ex2.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), given]
+    assert ex2.step() is None and ex2.exit_reason == "stuck"
+    # the map no longer shows it: complete
+    gone = FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)])
+    ex3 = explorer_at(FakeMapper([(gone, 1.0)]))
+    ex3.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), given]
+    assert ex3.step() is None and ex3.exit_reason == "complete"

@@ -21,7 +21,7 @@ from ..config import MhmapConfig
 from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
 from ..mapping.skeleton import SkeletonError
-from .frontier import Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
+from .frontier import FELT, Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
 from .probes import feature_landmarks, probe_frontiers
 
@@ -187,7 +187,7 @@ class Explorer:
         choice = self.choose(views)
         self.timings["deciding"] += time.perf_counter() - t0
         if choice is None:
-            self.exit_reason = "stuck" if any(m.kind not in ("dead", "probed") for m in self.landmarks) else "complete"
+            self.exit_reason = "stuck" if self._unreached(views) else "complete"
             return None
         if self.forced:           # an extra clearing move after an oscillation (see judge)
             choice = Choice(choice.frontier, choice.cost, replace(choice.plan, move=Move(self.forced.pop(0), "straight"),
@@ -228,12 +228,13 @@ class Explorer:
             taken = np.array([f.xy for f in out]).reshape(-1, 2)
             out += [p for p in probe_frontiers(views[0], self.features, self.landmarks, e)
                     if not within(taken, p.xy, e.same)]
-        marks = landmark_points(views[0], self.landmarks)
+        marks = landmark_points(views[0], self.landmarks, FELT)
+        given = landmark_points(views[0], self.landmarks, ("gave_up",))
         for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])
             if xy is None or any(np.hypot(*(np.asarray(f.xy) - xy)) <= e.same for f in out):
                 continue
-            if within(marks, xy, e.explained):
+            if within(marks, xy, e.explained) or within(given, xy, e.same):
                 continue
             out.append(Frontier(tuple(float(v) for v in xy), e.memory_weight, views[0].id, ()))
         return out
@@ -328,6 +329,22 @@ class Explorer:
             return plan
         self.turns_kept += 1
         return Plan(Move(last["action"], last["steer"]), last["plan"], plan.route, plan.remaining, plan.travel)
+
+    def _unreached(self, views) -> bool:
+        """Does a frontier given up, or a stall away from any terminal, still stand on a map
+        (a terminal of a hypothesis of weight ≥ ``min_weight`` within ``same`` of a
+        ``gave_up`` landmark, or any ``blocked`` one)? A given-up phantom end that no map
+        shows any more does not make the exploration ``stuck``."""
+        e = self.ecfg
+        if any(m.kind == "blocked" for m in self.landmarks):
+            return True
+        for v in views:
+            if v.share < e.min_weight:
+                continue
+            given = landmark_points(v, self.landmarks, ("gave_up",))
+            if any(within(given, t, e.same) for t in terminals(v)):
+                return True
+        return False
 
     def _give_up(self, f: Frontier, views) -> None:
         """A frontier not reached is closed by a landmark there: ``gave_up`` (the exploration

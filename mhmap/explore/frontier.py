@@ -50,10 +50,14 @@ def hypotheses(mapper) -> list[HypothesisView]:
     raise ExploreError(f"exploration needs a mapper with skeleton maps (pf or junction), got {getattr(mapper, 'kind', type(mapper).__name__)!r}")
 
 
+FELT = ("dead", "blocked", "probed")       # landmark kinds the body felt there (not 'gave_up')
+
+
 @dataclass(frozen=True)
 class Landmark:
     """A place felt by the body: ``kind`` 'dead' (a confirmed dead end at a terminal), 'blocked'
-    (a confirmed stall away from any terminal, or a frontier given up for lack of progress);
+    (a confirmed stall away from any terminal), 'probed' (a probe the body could not turn
+    into), or 'gave_up' (a frontier given up for lack of progress);
     ``xy`` in the GPAC frame of ``node``."""
     kind: str
     node: int
@@ -112,15 +116,19 @@ def frontiers(views: list[HypothesisView], landmarks: list[Landmark], *, explain
               min_weight: float) -> list[Frontier]:
     """The open terminals of all hypotheses, merged across hypotheses.
 
-    A terminal is closed when a landmark of its own hypothesis lies within ``explained`` of it.
-    Open terminals of different hypotheses within ``same`` of each other are one frontier (its
+    A terminal is closed when a landmark of its own hypothesis lies within ``explained`` of it,
+    or a frontier given up (``gave_up``) within ``same``: the place given up is often a phantom
+    end at a junction (the skeleton bulging into the far wall), and the wider radius would
+    close the real arm's terminal that appears beside it later (T_bottom s1, the lower arm at
+    0.72 m). Open terminals of different hypotheses within ``same`` of each other are one frontier (its
     position that of the most probable hypothesis). Frontiers of summed weight below
     ``min_weight`` are dropped."""
     found: list[dict] = []
     for v in views:
-        marks = landmark_points(v, landmarks)
+        marks = landmark_points(v, landmarks, FELT)
+        given = landmark_points(v, landmarks, ("gave_up",))
         for t in terminals(v):
-            if within(marks, t, explained):
+            if within(marks, t, explained) or within(given, t, same):
                 continue
             for f in found:
                 if v.id not in f["hyps"] and np.hypot(*(f["xy"] - t)) <= same:
