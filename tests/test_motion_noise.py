@@ -243,3 +243,25 @@ def test_exact_odometry_keeps_its_straight_map():
         errs[name] = max(abs(float(((est[i] - tru[i] - e0)[2] + math.pi) % (2 * math.pi) - math.pi))
                          for i in range(len(exp.nodes)))
     assert errs["blend"] < 1e-3 < 5e-3 < errs["fit alone"], errs
+
+
+def test_exact_odometry_relocalized_nodes_stay_put():
+    """The relocalization (8.10) is weighed by the same fit gain: with exact odometry and the
+    relocalization on, every node of a seeded straight pf map keeps its true heading within
+    1e-3 rad and its position within 3 cm (taken whole, the relocalizations turned the map by
+    0.017 rad and moved nodes 8 cm)."""
+    from mhmap.filter.mapper import ParticleFilterMapper
+    from mhmap.sensing.pipeline import SpatialSensor
+    from sim.synthetic import SyntheticSource
+    exp = SyntheticSource("straight", seed=4, motion_noise=np.zeros(3)).run("forward", max_nodes=16)
+    cfg = MhmapConfig(filter=FilterConfig(n_particles=8))
+    assert cfg.mapping.relocalize
+    sensor = SpatialSensor(cfg)
+    m = ParticleFilterMapper(cfg, np.random.default_rng(0))
+    m.set_origin(np.asarray(exp.meta["start"], float))
+    for r in exp.nodes:
+        m.add_node(r, sensor.process(r))
+    d = m.poses - np.array([r.truth_gpac_pose for r in exp.nodes])
+    d -= d[0]                                              # the start's own alignment error
+    dth = (d[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    assert np.max(np.abs(dth)) < 1e-3 and np.max(np.hypot(d[:, 0], d[:, 1])) < 0.03, (dth, d)

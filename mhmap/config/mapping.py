@@ -50,7 +50,9 @@ class LocalizeConfig:
     # exact odometry the fitted maps were worse than dead reckoning). A node whose fit extends
     # the map takes pred + K (fit − pred), K = σθ² / (σθ² + fit_sigma_theta²) of the node's own
     # motion σθ (1/2 at the nominal σ; 0 with exact odometry); a fit contained in the map (mapped
-    # pipe behind the frontier: backtracking, navigation) is taken whole. 0 here: every fit
+    # pipe behind the frontier: backtracking, navigation) is taken whole. A node relocalized in
+    # the map (8.10) takes x + K (fit − x) about its particles' pose x (session 13: generated
+    # report set 26/60 -> 33/60 maps pass, built-in 70 + 70 runs 92 -> 91). 0 here: every fit
     # whole (K = 1). Used by the particle filter's node placement.
     fit_sigma_theta: float = 0.02     # [rad]
     # MAP motion prior inside ICP (8.6; see icp_utheta): σ of the arc and heading offset about

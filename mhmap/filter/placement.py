@@ -66,8 +66,10 @@ class NodePlacement:
     def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
         spaced initial poses on the neighbourhood's splices with the 8.6 motion prior about the
-        node pose ``x``; the best accepted fit becomes the node pose and the hypothesis'
-        particles move rigidly with it (their spread is kept). Along a straight pipe the pose
+        node pose ``x``; the best accepted fit, weighed against ``x`` by the node's fit gain
+        (:func:`blend_pose`, :func:`mhmap.mapping.motion_noise.fit_gain`: with exact odometry the
+        node stays where it is), becomes the node pose and the hypothesis' particles move
+        rigidly with it (their spread is kept). Along a straight pipe the pose
         particles and the motion estimate drift together; the spaced starts find the fit the
         local ICP cannot reach."""
         try:
@@ -76,8 +78,9 @@ class NodePlacement:
             return
         if b is None:
             return
-        h.map.set_node_pose(k, b.pose)
-        self._move_particles(idx, x, b.pose)
+        new = blend_pose(x, b.pose, getattr(self, "_fit_gain", 1.0))   # weighed as a fit that extends
+        h.map.set_node_pose(k, new)
+        self._move_particles(idx, x, new)
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
 
