@@ -23,13 +23,13 @@ class BranchScoring:
     """The 8.15 branch grids of :class:`~mhmap.filter.mapper.ParticleFilterMapper`."""
 
     def _parent_host(self, m: SkeletonMap, child: int) -> np.ndarray | None:
-        """World polyline of the parent's longest splice (the u-space of the branch grid)."""
+        """World polyline of the parent splice the child's branch point slides on (the u-space
+        of the branch grid, :meth:`SkeletonMap.branch_host`)."""
         par = m.skeletons[child].parent
         g = m.skeletons[par].geometry
         if g is None or not g.splices:
             return None
-        host = max((s[2] for s in g.splices), key=polyline_length)
-        return transform_points(m.world_frame(par), host)
+        return transform_points(m.world_frame(par), m.branch_host(child))
 
     def _bin_score(self, h: Hypothesis, child: int, b: int, host: np.ndarray) -> float:
         cache = h.bin_scores.setdefault(child, {})

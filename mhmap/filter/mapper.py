@@ -346,6 +346,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         host = self._parent_host(m, child)
         if host is None:
             return
+        m.fix_branch_host(child)
         from ..geometry.curves import Curve
         hc = Curve(host, spline=False, samples=len(host))
         for i in idx:

@@ -52,23 +52,49 @@ def _path_finder(g: nx.Graph, n_points: int, sources: list):
     return path
 
 
+_COS_SHARED = float(np.cos(np.pi / 4))
+_OUTWARD_REACH = 0.4       # [m] of a skeleton's own points behind a terminal that give its direction
+
+
+def _outward(own: np.ndarray, t) -> np.ndarray:
+    """Unit direction in which a skeleton leaves through its terminal ``t``: from the mean of
+    its points within ``_OUTWARD_REACH`` of ``t`` to ``t`` (zero when it has none)."""
+    t = np.asarray(t, float)
+    near = own[np.hypot(own[:, 0] - t[0], own[:, 1] - t[1]) <= _OUTWARD_REACH] if len(own) else own
+    v = t - near.mean(axis=0) if len(near) else np.zeros(2)
+    n = float(np.hypot(*v))
+    return v / n if n > 1e-9 else np.zeros(2)
+
+
 class MapGraph:
     """Reading a skeleton map as one network (see the module docstring)."""
 
     def global_terminals(self) -> np.ndarray:
+        """The map's terminals: every skeleton's terminals but those lying on another skeleton
+        (within ``terminal_contained``: a child's root on its parent, an arm end inside another
+        skeleton's pipe), terminals closer than ``terminal_merge`` kept once. Two skeletons that
+        *end together* — a terminal of each within ``terminal_merge``, pointing out the same way
+        (a doubled arm: the way back mapped as a second skeleton over the first) — keep that
+        end: it is the arm's end, and dropping it as contained in the other left the arm with
+        no end at all (no splice along it, the particles without fits; session 14,
+        experiments/results/map_accuracy.md)."""
         key = ("terminals",)
         if key in self._cache:
             return self._cache[key]
         pts, ids = self.skeleton_points()
-        out = []
+        ends = {}
         for sid in sorted(self.skeletons):
             g = self.world_geometry(sid)
-            if g is None:
-                continue
+            if g is not None:
+                own = pts[ids == sid]
+                ends[sid] = [(np.asarray(t, float), _outward(own, t)) for t in g.terminals]
+        out = []
+        for sid, terms in ends.items():
             others = pts[ids != sid]
             tree = cKDTree(others) if len(others) else None
-            for t in g.terminals:
-                if tree is not None and tree.query(t)[0] <= self.params.terminal_contained:
+            for t, o in terms:
+                if tree is not None and tree.query(t)[0] <= self.params.terminal_contained and \
+                        not self._shared_end(sid, t, o, ends):
                     continue
                 if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
                     continue
@@ -76,6 +102,17 @@ class MapGraph:
         res = np.array(out).reshape(-1, 2)
         self._cache[key] = res
         return res
+
+    def _shared_end(self, sid: int, t: np.ndarray, outward: np.ndarray, ends: dict) -> bool:
+        """Whether another skeleton has a terminal within ``terminal_merge`` of ``t`` pointing
+        out the same way (within 45°): the two end together."""
+        for other, terms in ends.items():
+            if other == sid:
+                continue
+            for q, o in terms:
+                if np.hypot(*(q - t)) < self.params.terminal_merge and float(o @ outward) > _COS_SHARED:
+                    return True
+        return False
 
     def merged_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The merged graph as arrays: points (n, 2), edges (m, 2) into them and edge lengths

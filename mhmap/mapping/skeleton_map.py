@@ -47,6 +47,20 @@ class NodeData:
     hull: Polygon
 
 
+BRANCH_HOST_TOL = 0.1      # [m] splices passing this close to a branch point carry it (the longest is its host)
+
+
+def _dist(p, q) -> float:
+    return float(math.hypot(p[0] - q[0], p[1] - q[1]))
+
+
+def _through(polys: list, xy) -> int:
+    """Index of the longest polyline passing within ``BRANCH_HOST_TOL`` of the nearest one to ``xy``."""
+    d = [float(np.min(np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1]))) for p in polys]
+    near = [i for i, di in enumerate(d) if di <= min(d) + BRANCH_HOST_TOL]
+    return max(near, key=lambda i: polyline_length(polys[i]))
+
+
 @dataclass(frozen=True)
 class Skeleton:
     id: int
@@ -54,6 +68,7 @@ class Skeleton:
     frame: np.ndarray                    # pose of the local frame in the parent's frame (root: world)
     members: tuple = ()
     geometry: SkeletonGeometry | None = None   # in the local frame
+    host: tuple | None = None            # the two ends (parent frame) of the parent splice the branch point slides on (8.15)
 
 
 class SkeletonMap(MapGraph, MapCaches):
@@ -138,21 +153,44 @@ class SkeletonMap(MapGraph, MapCaches):
         m._invalidate()
         return m
 
-    def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
-        """The frame (in the parent's frame) at arc length ``arc`` along the parent's longest
-        splice, with the child's current heading: the grid of branch locations of 8.15 slides a
-        branch along its parent with this. The heading is kept (a translation, not a rotation):
-        the splice tangent near a junction bends towards the branch, and taking it as the
-        frame's θ rotated the whole child about its branch point (Y_junction seed 3, node 32:
-        the branch frame's θ 0.70 rad became 0.00–0.63 rad across the 11 bins, the node moved
-        0.72 m)."""
+    def branch_host(self, sid: int) -> np.ndarray:
+        """The parent's splice (parent frame) that skeleton ``sid``'s branch point slides on, the
+        u-space of the branch grid (8.15): the one recorded by :meth:`fix_branch_host` (found
+        again by its two ends as the parent grows, and oriented from the first), else the
+        longest of the parent's splices passing within ``BRANCH_HOST_TOL`` of the branch point.
+        The parent's longest splice, used before, need not pass the branch point at all: a
+        branch made where the parent turns into another of its arms slid onto that splice and
+        the child, with its node, jumped 0.5 m (session 14, experiments/results/map_accuracy.md)."""
         s = self.skeletons[sid]
         if s.parent is None:
             raise ValueError(f"skeleton {sid} is the root and has no branch point")
         g = self.skeletons[s.parent].geometry
         if g is None or not g.splices:
             raise ValueError(f"parent skeleton {s.parent} has no splice")
-        host = max((p[2] for p in g.splices), key=polyline_length)
+        polys = [np.asarray(p[2], float) for p in g.splices]
+        if s.host is None:
+            return polys[_through(polys, s.frame[:2])]
+        a, b = np.asarray(s.host[:2]), np.asarray(s.host[2:])
+        ends = [min(_dist(p[0], a) + _dist(p[-1], b), _dist(p[0], b) + _dist(p[-1], a)) for p in polys]
+        host = polys[int(np.argmin(ends))]
+        return host if _dist(host[0], a) <= _dist(host[-1], a) else host[::-1]
+
+    def fix_branch_host(self, sid: int) -> None:
+        """Record the splice :meth:`branch_host` chooses now (where the branch was made) by its
+        two ends, so the grid's bins keep their places on later scorings."""
+        host = self.branch_host(sid)
+        self.skeletons[sid] = replace(self.skeletons[sid], host=(*map(float, host[0]), *map(float, host[-1])))
+
+    def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
+        """The frame (in the parent's frame) at arc length ``arc`` along the branch's host splice
+        (:meth:`branch_host`), with the child's current heading: the grid of branch locations of
+        8.15 slides a branch along its parent with this. The heading is kept (a translation, not
+        a rotation): the splice tangent near a junction bends towards the branch, and taking it
+        as the frame's θ rotated the whole child about its branch point (Y_junction seed 3, node
+        32: the branch frame's θ 0.70 rad became 0.00–0.63 rad across the 11 bins, the node
+        moved 0.72 m)."""
+        s = self.skeletons[sid]
+        host = self.branch_host(sid)
         d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(host, axis=0).T))])
         a = float(np.clip(arc, 0.0, d[-1]))
         x, y = np.interp(a, d, host[:, 0]), np.interp(a, d, host[:, 1])
@@ -340,7 +378,7 @@ class SkeletonMap(MapGraph, MapCaches):
         for cid in self.children(src):
             c = self.skeletons[cid]
             wf = self.world_frame(cid)
-            self.skeletons[cid] = replace(c, parent=dst, frame=relative(self.world_frame(dst), wf))
+            self.skeletons[cid] = replace(c, parent=dst, frame=relative(self.world_frame(dst), wf), host=None)
         d, s = self.skeletons[dst], self.skeletons[src]
         self.skeletons[dst] = replace(d, members=tuple(sorted(set(d.members) | set(s.members))))
         del self.skeletons[src]
