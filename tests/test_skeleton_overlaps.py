@@ -101,3 +101,31 @@ def test_branch_host_is_kept_by_its_ends():
     slid = m.with_branch(child, m.branch_on_parent(child, 2.5))   # slid along the pipe
     again = slid.branch_host(child)
     assert len(again) == len(host) and np.allclose(again, host)  # same splice, same direction
+
+
+WIDE = box(-1.6, -0.25, 1.6, 0.25)        # a 0.5 m pipe
+
+
+def _wide_pipe_with_branches(xs) -> SkeletonMap:
+    """A 0.5 m pipe along x (-1.5 … 3.1) with a one-node branch going up from each x in ``xs``."""
+    m = SkeletonMap()
+    for k in range(5):
+        m.add_pose(k, np.array([0.4 * k, 0.0, 0.0]), LINE, WIDE)
+    for i, x in enumerate(xs):
+        k = 10 + i
+        m.nodes[k] = NodeData(k, LINE, as_polygon(WIDE))
+        frame = np.array([x, 0.0, math.pi / 2 if i % 2 == 0 else -math.pi / 2])
+        sid = m._new_skeleton(0, relative(m.world_frame(0), frame), (k,))
+        m.owner[k] = (sid, np.array([1.5, 0.0, 0.0]))
+    m.regenerate()
+    return m
+
+
+def test_branch_points_of_one_crossing_are_one_junction():
+    """Two arms leaving a 0.5 m pipe 0.45 m apart (beyond ``junction_cluster``, 0.4 m) — an X
+    whose medial axis splits in two — make one junction; 2 m apart they make two."""
+    crossing = _wide_pipe_with_branches([0.6, 1.05])
+    assert len(crossing.junctions()) == 1
+    assert sorted(crossing.junctions()[0]["children"]) == [1, 2]
+    apart = _wide_pipe_with_branches([0.0, 2.0])
+    assert len(apart.junctions()) == 2

@@ -283,14 +283,19 @@ class MapGraph:
         return [dict(j, xy=list(j["xy"]), children=list(j["children"])) for j in self._cache[key]]
 
     def _junctions(self) -> list[dict]:
+        """Branch points (children's and those inside a skeleton's tree) clustered into
+        junctions: two are one junction when closer than ``junction_cluster`` or when the pipe's
+        largest discs centred on them overlap (a crossing of wide arms whose medial axis splits
+        into two branch points, an X junction of 0.5 m pipes: 0.4–0.6 m apart; session 14)."""
         out = []
+        radius = self._inscribed_radius
         for sid in sorted(self.skeletons):
             s = self.skeletons[sid]
             if s.parent is None:
                 continue
             xy = self.world_frame(sid)[:2]
             for j in out:
-                if np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster:
+                if self._same_junction(j, xy, radius):
                     j["children"].append(sid)
                     break
             else:
@@ -301,11 +306,26 @@ class MapGraph:
             if g is None:
                 continue
             for xy in g.junction_points(self.params.min_arm):
-                if any(np.hypot(*(np.asarray(j["xy"]) - xy)) < self.params.junction_cluster for j in out):
+                if any(self._same_junction(j, xy, radius) for j in out):
                     continue
                 out.append({"xy": [float(xy[0]), float(xy[1])], "parent": sid, "child": sid, "children": [],
                             "internal": True})
         return out
+
+    def _same_junction(self, j: dict, xy, radius) -> bool:
+        d = float(np.hypot(*(np.asarray(j["xy"]) - np.asarray(xy, float))))
+        return d < self.params.junction_cluster or d < radius(j["xy"]) + radius(xy)
+
+    def _inscribed_radius(self, xy) -> float:
+        """Distance from ``xy`` to the edge of the mapped pipe (the skeletons' polygons that
+        contain it; 0 outside them): the radius of the largest disc of pipe centred there."""
+        from shapely.geometry import Point
+        p, r = Point(float(xy[0]), float(xy[1])), 0.0
+        for sid in self.skeletons:
+            g = self.world_geometry(sid)
+            if g is not None and g.polygon is not None and g.polygon.contains(p):
+                r = max(r, float(g.polygon.boundary.distance(p)))
+        return r
 
     def to_map_dict(self, hypotheses: dict | None = None) -> dict:
         sk = []
