@@ -82,19 +82,15 @@ class MapGraph:
         if key in self._cache:
             return self._cache[key]
         pts, ids = self.skeleton_points()
-        ends = {}
-        for sid in sorted(self.skeletons):
-            g = self.world_geometry(sid)
-            if g is not None:
-                own = pts[ids == sid]
-                ends[sid] = [(np.asarray(t, float), _outward(own, t)) for t in g.terminals]
+        ends = {sid: [np.asarray(t, float) for t in g.terminals]
+                for sid in sorted(self.skeletons) if (g := self.world_geometry(sid)) is not None}
         out = []
         for sid, terms in ends.items():
             others = pts[ids != sid]
             tree = cKDTree(others) if len(others) else None
-            for t, o in terms:
+            for t in terms:
                 if tree is not None and tree.query(t)[0] <= self.params.terminal_contained and \
-                        not self._shared_end(sid, t, o, ends):
+                        not self._shared_end(sid, t, ends, pts, ids):
                     continue
                 if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
                     continue
@@ -103,15 +99,20 @@ class MapGraph:
         self._cache[key] = res
         return res
 
-    def _shared_end(self, sid: int, t: np.ndarray, outward: np.ndarray, ends: dict) -> bool:
+    def _shared_end(self, sid: int, t: np.ndarray, ends: dict, pts: np.ndarray, ids: np.ndarray) -> bool:
         """Whether another skeleton has a terminal within ``terminal_merge`` of ``t`` pointing
-        out the same way (within 45°): the two end together."""
+        out the same way (within 45°): the two end together. The directions are computed only
+        here, for the few terminals that lie on another skeleton."""
+        outward = None
         for other, terms in ends.items():
             if other == sid:
                 continue
-            for q, o in terms:
-                if np.hypot(*(q - t)) < self.params.terminal_merge and float(o @ outward) > _COS_SHARED:
-                    return True
+            for q in terms:
+                if np.hypot(*(q - t)) < self.params.terminal_merge:
+                    if outward is None:
+                        outward = _outward(pts[ids == sid], t)
+                    if float(_outward(pts[ids == other], q) @ outward) > _COS_SHARED:
+                        return True
         return False
 
     def merged_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -288,7 +289,14 @@ class MapGraph:
         largest discs centred on them overlap (a crossing of wide arms whose medial axis splits
         into two branch points, an X junction of 0.5 m pipes: 0.4–0.6 m apart; session 14)."""
         out = []
-        radius = self._inscribed_radius
+        radii: dict = {}
+
+        def radius(xy) -> float:           # each branch point's disc once
+            key = (float(xy[0]), float(xy[1]))
+            if key not in radii:
+                radii[key] = self._inscribed_radius(key)
+            return radii[key]
+
         for sid in sorted(self.skeletons):
             s = self.skeletons[sid]
             if s.parent is None:

@@ -33,6 +33,7 @@ from ..geometry.poses import compose, relative, transform_points, wrap_angle
 from ..geometry.runs import leading_run
 from .divergence import CONTAINED, DIVERGING, EXTENDING, point_soup_divergence
 from .map_caches import MapCaches, new_shared
+from .kernels import min_distance
 from .map_graph import MapGraph
 from .skeleton import SkeletonGeometry, as_polygon, polyline_length, transform_polygon
 
@@ -56,7 +57,7 @@ def _dist(p, q) -> float:
 
 def _through(polys: list, xy) -> int:
     """Index of the longest polyline passing within ``BRANCH_HOST_TOL`` of the nearest one to ``xy``."""
-    d = [float(np.min(np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1]))) for p in polys]
+    d = [float(min_distance(np.ascontiguousarray(p), float(xy[0]), float(xy[1]))) for p in polys]
     near = [i for i, di in enumerate(d) if di <= min(d) + BRANCH_HOST_TOL]
     return max(near, key=lambda i: polyline_length(polys[i]))
 
