@@ -110,6 +110,8 @@ def locate(head: np.ndarray, arm_lines: dict, width: float) -> tuple[str | None,
 
 def trial(task: Task, out: Path) -> dict:
     from mhmap.body import Move
+    from mhmap.geometry.gpac import gpac_frame
+    from mhmap.geometry.poses import relative
     from sim.bullet_body import BulletBody
     steer, shift = task.params["steer"], float(task.params["shift"])
     w = load(task.world)
@@ -117,6 +119,10 @@ def trial(task: Task, out: Path) -> dict:
                                                                shift * math.sin(w.start[2]), 0.0]))
     arm_lines, c = arms(w)
     body = BulletBody(w, seed=task.seed, sweeps=False)
+    cfg = body.cfg
+
+    def true_gpac():
+        return gpac_frame(body.driver.phi, cfg.robot, cfg.gpac, root_pose=body.probe.true_body_pose())
     t0 = time.perf_counter()
     moves, track = [], []
     try:
@@ -124,12 +130,18 @@ def trial(task: Task, out: Path) -> dict:
         arm, depth = locate(body.true_tips()[1], arm_lines, w.pipe_width)
         while len(moves) < MAX_MOVES and not (arm is not None and depth >= INSIDE):
             cmd = steer if (arm is None or depth < STEER_UNTIL) else "straight"
+            before = true_gpac()
             felt = body.move(Move("f", cmd))
+            true_motion = relative(before, true_gpac())
             head = body.true_tips()[1]
             arm, depth = locate(head, arm_lines, w.pipe_width)
             moves.append(cmd)
             track.append({"steer": cmd, "status": felt.status, "head": np.round(head, 3).tolist(),
-                          "arm": arm, "depth": round(depth, 3), "bias": felt.info["stages"].get("front_extend", {}).get("bias")})
+                          "arm": arm, "depth": round(depth, 3), "bias": felt.info["stages"].get("front_extend", {}).get("bias"),
+                          "raw_status": felt.info["raw_status"], "motion_est": np.round(felt.motion, 4).tolist(),
+                          "motion_true": np.round(true_motion, 4).tolist(),
+                          "reference_spread": felt.info["stages"].get("reference_spread"),
+                          "stage_status": {k: v.get("status") for k, v in felt.info["stages"].items() if isinstance(v, dict)}})
     finally:
         body.close()
     return {"steer": steer, "shift": shift, "arm_reached": arm, "depth": round(depth, 3),
