@@ -266,27 +266,3 @@ def test_back_anchor_corner_splice_adds_the_measured_corner_to_the_curve():
     np.testing.assert_allclose(diff[rest], 0.0, atol=1e-9)
     assert set(made[0.7][1].flags["back_corner"]) >= {20, 21, 22}
     assert "back_corner" not in made[None][1].flags
-
-
-@pytest.mark.parametrize("forward", [True, False])
-def test_mirrored_front_anchor_rests_the_tip_on_the_other_wall(forward):
-    """The sine's crest puts the anchored tip on the left of the direction of travel; mirrored
-    (a step steered right, step.curls_right) every joint angle of the anchor is negated, so the
-    tip rests on the right, in either direction."""
-    from mhmap.control.step import curls_right
-    from mhmap.geometry.kinematics import joint_points
-    side = Side(39, forward)
-    plain = FrontAnchor(Driver(FakeProbe()), side, GaitConfig())._make(9)(0.15)[0]
-    mirrored = FrontAnchor(Driver(FakeProbe()), side, GaitConfig(), mirror=True)._make(9)(0.15)[0]
-    assert np.allclose(mirrored, -plain) and np.abs(plain).max() > 0.1
-
-    def tip_side(phi):
-        pts = joint_points(phi, 0.15)
-        rear, tip = (pts[0], pts[-1]) if forward else (pts[-1], pts[0])
-        mid = pts[20]
-        d = mid - rear
-        return np.sign(d[0] * (tip - mid)[1] - d[1] * (tip - mid)[0])
-    assert tip_side(plain) == 1.0 and tip_side(mirrored) == -1.0
-    # a right steer's curl bias (BulletBody.bias: +0.2 forward, -0.2 backward) mirrors the anchor
-    assert curls_right(0.2 if forward else -0.2, forward) and not curls_right(-0.2 if forward else 0.2, forward)
-    assert not curls_right(0.0, forward)

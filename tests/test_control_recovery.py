@@ -72,7 +72,7 @@ STUCK = {"obstructed": True, "extension": [4.1, 4.1, 4.6], "tip_moved": 0.0, "le
 
 
 def test_the_order_of_the_recoveries_and_endings():
-    assert [r.name for r in RECOVERIES] == ["followed_partial", "straight", "curl", "partial", "short"]
+    assert [r.name for r in RECOVERIES] == ["straight", "curl", "partial", "short"]
     assert [e.name for e in ENDINGS] == ["catch_up", "retreat"]
 
 
@@ -314,20 +314,3 @@ def test_weak_front_anchor_flags_the_step_slipped():
     assert ok.status == "ok" and "front_anchor_deform" in ok.stages and "reference_spread" in ok.stages
     assert flagged.stages["front_anchor_weak_ratio"] == r and r < 5.0
     assert flagged.status == "slipped"
-
-
-
-def test_followed_partial_anchors_what_a_followed_extension_gained():
-    from types import SimpleNamespace
-    from mhmap.control.recovery import FollowedPartial
-
-    def step(follow, extension, **rec):
-        return SimpleNamespace(cfg=gait(recovery=dict(partial_gain=0.1, **rec)), follow=follow,
-                               first={"extension": extension}, log={}, partial=False)
-    # Bullet T_bottom: a head straight in the side arm, the followed extension gained 0.43 m
-    s = step(np.zeros(39), [3.995, 4.427, 4.529])
-    assert FollowedPartial().attempt(s) and s.partial and s.log["followed_gain"] == 0.432
-    # no followed shape (a straight pipe's end wall), too little gain, or switched off: no
-    assert not FollowedPartial().attempt(step(None, [4.363, 4.696, 4.844]))
-    assert not FollowedPartial().attempt(step(np.zeros(39), [4.0, 4.05, 4.5]))
-    assert not FollowedPartial().attempt(step(np.zeros(39), [3.995, 4.427, 4.529], partial_followed=False))

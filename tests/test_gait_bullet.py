@@ -62,3 +62,25 @@ def test_motion_estimate_survives_the_sweeps_of_the_bullet_source():
     start = np.asarray(exp.meta["start"])
     assert np.hypot(*(start[:2] - exp.nodes[0].truth_gpac_pose[:2])) < 0.3
     assert np.hypot(*(np.asarray(exp.meta["placed_at"])[:2] - exp.nodes[0].truth_gpac_pose[:2])) > 0.4
+
+
+@pytest.mark.bullet
+def test_a_steered_move_takes_the_commanded_arm_of_a_y(tmp_path):
+    """experiments.steer_matrix, one cell: the Bullet body started 0.45 m nearer the Y junction,
+    moves steered right (then straight once the head is in the arm), ends with its head at least
+    1 m inside the right arm (seed 0: 1.27 m after 3 moves; the whole matrix is in
+    experiments/results/steer_matrix.md)."""
+    from experiments.runner import Task
+    from experiments.steer_matrix import INSIDE, arms, load, locate, trial
+
+    w = load("Y_junction")
+    lines, centre = arms(w)
+    assert sorted(lines) == ["left", "right"]
+    # the harness's arm test: a point 1.5 m along the right arm is in it, the start is in neither
+    right = lines["right"]
+    far = centre + 1.5 * (right[-1] - centre) / np.hypot(*(right[-1] - centre))
+    assert locate(far, lines, w.pipe_width)[0] == "right"
+    assert locate(np.asarray(w.start[:2]), lines, w.pipe_width)[0] is None
+    row = trial(Task("Y_junction", 0, params={"steer": "right", "shift": 0.45}), tmp_path)
+    assert row["arm_reached"] == "right" and row["depth"] >= INSIDE and row["success"]
+    assert row["track"][0]["steer"] == "right" and row["moves"] <= 6

@@ -60,7 +60,6 @@ class RecoveryConfig:
     curl_on_follow: bool = True          # a stalled followed extension curls the followed shape (bend set A)
     partial_gain: float | None = 0.1     # m: an obstructed front this much further than at Rest anchors there
     partial_min_turn: float | None = 0.55  # rad: ... only if the walls turned it (end walls 0.14-0.35, bends 0.8+)
-    partial_followed: bool = True        # a followed extension anchors what it gained at once (a head 0.4-0.8 m into a side arm)
     short_reach: float | None = 12.0     # joints a last retry straightens in a bend (L_left/60_left past the vertex)
     short_min_turn: float = 0.8          # rad of front turn (joints 0..slide_c_to) for the short extension
     catch_up: bool = True                # stalled round a corner: run the back half to pull the tail round

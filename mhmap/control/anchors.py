@@ -14,17 +14,11 @@ class FrontAnchor(Stage):
     (``anchor.front_merge`` from the tip), amplitude by Algorithm 5; on too few segments, retry
     with the merge joint 2 joints further in. With ``keep_shape`` (after a recovery, 5.9) the
     curve goes on top of the wall-given front shape, or, when that shape turns at least
-    ``anchor.bent_hook``, the shape itself is held as a rigid hook.
-
-    The sine ends at a crest, so the anchored tip rests on one wall: on the left of the direction
-    of travel, or with ``mirror`` (all its joint angles negated) on the right. A steered step
-    anchors on the side it steers to, so that the next extension runs along that wall into the
-    arm on that side (wall following at a junction's mouth)."""
+    ``anchor.bent_hook``, the shape itself is held as a rigid hook."""
     name = "front_anchor"
 
-    def __init__(self, driver, side, cfg, keep_shape: bool = False, skip: int = 0, mirror: bool = False):
+    def __init__(self, driver, side, cfg, keep_shape: bool = False, skip: int = 0):
         super().__init__(driver, side, cfg)
-        self.mirror = bool(mirror)
         # skip: the joints nearest the tip that keep their measured (wall-given) shape at the
         # compliant lead torque; the anchor curve goes on the next front_merge + 1 joints (a head
         # turned into a bend stays there instead of being levered out by the sine, 5.9)
@@ -47,8 +41,6 @@ class FrontAnchor(Stage):
         def make(amp):
             curve = AnchorCurve((amp, amp), a.front_period, extent=a.front_periods * a.front_period)
             ang, m, complete = side.chain(curve, k, True, l, n_max=k - self.skip + 1)
-            if self.mirror:
-                ang = [-v for v in ang]
             p = self.cmd.copy()
             js = side.joints(0, k)
             p[js] = 0.0

@@ -3,8 +3,8 @@ front somewhere, and the endings of a step whose front could not extend.
 
 5.11.1 ends a step at an obstructed tip; but in Bullet the obstruction is as often a bend's
 outer wall or a junction's far wall as a dead end, so before the stall stands the step tries, in
-``RECOVERIES`` order: anchoring what a followed extension gained, the plain straight extension
-(a followed bend already behind the body), curled retries (5.9: the compliant head turned towards one wall), a partial step (anchor what
+``RECOVERIES`` order: the plain straight extension (a followed bend already behind the body),
+curled retries (5.9: the compliant head turned towards one wall), a partial step (anchor what
 was extended, 5.11.1 "abort the behavior at the current posture"), and a short extension (only
 the front ahead of a corner). Each ``attempt(step)`` returns True when the front is to be
 anchored. When all fail, ``ENDINGS`` decide how the stalled step ends: a tail catch-up round a
@@ -79,26 +79,6 @@ def catch_up_corner(phi, side: Side, cfg: GaitConfig) -> float | None:
     lo = min(side.n - 1, int(cfg.anchor.front_merge) + 1)
     hi = max(lo, side.n - 1 - w // 2)
     return corner_centre(phi, side, w, rc.catch_up_turn, lo, hi, centred=rc.catch_up_overlap)
-
-
-class FollowedPartial:
-    """A followed extension (5.9: the front extends onto the shape of its last bent anchor, the
-    body lies in a bend) that got ``partial_gain`` further from the rear before it lagged the
-    command anchors where it stopped, at once: a head already straight in a side arm, its
-    corner behind the front anchor's joints, gains 0.37-0.43 m there (Bullet T_bottom), and the
-    retries that came first moved it off that gain, so every later step retracted to the same
-    posture. A straight pipe's end wall is met without a followed shape (Bullet dead_end: gain
-    0.33 m, no follow), so this does not apply there."""
-    name = "followed_partial"
-
-    def attempt(self, step) -> bool:
-        rc = step.cfg.recovery
-        if not rc.partial_followed or rc.partial_gain is None or step.follow is None:
-            return False
-        e0, e = step.first["extension"][:2]
-        step.log["followed_gain"] = round(e - e0, 4)
-        step.partial = e - e0 >= rc.partial_gain
-        return step.partial
 
 
 class StraightRetry:
@@ -232,5 +212,5 @@ class Retreat:
         return "stalled"
 
 
-RECOVERIES = (FollowedPartial(), StraightRetry(), CurlRetries(), PartialStep(), ShortExtension())
+RECOVERIES = (StraightRetry(), CurlRetries(), PartialStep(), ShortExtension())
 ENDINGS = (CatchUp(), Retreat())

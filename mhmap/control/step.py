@@ -51,7 +51,6 @@ class Step:
         self.budget = cfg.settle.step_max_ticks if budget is None else budget
         self.rest_cmd = self.rest_phi = self.follow = self.first = None
         self.accepted_bias, self.partial, self.short = 0.0, False, False
-        self.mirror = False          # anchor the tip on the right wall of the direction of travel
 
     def left(self) -> int:
         return max(1, self.budget - (self.d.ticks - self.t0))
@@ -74,7 +73,7 @@ class Step:
 
     def front_anchor(self, keep_shape: bool, budget: int | None = None):
         fa = FrontAnchor(self.d, self.side, self.cfg, keep_shape=keep_shape,
-                         skip=self.cfg.anchor.bent_skip if keep_shape else 0, mirror=self.mirror)
+                         skip=self.cfg.anchor.bent_skip if keep_shape else 0)
         return fa, self.run(fa, budget)
 
     def back_half(self, fa, min_amp: float = 0.0, min_amp_before: float | None = None,
@@ -142,20 +141,11 @@ def _anchor_and_draw_up(step: Step) -> str:
     return "stalled" if step.out_of_time() and status == "ok" else status
 
 
-def curls_right(bias: float, forward: bool) -> bool:
-    """Whether a curl of ``bias`` rad per lead joint turns the leading tip to the right of the
-    direction of travel (eq. 4.12: a positive φ turns the head right going forward, the tail
-    left going backward)."""
-    return bias > 0 if forward else bias < 0
-
-
 def concertina_step(driver, forward: bool = True, cfg: GaitConfig = GaitConfig(), steer_bias: float = 0.0) -> StepResult:
     """One adaptive concertina step (5.11). ``steer_bias`` [rad per lead joint] curls the head
     during the first Front-Extend (the explorer's steer, sign in the joint convention of eq. 4.12);
-    the recoveries after an obstruction use their own curls. A step curled to the right of its
-    direction of travel anchors its tip on the right wall (``FrontAnchor.mirror``)."""
+    the recoveries after an obstruction use their own curls."""
     step = Step(driver, forward, cfg)
-    step.mirror = curls_right(steer_bias, forward)
     if _extend_front(step, steer_bias):
         return step.result(_anchor_and_draw_up(step))
     for ending in ENDINGS:
