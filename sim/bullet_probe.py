@@ -72,7 +72,10 @@ SOLVERS = {"dantzig": 3, "si": 1}   # pybullet constraintSolverType: MLCP+Dantzi
 SHAPES = ("box", "capsule")
 Z = SEGMENT_HEIGHT / 2.0  # height of the snake's mid-plane
 N_ROOT = 3                # virtual root joints (x, y, θ) before the snake's own joints
-_MAX_SHAPES = 64          # collision shapes per static wall body
+# collision shapes per static wall body: with 64 the walls of a generated curved pipe (92 boxes)
+# did not act at all (the snake passed through them; ray tests missed them), with 8 or 12 they do;
+# the built-in worlds have at most 12 boxes, so each is still one body
+_MAX_SHAPES = 12
 
 
 class BulletProbeError(MhmapError, ValueError):

@@ -172,3 +172,30 @@ def test_explore_writes_run_directory(tmp_path):
     exp = Experience.load(out)
     assert len(exp) == 1 and exp.nodes[0].rest_phi.shape == (39,)
     assert (out / "robot.png").stat().st_size > 1000
+
+
+def test_the_walls_of_a_many_segment_world_stop_a_ray():
+    """A generated curved pipe has 92 wall boxes; built into compound bodies of 64 they did not
+    collide at all. Every wall box must stop a ray cast at it from the pipe's centreline."""
+    import pybullet as pb
+    from shapely.geometry import Point
+    from sim.worlds.builder import curved_pipe
+    w = curved_pipe(seed=2, width=0.5, max_curvature=0.74)
+    boxes = wall_boxes(w)
+    assert len(boxes) > 64
+    probe = BulletProbe(w)
+    try:
+        hits = 0
+        for cx, cy, ang, _, _ in boxes[::7]:
+            n = np.array([-np.sin(ang), np.cos(ang)])
+            # from 0.2 m inside the wall (towards the free side) through it
+            inner = np.array([cx, cy]) + n * 0.2
+            if not w.free_space.contains(Point(*inner)):
+                n = -n
+                inner = np.array([cx, cy]) + n * 0.2
+            outer = np.array([cx, cy]) - n * 0.2
+            r = pb.rayTest([*inner, 0.1], [*outer, 0.1], physicsClientId=probe._cid)[0]
+            hits += r[0] in probe.wall_ids
+        assert hits == len(boxes[::7])
+    finally:
+        probe.close()
