@@ -33,18 +33,13 @@ def world_of(seed: int):
 def walk_task(task: Task, out: Path) -> dict:
     from sim.commands.walk import walk
     w = world_of(task.seed)
-    s = walk(w, "f" * int(task.params["steps"]), seed=0, out=out)
-    steps = s["steps"] if "steps" in s else []
-    if not steps:
-        import json
-        steps = json.loads((out / "run.json").read_text())["steps"]
+    from experiments.step_confusion import track_entry
+    steps = walk(w, "f" * int(task.params["steps"]), seed=0, out=out)["steps"]
     true = float(sum(st["travel_true"] for st in steps))
     est = float(sum(st["travel_est"] for st in steps))
     statuses = [st["status"] for st in steps]
     err = abs(est - true) / max(abs(true), 1e-9)
-    track = [{"raw_status": st["status"], "motion_est": st["motion_est"], "motion_true": st["motion_true"],
-              "reference_spread": st.get("reference_spread"),
-              "stage_status": {k: v.get("status") for k, v in st["stages"].items() if isinstance(v, dict)}}
+    track = [track_entry(st["status"], st["motion_est"], st["motion_true"], st.get("reference_spread"), st["stages"])
              for st in steps]
     return {"world_name": w.name, "width": w.pipe_width, "travel_true_m": round(true, 3), "travel_est_m": round(est, 3),
             "travel_err_pct": round(100 * err, 1), "statuses": {k: statuses.count(k) for k in dict.fromkeys(statuses)},

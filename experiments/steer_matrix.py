@@ -25,8 +25,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from shapely.geometry import LineString, Point
 
 from experiments.runner import Task, run_sweep
+from experiments.step_confusion import track_entry
 
 WORLDS = ["T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction", "T_side_60"]
 SHIFTS = (0.0, 0.1, 0.2, 0.45)
@@ -78,21 +80,13 @@ def arms(world) -> tuple[dict, np.ndarray]:
 
 
 def _point_at(p: np.ndarray, s: float) -> np.ndarray:
-    d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    s = min(s, d[-1])
-    return np.array([np.interp(s, d, p[:, 0]), np.interp(s, d, p[:, 1])])
+    return np.asarray(LineString(p).interpolate(s).coords[0])
 
 
 def _locate_one(p: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     """(distance of ``x`` from polyline ``p``, arc length of its projection from p[0])."""
-    a, b = p[:-1], p[1:]
-    ab = b - a
-    L = np.hypot(*ab.T)
-    t = np.clip(np.einsum("ij,ij->i", x - a, ab) / np.maximum(L ** 2, 1e-12), 0.0, 1.0)
-    q = a + t[:, None] * ab
-    dist = np.hypot(*(x - q).T)
-    k = int(np.argmin(dist))
-    return float(dist[k]), float(np.concatenate([[0.0], np.cumsum(L)])[k] + t[k] * L[k])
+    line, pt = LineString(p), Point(*x)
+    return float(line.distance(pt)), float(line.project(pt))
 
 
 def locate(head: np.ndarray, arm_lines: dict, width: float) -> tuple[str | None, float]:
@@ -104,7 +98,7 @@ def locate(head: np.ndarray, arm_lines: dict, width: float) -> tuple[str | None,
         if dist < dmin:
             best, depth, dmin = steer, s - width / 2.0, dist
     if dmin > width or depth <= 0.0:
-        return None, max(depth, 0.0) if dmin <= width else 0.0
+        return None, 0.0
     return best, depth
 
 
@@ -117,35 +111,34 @@ def trial(task: Task, out: Path) -> dict:
     w = load(task.world)
     w = replace(w, start=np.asarray(w.start, float) + np.array([shift * math.cos(w.start[2]),
                                                                shift * math.sin(w.start[2]), 0.0]))
-    arm_lines, c = arms(w)
+    arm_lines, _ = arms(w)
     body = BulletBody(w, seed=task.seed, sweeps=False)
     cfg = body.cfg
 
     def true_gpac():
         return gpac_frame(body.driver.phi, cfg.robot, cfg.gpac, root_pose=body.probe.true_body_pose())
     t0 = time.perf_counter()
-    moves, track = [], []
+    track = []
     try:
-        felt = body.start()
+        body.start()
         arm, depth = locate(body.true_tips()[1], arm_lines, w.pipe_width)
-        while len(moves) < MAX_MOVES and not (arm is not None and depth >= INSIDE):
+        before = true_gpac()
+        while len(track) < MAX_MOVES and not (arm is not None and depth >= INSIDE):
             cmd = steer if (arm is None or depth < STEER_UNTIL) else "straight"
-            before = true_gpac()
             felt = body.move(Move("f", cmd))
-            true_motion = relative(before, true_gpac())
+            after = true_gpac()
             head = body.true_tips()[1]
             arm, depth = locate(head, arm_lines, w.pipe_width)
-            moves.append(cmd)
+            stages = felt.info["stages"]
             track.append({"steer": cmd, "status": felt.status, "head": np.round(head, 3).tolist(),
-                          "arm": arm, "depth": round(depth, 3), "bias": felt.info["stages"].get("front_extend", {}).get("bias"),
-                          "raw_status": felt.info["raw_status"], "motion_est": np.round(felt.motion, 4).tolist(),
-                          "motion_true": np.round(true_motion, 4).tolist(),
-                          "reference_spread": felt.info["stages"].get("reference_spread"),
-                          "stage_status": {k: v.get("status") for k, v in felt.info["stages"].items() if isinstance(v, dict)}})
+                          "arm": arm, "depth": round(depth, 3), "bias": stages.get("front_extend", {}).get("bias"),
+                          **track_entry(felt.info["raw_status"], felt.motion, relative(before, after),
+                                        stages.get("reference_spread"), stages)})
+            before = after
     finally:
         body.close()
     return {"steer": steer, "shift": shift, "arm_reached": arm, "depth": round(depth, 3),
-            "success": bool(arm == steer and depth >= INSIDE), "moves": len(moves),
+            "success": bool(arm == steer and depth >= INSIDE), "moves": len(track),
             "statuses": {s: sum(1 for r in track if r["status"] == s) for s in {r["status"] for r in track}},
             "track": track, "sim_wall_s": round(time.perf_counter() - t0, 1)}
 

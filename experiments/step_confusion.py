@@ -20,6 +20,14 @@ import numpy as np
 LIMIT = 0.10   # [m] an ok step's estimate should be within this of the truth (issue 14)
 
 
+def track_entry(status: str, motion_est, motion_true, spread, stages: dict) -> dict:
+    """One step as the experiment scripts record it for this table: the gait's raw status, the
+    estimated and true GPAC step motion, the reference spread and each stage's status."""
+    return {"raw_status": status, "motion_est": np.round(np.asarray(motion_est, float), 4).tolist(),
+            "motion_true": np.round(np.asarray(motion_true, float), 4).tolist(), "reference_spread": spread,
+            "stage_status": {k: v.get("status") for k, v in stages.items() if isinstance(v, dict)}}
+
+
 def steps(paths) -> list[dict]:
     out = []
     for p in paths:
