@@ -84,7 +84,7 @@ def apply_set(cfg: MhmapConfig, item: str) -> MhmapConfig:
     try:
         value = _nones(tomllib.loads(f"v = {text.strip()}")["v"])
     except tomllib.TOMLDecodeError:
-        value = _nones(text.strip())         # a bare word is a string (--set filter.backend=threading) or none
+        value = _nones(text.strip())         # a bare word is a string (--set sensing.raster=opencv) or none
     nested: dict = {}
     d = nested
     parts = key.split(".")

@@ -14,7 +14,7 @@ def _changed() -> MhmapConfig:
     """A tree with a changed knob in several sections, an optional set to none and a tuple."""
     c = MhmapConfig()
     return dataclasses.replace(
-        c, filter=dataclasses.replace(c.filter, n_particles=17, backend="threading"),
+        c, filter=dataclasses.replace(c.filter, n_particles=17),
         motion=dataclasses.replace(c.motion, still_joint_tol=None, nominal_sigma=(0.05, 0.02, 0.03)),
         mapping=dataclasses.replace(c.mapping, relocalize=False,
                                     localize=dataclasses.replace(c.mapping.localize, motion_gate=0.2)))
@@ -61,7 +61,7 @@ def test_bad_files_are_refused_with_the_file_and_key(tmp_path, text, match):
 def test_set_overrides_parse_toml_values_and_refuse_unknown_keys():
     cfg = apply_set(MhmapConfig(), "motion.nominal_sigma=[0.1, 0.02, 0.03]")
     assert cfg.motion.nominal_sigma == (0.1, 0.02, 0.03)
-    assert apply_set(cfg, "filter.backend=threading").filter.backend == "threading"
+    assert apply_set(cfg, "sensing.raster=opencv").sensing.raster == "opencv"
     assert apply_set(cfg, "motion.still_joint_tol=none").motion.still_joint_tol is None
     with pytest.raises(UserError, match=r"--set fliter\.n_particles=3: fliter: unknown"):
         apply_set(cfg, "fliter.n_particles=3")

@@ -126,26 +126,28 @@ def test_branch_score():
 
 # ---------------------------------------------------------------- parallel
 
-def _scaled(context, items):
-    return [float(context * i) for i in items]
+def test_strided_shares_cover_every_item_once_for_any_n_jobs():
+    for k in (1, 2, 3):
+        seen = np.zeros(13, int)
 
-
-def _chunk_sizes(context, items):
-    return [len(items)] * len(items)
-
-
-def test_parallel_results_identical_for_any_n_jobs():
-    items = list(range(13))
-    one = P.map_chunks(_scaled, 2.0, items, n_jobs=1)
-    assert one == [2.0 * i for i in items]
-    assert P.map_chunks(_scaled, 2.0, items, n_jobs=2) == one
-    assert P.map_chunks(_scaled, 2.0, items, n_jobs=2, backend="threading") == one
-    assert P.map_chunks(_scaled, 2.0, [], n_jobs=2) == []
-    # contiguous chunks of about equal size, one per worker
-    assert P.map_chunks(_chunk_sizes, None, items, n_jobs=2, backend="threading") == [6] * 6 + [7] * 7
-    assert P.map_chunks(_chunk_sizes, None, items, n_jobs=1) == [13] * 13
+        def share(first, step):
+            seen[first::step] += 1
+        P.run_strided(share, k)
+        assert seen.tolist() == [1] * 13
     with pytest.raises(ValueError):
-        P.map_chunks(_scaled, 2.0, items, n_jobs=0)
+        P.run_strided(lambda first, step: None, 0)
+
+
+def test_an_error_in_a_helper_share_is_raised_after_every_share_finished():
+    done = []
+
+    def share(first, step):
+        if first == 1:
+            raise RuntimeError("share 1 failed")
+        done.append(first)
+    with pytest.raises(RuntimeError, match="share 1 failed"):
+        P.run_strided(share, 2)
+    assert done == [0]
 
 
 # ---------------------------------------------------------------- population

@@ -289,25 +289,6 @@ def test_cost_at_in_one_kernel_equals_the_numpy_placement():
         assert rn == ref[1] and np.isclose(rc, ref[0], rtol=1e-9, atol=1e-12)
 
 
-def _square(ctx, items):
-    return [ctx * i * i for i in items]
-
-
-@pytest.mark.slow
-def test_parallel_pool_coexists_with_joblib_and_keeps_order():
-    """The filter's own pool runs beside joblib's loky backend (a joblib.Parallel call after it
-    still works) and returns the items' results in order for any n_jobs."""
-    from joblib import Parallel, delayed
-    from mhmap.filter import parallel as P
-    items = list(range(23))
-    ref = P.map_chunks(_square, 2, items, n_jobs=1)
-    assert ref == [2 * i * i for i in items]
-    assert P.map_chunks(_square, 2, items, n_jobs=2) == ref
-    assert P.map_chunks(_square, 2, items, n_jobs=3) == ref
-    assert Parallel(n_jobs=2, backend="loky")(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
-    assert P.map_chunks(_square, 2, items, n_jobs=2) == ref
-
-
 def _crossed_map():
     m = SkeletonMap()
     line = np.column_stack([np.linspace(-1.5, 1.5, 61), np.zeros(61)])

@@ -1,11 +1,11 @@
 """``mhmap bench filter``: the particle-filter update per pose (section 8.14.1 steps 1–5) at
-10, 40 and 160 particles, 1 against 2 joblib workers, printed as ratios measured in one run,
+10, 40 and 160 particles, 1 against 2 worker threads, printed as ratios measured in one run,
 and a cProfile summary of where the time goes at 40 particles × 11 branch bins.
 
 The scene is fixed and needs no simulator: a T junction map (three splices through the junction,
 8.10.2) and a posture curve that lies across the junction, every particle starting from the
 same previous pose; each size is timed over 15 repeated updates (median) with fresh seeds, 1 and 2 workers interleaved.
-Worker pools are started before timing (joblib reuses them), so start-up is not counted.
+The worker thread is started before timing, so start-up is not counted.
 """
 from __future__ import annotations
 
@@ -39,8 +39,8 @@ def curve_across(n=100):
     return np.column_stack([s, 0.1 * np.tanh(2 * s) + 0.02 * np.sin(3 * s)])
 
 
-def one_update(n, splices, curve, n_jobs, seed, backend="loky"):
-    cfg = FilterConfig(n_particles=n, n_jobs=n_jobs, backend=backend)
+def one_update(n, splices, curve, n_jobs, seed):
+    cfg = FilterConfig(n_particles=n, n_jobs=n_jobs)
     prev = np.array([-0.4, 0.02, 0.03])
     u, th = splice_utheta(splices[0], prev)
     ps = [PoseParticle(0, 0, u, th, prev.copy(), i) for i in range(n)]
@@ -60,7 +60,7 @@ def main(args) -> int:
     sizes = (10, 40) if quick else (10, 40, 160)
     splices, curve = t_map(), curve_across()
     one_update(4, splices, curve, 1, 0)                      # warm numba caches
-    one_update(4, splices, curve, 2, 0)                      # start the worker pool
+    one_update(4, splices, curve, 2, 0)                      # start the worker thread
     print("filter update per pose (move + ICP on local splices + evaluation + weights + branch grid)")
     print(f"{'particles':>9} {'jobs':>4} {'median s':>9} {'ICP starts':>10} {'grid bins':>15} {'s/particle':>10}")
     times = {}

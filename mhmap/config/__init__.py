@@ -107,8 +107,7 @@ class FilterConfig:
     n_particles: int = 40
     n_branch_bins: int = 11
     ess_fraction: float = 0.5               # resample when ESS < fraction * N
-    n_jobs: int = 1
-    backend: str = "loky"
+    n_jobs: int = 1                         # threads sharing the particles' fits (mhmap/filter/parallel.py)
     # mhmap/filter decisions not fixed by the text (see mhmap/filter/particles.py, branches.py)
     move_sigma_arc: float = 0.05            # move step: arc-displacement noise [m] (8.14.1 step 1)
     move_sigma_theta: float = 0.02          # move step: heading noise [rad]

@@ -211,30 +211,37 @@ class FitContext:
 def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
     """Step 3: the 8.10.5 metrics, filter and utility of a fitted pose, and its log-likelihood."""
     sp = ctx.splices[job.hyp][job.splice]
-    f, loc = ctx.filter, ctx.loc
     ov = compare(sp, ctx.curve, pose, ctx.icp, ctx.div)
     kind = divergence_kind(sp, ctx.curve, pose, ctx.div, ctx.icp)
-    pred = np.asarray(job.predicted)
+    return judge_fit(ctx, job, pose, arc, dtheta, ov.n_matches, ov.overlap_mean, ov.contig_frac, ov.ang_diff, kind)
+
+
+def judge_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta, n_matches, overlap_mean, contig_frac, ang_diff,
+              kind) -> Fit:
+    """The 8.10.5 filter and utility of a fit from its overlap metrics and divergence kind, and
+    its log-likelihood (fit quality; the motion bias is added per particle in apply_fits)."""
+    f, loc = ctx.filter, ctx.loc
+    pred = job.predicted
     pos_dist = float(math.hypot(pose[0] - pred[0], pose[1] - pred[1]))
     hd = float(abs(wrap_angle(pose[2] - pred[2])))
-    ang = ov.ang_diff if math.isfinite(ov.ang_diff) else math.pi
+    ang = ang_diff if math.isfinite(ang_diff) else math.pi
     reason = ""
-    if ov.n_matches == 0:
+    if n_matches == 0:
         reason = "no overlap"
-    elif ov.contig_frac <= loc.min_contig_frac:
-        reason = f"contigFrac {ov.contig_frac:.2f} <= {loc.min_contig_frac}"
+    elif contig_frac <= loc.min_contig_frac:
+        reason = f"contigFrac {contig_frac:.2f} <= {loc.min_contig_frac}"
     elif pos_dist >= loc.max_pos_dist:
         reason = f"posDist {pos_dist:.2f} >= {loc.max_pos_dist}"
     elif ang > loc.max_ang_diff:
         reason = f"angDiff {ang:.2f} > {loc.max_ang_diff}"
-    util = utility(ang, ov.contig_frac, pos_dist, kind != CONTAINED)
+    util = utility(ang, contig_frac, pos_dist, kind != CONTAINED)
     if reason:
         ll = REJECTED_LOGL
-    else:   # fit quality; the motion bias is added per particle in apply_fits
-        ll = (-0.5 * (ov.overlap_mean / f.fit_sigma) ** 2 - 0.5 * (ang / f.fit_sigma_ang) ** 2
-              + math.log(max(ov.contig_frac, 1e-9)))
-    return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(ov.n_matches),
-               float(ov.overlap_mean), float(ov.contig_frac), float(ang), pos_dist, hd, kind,
+    else:
+        ll = (-0.5 * (overlap_mean / f.fit_sigma) ** 2 - 0.5 * (ang / f.fit_sigma_ang) ** 2
+              + math.log(max(contig_frac, 1e-9)))
+    return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(n_matches),
+               float(overlap_mean), float(contig_frac), float(ang), pos_dist, hd, kind,
                not reason, reason, float(util), float(ll))
 
 
@@ -347,15 +354,14 @@ def fit_jobs(ctx: FitContext, jobs: Sequence[FitJob]) -> list[tuple[Fit, ...]]:
 def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
                 *, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
                 div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
-                n_jobs: int | None = None, backend: str | None = None) -> PoseUpdate:
+                n_jobs: int | None = None) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
     ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts of all
-    particles are fitted in contiguous chunks, one per worker (:func:`mhmap.filter.parallel.map_chunks`,
-    :func:`fit_jobs`); a fit depends only on its start, so the result is identical for any
-    n_jobs. Moving the particles and choosing their best fits (about 10 % of the update) stay
-    in this process: splitting the particles instead repeated the starts they share (measured:
-    experiments/results/speed.md)."""
-    from .parallel import map_chunks
+    particles are fitted in one GIL-free numba batch shared by ``n_jobs`` threads
+    (:func:`mhmap.filter.batch.fit_all`; :func:`fit_jobs` is its Python reference); a fit
+    depends only on its start, so the result is identical for any n_jobs. Moving the particles
+    and choosing their best fits stay in this thread."""
+    from .batch import fit_all
 
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
     splices_of = splices.__getitem__
@@ -364,8 +370,7 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
-    pairs = map_chunks(fit_jobs, ctx, jobs, n_jobs=cfg.n_jobs if n_jobs is None else n_jobs,
-                       backend=cfg.backend if backend is None else backend)
+    pairs = fit_all(ctx, jobs, cfg.n_jobs if n_jobs is None else n_jobs)
     fits = [f for pr in pairs for f in pr]
     per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
     best = best_fits(fits, per2, pred, cfg)

@@ -1,0 +1,68 @@
+"""Steps 2–3 of 8.14.1 for all distinct ICP starts of an update through the numba kernel
+:func:`mhmap.filter.fit_kernel.fit_batch`: the splices and starts packed into arrays, the
+kernel run in ``n_jobs`` threads (it releases the GIL), its rows read back as :class:`Fit`.
+
+The result equals :func:`mhmap.filter.particles.fit_jobs` (the Python reference) bit for bit;
+curves the kernel was not written for (a node curve that is not an ``ExactCurve``, a splice that
+is not a ``SpliceCurve``) go through the reference."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..geometry.curves import ExactCurve
+from ..geometry.poses import inverse
+from ..mapping.divergence import CONTAINED, DIVERGING, EXTENDING
+from ..mapping.icp import prior_weights, reference_point, tangent_period, unwrapped_angles
+from . import fit_kernel as FK
+from .curves import SpliceCurve
+from .parallel import run_strided
+from .particles import Fit, FitContext, FitJob, fit_jobs, judge_fit
+
+_KINDS = (CONTAINED, EXTENDING, DIVERGING)
+
+
+def _fit(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray) -> Fit:
+    return judge_fit(ctx, job, of[:3].copy(), of[FK.ARC], of[FK.DTHETA], int(oi[FK.MATCHES]), float(of[FK.OVERLAP]),
+                     float(of[FK.CONTIG]), float(of[FK.ANG]), _KINDS[int(oi[FK.KIND])])
+
+
+def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1) -> list[tuple[Fit, ...]]:
+    """:func:`mhmap.filter.particles.fit_job_pair` of every job, the kernel's work shared by
+    ``n_jobs`` threads (interleaved starts: neighbouring starts cost alike)."""
+    if not jobs:
+        return []
+    splices, index = [], {}
+    for j in jobs:
+        if (j.hyp, j.splice) not in index:
+            index[(j.hyp, j.splice)] = len(splices)
+            splices.append(ctx.splices[j.hyp][j.splice])
+    if not isinstance(ctx.curve, ExactCurve) or not all(isinstance(sp, SpliceCurve) for sp in splices):
+        return fit_jobs(ctx, jobs)
+    offsets = np.zeros(len(splices) + 1, np.int64)
+    offsets[1:] = np.cumsum([len(sp.points) for sp in splices])
+    pts = np.ascontiguousarray(np.concatenate([sp.points for sp in splices]), np.float64)
+    ang = np.ascontiguousarray(np.concatenate([sp.angles for sp in splices]), np.float64)
+    dist = np.ascontiguousarray(np.concatenate([sp.dist for sp in splices]), np.float64)
+    unw = np.ascontiguousarray(np.concatenate([unwrapped_angles(sp) for sp in splices]), np.float64)
+    job_splice = np.array([index[(j.hyp, j.splice)] for j in jobs], np.int64)
+    job_start = np.array([j.start for j in jobs], np.float64).reshape(-1, 3)
+    f, icp, div = ctx.filter, ctx.icp, ctx.div
+    b = np.ascontiguousarray(ctx.curve.points, np.float64)
+    ang_b = np.ascontiguousarray(ctx.curve.angles, np.float64)
+    _, ref = reference_point(ctx.curve)
+    inv_ref = inverse(ref)
+    prior = f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0
+    prior_w = prior_weights((f.icp_prior_sigma_arc, f.icp_prior_sigma_theta), 2, "gn") if prior else np.zeros(2)
+    icp_p = np.array([icp.match_dist, icp.angle_gate, tangent_period(icp), icp.cov_along, icp.cov_across], np.float64)
+    div_p = np.array([div.contig_gate, div.div_dist, div.div_ang], np.float64)
+    out_f = np.zeros((len(jobs), 3, FK.N_FLOAT), np.float64)
+    out_i = np.zeros((len(jobs), 3, FK.N_INT), np.int64)
+
+    def share(first: int, step: int) -> None:
+        FK.fit_batch(pts, ang, dist, unw, offsets, job_splice, job_start, b, ang_b, ref, inv_ref, icp_p,
+                     int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, first, step, out_f, out_i)
+
+    run_strided(share, n_jobs)
+    return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]

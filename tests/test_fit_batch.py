@@ -1,0 +1,81 @@
+"""The particles' fits in one GIL-free numba batch (mhmap.filter.batch) equal the Python reference
+(particles.fit_jobs) bit for bit, for any number of threads."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mhmap.config import DivergenceConfig, FilterConfig, ICPConfig, LocalizeConfig
+from mhmap.filter import particles as PP
+from mhmap.filter.batch import fit_all
+from mhmap.filter.curves import to_curves
+from mhmap.geometry.curves import Curve, ExactCurve
+
+
+def _t_splices(rng):
+    """Three splices through a T junction, slightly noisy, 5 cm spacing."""
+    def line(a, b):
+        n = int(round(np.hypot(*np.subtract(b, a)) / 0.05)) + 1
+        return np.linspace(a, b, n) + rng.normal(0.0, 0.004, (n, 2))
+    left, right, arm = line([-3, 0], [0, 0]), line([0, 0], [3, 0]), line([0, 0], [0, 3])
+    return to_curves([np.vstack([left, right[1:]]), np.vstack([left, arm[1:]]), np.vstack([right[::-1], arm[1:]])])
+
+
+def _scene(seed, cfg, motion=(0.3, 0.0, 0.0), n=40):
+    rng = np.random.default_rng(seed)
+    splices = {0: _t_splices(rng), 1: _t_splices(rng)[:2]}
+    s = np.linspace(-1.5, 1.5, 90)
+    curve = np.column_stack([s, 0.1 * np.tanh(2 * s) + rng.normal(0.0, 0.01, s.size)])
+    prev = np.array([rng.uniform(-2.5, 2.5), 0.02, rng.normal(0.0, 0.05)])
+    particles = []
+    for i in range(n):
+        h = i % 2
+        u, th = PP.splice_utheta(splices[h][0], prev)
+        particles.append(PP.PoseParticle(h, 0, u, th, prev + rng.normal(0, [0.1, 0.05, 0.05]), i))
+    moved, _ = PP.move(particles, motion, splices.__getitem__, rng, cfg)
+    jobs, _ = PP.icp_jobs(moved, splices.__getitem__, cfg)
+    icp = replace(ICPConfig(), max_iter=min(ICPConfig().max_iter, cfg.icp_max_iter))
+    return PP.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
+
+
+def _same(a: PP.Fit, b: PP.Fit) -> bool:
+    for name in a.__dataclass_fields__:
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, np.ndarray):
+            if not np.array_equal(x, y, equal_nan=True):
+                return False
+        elif not (x == y or (x != x and y != y)):
+            return False
+    return True
+
+
+@pytest.mark.parametrize("seed,cfg,motion", [
+    (0, FilterConfig(), (0.3, 0.0, 0.0)),
+    (1, FilterConfig(), (0.8, 0.1, 0.3)),                          # far moves: rejections, extensions
+    (2, FilterConfig(icp_prior_sigma_arc=0.0), (0.3, 0.0, 0.0)),  # the ICP prior off
+    (3, FilterConfig(), (4.0, 0.0, 0.0)),                          # past the splices' ends: no overlap
+], ids=["nominal", "far", "no-prior", "beyond"])
+def test_the_batch_equals_the_python_reference_bit_for_bit(seed, cfg, motion):
+    ctx, jobs = _scene(seed, cfg, motion)
+    ref = PP.fit_jobs(ctx, jobs)
+    one = fit_all(ctx, jobs, 1)
+    two = fit_all(ctx, jobs, 2)
+    assert len(ref) == len(one) == len(two) == len(jobs) > 10
+    for r, a, b in zip(ref, one, two):
+        assert all(_same(x, y) and _same(x, z) for x, y, z in zip(r, a, b))
+    fits = [f for pr in ref for f in pr]
+    if seed == 3:
+        assert any(f.reason == "no overlap" for f in fits)
+    else:
+        assert any(f.accepted for f in fits) and any(f.kind != "contained" for f in fits)
+
+
+def test_splices_the_kernel_was_not_written_for_go_through_the_reference():
+    """A plain Curve splice (its point_at interpolates differently) is fitted by the Python path."""
+    ctx, jobs = _scene(0, FilterConfig())
+    plain = {h: [Curve(sp.points, spline=False, samples=len(sp.points)) for sp in sps] for h, sps in ctx.splices.items()}
+    ctx2 = replace(ctx, splices=plain)
+    ref = PP.fit_jobs(ctx2, jobs)
+    got = fit_all(ctx2, jobs, 2)
+    assert all(_same(x, y) for r, g in zip(ref, got) for x, y in zip(r, g))
+    assert fit_all(ctx, [], 2) == []
