@@ -90,16 +90,18 @@ class BulletBody:
         step_s = time.time() - t0
         self.moves.append(move)
         status = res.status if res.status in STATUSES else "stalled"
-        nodes = self._sweeps(move.direction, motion, forward, res.status)
+        sigma = self.odom.sigma
+        nodes = self._sweeps(move.direction, motion, forward, res.status,
+                             {"motion_sigma": np.round(sigma, 4).tolist(), "step_class": self.odom.step_class})
         self.physics_seconds += time.time() - t0
-        return Felt(status, nodes, motion, None, info={"stages": res.stages, "ticks": res.ticks, "raw_status": res.status,
+        return Felt(status, nodes, motion, sigma, info={"stages": res.stages, "ticks": res.ticks, "raw_status": res.status,
                                                          "step_wall_s": round(step_s, 2), "wall_s": round(time.time() - t0, 2)})
 
-    def _sweeps(self, action, motion, forward, status) -> list:
+    def _sweeps(self, action, motion, forward, status, step_extra: dict | None = None) -> list:
         if not self.sweeps:
             return []
         nodes: list = []
-        sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status)
+        sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status, step_extra)
         for rec in nodes:
             rec.node = self.next_node
             self.next_node += 1
@@ -133,9 +135,10 @@ class BulletBody:
 
 
 def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
-               forward: bool, step_status: str) -> list[float]:
+               forward: bool, step_status: str, step_extra: dict | None = None) -> list[float]:
     """Front then back PokeWalls sweep (5.13) from the current rest posture; appends two
-    NodeRecords to ``nodes`` and returns the wall time of each sweep. Used by
+    NodeRecords to ``nodes`` and returns the wall time of each sweep. ``step_extra`` (the step's
+    own motion σ and class) goes into both records' ``extra``. Used by
     :class:`BulletBody` (so by :class:`sim.bullet_source.BulletSource` and ``mhmap walk --sweep``).
 
     The brain's snapshot poses align the still half with its rest shape (joint angles only);
@@ -163,7 +166,7 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
         reseed_after_sweep(driver.refs, rest_phi, rest_body, driver.phi, still, cfg.robot, cfg.motion.still_joint_tol)
         times.append(time.time() - t0)
         end_drift = relative(true_rest, probe.true_body_pose())
-        extra = {"sweep_status": status, "step_status": step_status,
+        extra = {**(step_extra or {}), "sweep_status": status, "step_status": step_status,
                  "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(times[-1], 2),
                  "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
                  "true_end_drift": np.round(end_drift, 5).tolist()}

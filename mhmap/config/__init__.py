@@ -68,6 +68,20 @@ class GPACConfig:
 
 
 @dataclass(frozen=True)
+class StepSigmaConfig:
+    """The odometer's own σ (x [m], y [m], θ [rad]) of one gait step's GPAC motion, by what the
+    gait knows of the step (mhmap.motion.step_sigma). Measured in Bullet with sweeps, estimate
+    against the true step motion, 84 steps on 7 worlds: robust σ = 1.4826 × median |error|
+    (experiments/results/odometry_sigma.md)."""
+    ok: tuple = (0.03, 0.035, 0.035)           # Front-Extend free, no recovery (64 steps)
+    recovered: tuple = (0.27, 0.09, 0.12)      # the front obstructed, a recovery or retry anchored it (5)
+    after_recovery: tuple = (0.07, 0.06, 0.12)  # a free step right after a recovered or slipped one (6)
+    slipped: tuple = (0.64, 0.27, 0.17)        # weak front anchor, section 4.2 (4)
+    stalled: tuple = (0.15, 0.06, 0.05)        # no step; the sweeps' drift remains (5)
+    anchor_failed: tuple = (0.64, 0.27, 0.17)  # not seen in the measurement: taken as slipped
+
+
+@dataclass(frozen=True)
 class MotionConfig:
     """Motion estimation (chapter 4) choices the dissertation leaves open; measured in Bullet
     (T_side, 6 steps with sweeps, same physics: coverage 0.07 -> 0.14 with start_on_axis -> 0.31
@@ -91,6 +105,9 @@ class MotionConfig:
     # the scale factors are clamped below at this: the constants also absorb sensing and
     # host-curve error that does not shrink with the odometry's σ
     min_sigma_scale: float = 1.0
+    # the σ a physical odometer reports with each step (Bullet; the synthetic source and the
+    # kinematic body report their own noise model's σ)
+    step_sigma: StepSigmaConfig = field(default_factory=StepSigmaConfig)
 
 
 @dataclass(frozen=True)

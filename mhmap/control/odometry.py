@@ -22,6 +22,7 @@ import numpy as np
 from ..config import MhmapConfig, RobotConfig
 from ..geometry.gpac import step_transform
 from ..motion.estimate import MotionTracker, still_half_pose
+from ..motion.step_sigma import class_sigma, step_class
 from .side import Side
 from ..config.gait import GaitConfig
 from .step import StepResult, concertina_step, initial_anchor
@@ -99,6 +100,7 @@ class WalkOdometer:
         self.tracker = MotionTracker(cfg.robot, cfg.gpac, origin=origin)
         self.anchors = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
         self._refs = None
+        self.sigma, self.step_class, self._last_forward = None, None, None
 
     def start(self, forward: bool) -> StepResult:
         """The initial anchor (``initial_anchor``) and node 0's rest frame."""
@@ -110,7 +112,8 @@ class WalkOdometer:
 
     def step(self, forward: bool, steer_bias: float = 0.0) -> tuple[StepResult, np.ndarray]:
         """One concertina step (``steer_bias``: see ``concertina_step``); returns its result and
-        its estimated GPAC motion."""
+        its estimated GPAC motion, and keeps the estimate's own σ (``sigma``, x y θ) and the
+        step's class (``step_class``, :mod:`mhmap.motion.step_sigma`)."""
         prev = (np.asarray(self.d.phi, float).copy(), self.d.body_estimate())
         if self.anchors:
             self.anchors.begin()
@@ -118,6 +121,10 @@ class WalkOdometer:
         refs_body = self.d.body_estimate()
         self._refs = (prev, refs_body, np.asarray(self.d.phi, float).copy())
         body = self.anchors.finish(res) if self.anchors else refs_body
+        previous = self.step_class if self._last_forward == forward else None
+        self.step_class = step_class(res.status, res.stages, previous)
+        self.sigma = class_sigma(self.step_class, self.cfg.motion.step_sigma)
+        self._last_forward = forward
         return res, self.tracker.rest(body, self.d.phi)
 
     def refs_motion(self) -> np.ndarray:
