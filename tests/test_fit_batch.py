@@ -79,3 +79,37 @@ def test_splices_the_kernel_was_not_written_for_go_through_the_reference():
     got = fit_all(ctx2, jobs, 2)
     assert all(_same(x, y) for r, g in zip(ref, got) for x, y in zip(r, g))
     assert fit_all(ctx, [], 2) == []
+
+
+@pytest.mark.parametrize("seed,motion", [(0, (0.3, 0.0, 0.0)), (1, (0.8, 0.1, 0.3)), (3, (4.0, 0.0, 0.0))],
+                         ids=["nominal", "far", "beyond"])
+def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, motion):
+    """move, icp_jobs and apply_fits through the packed-splice kernels give the Python loops' bits."""
+    from mhmap.filter.packed import PackedSplices
+    cfg = FilterConfig()
+    ctx, _ = _scene(seed, cfg, motion)
+    splices = ctx.splices
+    packed = PackedSplices.of(splices)
+    rng = np.random.default_rng(seed)
+    prev = np.array([0.5, 0.02, 0.01])
+    parts = [PP.PoseParticle(i % 2, i % 3, 0.0, 0.0, prev + rng.normal(0, [0.3, 0.05, 0.05]), i) for i in range(30)]
+    parts.append(PP.PoseParticle(7, 0, 0.0, 0.0, prev.copy(), 99))           # a hypothesis without splices
+    splices = {**splices, 7: []}
+    packed = PackedSplices.of(splices)
+    a, pa = PP.move(parts, motion, splices.__getitem__, np.random.default_rng(5), cfg)
+    b, pb = PP.move(parts, motion, splices.__getitem__, np.random.default_rng(5), cfg, packed)
+    assert np.array_equal(pa, pb)
+    assert all(x.hyp == y.hyp and x.splice == y.splice and x.arc == y.arc and x.dtheta == y.dtheta
+               and np.array_equal(x.pose, y.pose) for x, y in zip(a, b))
+    a = a[:-1]
+    ja, per_a = PP.icp_jobs(a, splices.__getitem__, cfg)
+    jb, per_b = PP.icp_jobs(a, splices.__getitem__, cfg, packed)
+    assert ja == jb and per_a == per_b and len(ja) > 5
+    ctx = replace(ctx, splices=splices)
+    fits = [f for pr in PP.fit_jobs(ctx, ja) for f in pr]
+    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per_a]
+    best = PP.best_fits(fits, per2, pa[:-1], cfg)
+    qa, la = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg)
+    qb, lb = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg, packed)
+    assert np.array_equal(la, lb)
+    assert all(x.arc == y.arc and x.dtheta == y.dtheta and np.array_equal(x.pose, y.pose) for x, y in zip(qa, qb))

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 import pytest
 
 from mhmap.config import MhmapConfig, StepSigmaConfig
-from mhmap.mapping.motion_noise import fit_gain, node_params
+from mhmap.mapping.motion_noise import fit_gain, node_filter, node_params
 from mhmap.motion.step_sigma import class_sigma, step_class
 
 FREE = {"rest": {"status": "ok"}, "front_extend": {"status": "ok", "obstructed": False}, "short": False,
@@ -50,5 +50,11 @@ def test_a_recovered_step_widens_the_mappers_heading_gate_and_trusts_the_fit_mor
         return SimpleNamespace(node=1, extra={"motion_sigma": list(sigma)})     # what the mapper reads of a record
     ok, rc = rec(StepSigmaConfig().ok), rec(StepSigmaConfig().recovered)
     assert node_params(rc, cfg, loc).motion_gate_theta > node_params(ok, cfg, loc).motion_gate_theta > loc.motion_gate_theta
-    assert node_params(rc, cfg, loc).motion_gate == loc.motion_gate               # position terms stay (motion_noise)
     assert fit_gain(rc, cfg) > fit_gain(ok, cfg) > 0.5
+    # the position terms follow a flagged step only (σx above 3 nominal σx)
+    assert node_params(ok, cfg, loc).motion_gate == loc.motion_gate
+    assert node_params(rc, cfg, loc).motion_gate == pytest.approx(loc.motion_gate * 0.27 / 0.03)
+    assert node_filter(rc, cfg).icp_prior_sigma_arc == pytest.approx(cfg.filter.icp_prior_sigma_arc * 9.0)
+    three = rec((0.09, 0.03, 0.06))                                              # synthetic motion noise x3
+    assert node_params(three, cfg, loc).motion_gate == loc.motion_gate
+    assert node_filter(three, cfg).icp_prior_sigma_arc == cfg.filter.icp_prior_sigma_arc

@@ -105,6 +105,9 @@ class MotionConfig:
     # the scale factors are clamped below at this: the constants also absorb sensing and
     # host-curve error that does not shrink with the odometry's σ
     min_sigma_scale: float = 1.0
+    # a node whose σx exceeds this many nominal σx (a flagged Bullet step) has the position
+    # terms of the gates and priors scaled too (mhmap.mapping.motion_noise)
+    position_follow_above: float = 3.0
     # the σ a physical odometer reports with each step (Bullet; the synthetic source and the
     # kinematic body report their own noise model's σ)
     step_sigma: StepSigmaConfig = field(default_factory=StepSigmaConfig)

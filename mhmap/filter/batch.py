@@ -14,9 +14,9 @@ import numpy as np
 from ..geometry.curves import ExactCurve
 from ..geometry.poses import inverse
 from ..mapping.divergence import CONTAINED, DIVERGING, EXTENDING
-from ..mapping.icp import prior_weights, reference_point, tangent_period, unwrapped_angles
+from ..mapping.icp import prior_weights, reference_point, tangent_period
 from . import fit_kernel as FK
-from .curves import SpliceCurve
+from .packed import PackedSplices
 from .parallel import run_strided
 from .particles import Fit, FitContext, FitJob, fit_jobs, judge_fit
 
@@ -28,25 +28,19 @@ def _fit(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray) -> Fit:
                      float(of[FK.CONTIG]), float(of[FK.ANG]), _KINDS[int(oi[FK.KIND])])
 
 
-def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1) -> list[tuple[Fit, ...]]:
+def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
+            packed: PackedSplices | None = None) -> list[tuple[Fit, ...]]:
     """:func:`mhmap.filter.particles.fit_job_pair` of every job, the kernel's work shared by
-    ``n_jobs`` threads (interleaved starts: neighbouring starts cost alike)."""
+    ``n_jobs`` threads (interleaved starts: neighbouring starts cost alike). ``packed``: the
+    context's splices as arrays (packed here when not given)."""
     if not jobs:
         return []
-    splices, index = [], {}
-    for j in jobs:
-        if (j.hyp, j.splice) not in index:
-            index[(j.hyp, j.splice)] = len(splices)
-            splices.append(ctx.splices[j.hyp][j.splice])
-    if not isinstance(ctx.curve, ExactCurve) or not all(isinstance(sp, SpliceCurve) for sp in splices):
+    if packed is None:
+        packed = PackedSplices.of(ctx.splices)
+    if packed is None or not isinstance(ctx.curve, ExactCurve):
         return fit_jobs(ctx, jobs)
-    offsets = np.zeros(len(splices) + 1, np.int64)
-    offsets[1:] = np.cumsum([len(sp.points) for sp in splices])
-    pts = np.ascontiguousarray(np.concatenate([sp.points for sp in splices]), np.float64)
-    ang = np.ascontiguousarray(np.concatenate([sp.angles for sp in splices]), np.float64)
-    dist = np.ascontiguousarray(np.concatenate([sp.dist for sp in splices]), np.float64)
-    unw = np.ascontiguousarray(np.concatenate([unwrapped_angles(sp) for sp in splices]), np.float64)
-    job_splice = np.array([index[(j.hyp, j.splice)] for j in jobs], np.int64)
+    offsets, pts, ang, dist, unw = packed.offsets, packed.pts, packed.ang, packed.dist, packed.unw
+    job_splice = packed.rows([(j.hyp, j.splice) for j in jobs])
     job_start = np.array([j.start for j in jobs], np.float64).reshape(-1, 3)
     f, icp, div = ctx.filter, ctx.icp, ctx.div
     b = np.ascontiguousarray(ctx.curve.points, np.float64)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..mapping.kernels import divergence_code, icp_gn_prior, overlap_metrics
+from ..mapping.kernels import divergence_code, icp_gn_prior, min_distance, overlap_metrics
 
 # columns of the outputs, per candidate: floats (pose, arc, dθ, overlap metrics) and ints
 X, Y, TH, ARC, DTHETA, OVERLAP, CONTIG, ANG = range(8)
@@ -189,3 +189,57 @@ def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_star
         else:
             out_f[r, 2] = out_f[r, 1]
             out_i[r, 2] = out_i[r, 1]
+
+
+# ---------------------------------------------------------------- the particles' own reads of their splices
+
+@njit(cache=True, nogil=True)
+def move_batch(pts_all, dist_all, unw_all, offsets, rows, preds, noise, sig_arc, sig_theta, out_u, out_th, out_pose):
+    """Step 1 of 8.14.1 (:func:`mhmap.filter.particles.move`) for each particle with a splice
+    (``rows`` ≥ 0): its predicted pose projected on the splice, carried past a splice end along
+    the end tangent, displaced by ``sig_arc``·noise along it, heading offset + ``sig_theta``·noise,
+    the predicted lateral offset kept. Writes u, θ and the pose."""
+    for i in range(rows.shape[0]):
+        k = rows[i]
+        if k < 0:
+            continue
+        o0 = offsets[k]
+        o1 = offsets[k + 1]
+        pts = pts_all[o0:o1]
+        dist = dist_all[o0:o1]
+        unw = unw_all[o0:o1]
+        px, py, pth = preds[i, 0], preds[i, 1], preds[i, 2]
+        u, th = _utheta(pts, dist, unw, px, py, pth)
+        L = dist[dist.shape[0] - 1]
+        along = 0.0
+        if not (0.0 < u < L):                           # particles._beyond
+            bx, by, bh = _host_frame(pts, dist, unw, u)
+            d = (px - bx) * math.cos(bh) + (py - by) * math.sin(bh)
+            if (u >= L and d > 0) or (u <= 0.0 and d < 0):
+                along = d
+        u = u + along + sig_arc * noise[i, 0]
+        th = th + sig_theta * noise[i, 1]
+        hx, hy, hh = _host_frame(pts, dist, unw, u)
+        fx, fy, fh = _host_frame(pts, dist, unw, u - sig_arc * noise[i, 0])
+        lat = -(px - fx) * math.sin(fh) + (py - fy) * math.cos(fh)      # particles._lateral
+        c = math.cos(hh)
+        sn = math.sin(hh)
+        out_u[i] = u
+        out_th[i] = th
+        out_pose[i, 0] = hx - sn * lat
+        out_pose[i, 1] = hy + c * lat
+        out_pose[i, 2] = _wrap(hh + th)
+
+
+@njit(cache=True, nogil=True)
+def splice_reads(pts_all, dist_all, unw_all, offsets, rows, poses, out_d, out_u, out_th):
+    """For each (splice row, pose) pair: the pose's distance to the splice
+    (:func:`mhmap.filter.particles.splice_distance`) and its (u, θ) on it
+    (:func:`mhmap.filter.particles.splice_utheta`)."""
+    for m in range(rows.shape[0]):
+        k = rows[m]
+        o0 = offsets[k]
+        o1 = offsets[k + 1]
+        pts = pts_all[o0:o1]
+        out_d[m] = min_distance(pts, poses[m, 0], poses[m, 1])
+        out_u[m], out_th[m] = _utheta(pts, dist_all[o0:o1], unw_all[o0:o1], poses[m, 0], poses[m, 1], poses[m, 2])

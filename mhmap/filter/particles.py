@@ -46,7 +46,9 @@ from ..mapping.divergence import CONTAINED, divergence_kind
 from ..mapping.icp import ICPError, host_frame, icp_utheta
 from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
+from . import fit_kernel as FK
 from .curves import SpliceCurve
+from .packed import PackedSplices
 
 REJECTED_LOGL = -200.0
 _ORIGIN = np.zeros(3)
@@ -82,14 +84,18 @@ def splice_distance(splice: Curve, xy) -> float:
 
 
 def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
-         cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+         cfg: FilterConfig = FilterConfig(), packed: PackedSplices | None = None) -> tuple[list[PoseParticle], np.ndarray]:
     """Step 1: predicted pose = pose ∘ motion, projected on the particle's splice, displaced by
     N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices_of(hyp)`` → list of Curves.
-    Returns the moved particles and the (N, 3) predicted (noise-free) poses."""
+    Returns the moved particles and the (N, 3) predicted (noise-free) poses. With ``packed``
+    (the same splices as arrays) the arithmetic runs in :func:`mhmap.filter.fit_kernel.move_batch`,
+    bit for bit this loop's."""
     motion = np.asarray(motion, float).reshape(3)
     out = []
     preds = np.array([compose(p.pose, motion) for p in particles]).reshape(-1, 3)
     noise = rng.normal(size=(len(particles), 2))
+    if packed is not None:
+        return _move_packed(particles, preds, noise, splices_of, cfg, packed), preds
     for p, (nu, nt) in zip(particles, noise):
         splices = splices_of(p.hyp)
         pred = compose(p.pose, motion)
@@ -110,6 +116,20 @@ def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.G
         pose = np.array([h[0] - sn * lat, h[1] + c * lat, float(wrap_angle(h[2] + th))])
         out.append(PoseParticle(p.hyp, s, float(u), float(th), pose, p.ident))
     return out, preds
+
+
+def _move_packed(particles, preds, noise, splices_of, cfg, packed) -> list[PoseParticle]:
+    keys = []
+    for p in particles:
+        n = len(splices_of(p.hyp))
+        keys.append((p.hyp, p.splice if 0 <= p.splice < n else 0) if n else None)
+    rows = packed.rows(keys)
+    u, th, pose = np.zeros(len(particles)), np.zeros(len(particles)), np.zeros((len(particles), 3))
+    FK.move_batch(packed.pts, packed.dist, packed.unw, packed.offsets, rows, preds, noise,
+                  float(cfg.move_sigma_arc), float(cfg.move_sigma_theta), u, th, pose)
+    return [replace(p, pose=preds[i].copy()) if keys[i] is None else
+            PoseParticle(p.hyp, keys[i][1], float(u[i]), float(th[i]), pose[i].copy(), p.ident)
+            for i, p in enumerate(particles)]
 
 
 def _beyond(sp: Curve, pose, u: float) -> float:
@@ -167,21 +187,29 @@ def _q(v: float, q: float) -> float:
     return float(np.round(v / q) * q) if q > 0 else float(v)
 
 
-def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = FilterConfig()):
-    """Distinct ICP starts over all particles and their local splices.
+def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = FilterConfig(),
+             packed: PackedSplices | None = None):
+    """Distinct ICP starts over all particles and their local splices (with ``packed``, each
+    particle's distance to and (u, θ) on its splices from one call of
+    :func:`mhmap.filter.fit_kernel.splice_reads`).
 
     Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
     index: dict = {}
     jobs: list[FitJob] = []
     per = []
-    for p in moved:
+    reads = _reads(moved, splices_of, packed) if packed is not None else None
+    for i, p in enumerate(moved):
         splices = splices_of(p.hyp)
         mine = []
         for s, sp in enumerate(splices):
-            if s != p.splice and splice_distance(sp, p.pose) > cfg.local_splice_dist:
+            if reads is not None:
+                d, ru, rth = reads[i][s]
+            if s != p.splice and (d if reads is not None else splice_distance(sp, p.pose)) > cfg.local_splice_dist:
                 continue
             if s == p.splice:
                 u, th = p.arc, p.dtheta
+            elif reads is not None:
+                u, th = ru, rth
             else:
                 u, th = splice_utheta(sp, p.pose)
             key = (p.hyp, s, round(u / cfg.icp_arc_quantum) if cfg.icp_arc_quantum > 0 else u,
@@ -195,6 +223,27 @@ def icp_jobs(moved: Sequence[PoseParticle], splices_of, cfg: FilterConfig = Filt
             mine.append(index[key])
         per.append(mine)
     return jobs, per
+
+
+def _reads(particles, splices_of, packed: PackedSplices) -> list[list[tuple[float, float, float]]]:
+    """Per particle, per splice of its hypothesis: (distance, u, θ) of its pose."""
+    keys, poses, counts = [], [], []
+    for p in particles:
+        n = len(splices_of(p.hyp))
+        counts.append(n)
+        keys += [(p.hyp, s) for s in range(n)]
+        poses += [p.pose] * n
+    m = len(keys)
+    d, u, th = np.zeros(m), np.zeros(m), np.zeros(m)
+    if m:
+        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets, packed.rows(keys),
+                        np.ascontiguousarray(np.array(poses, np.float64).reshape(m, 3)), d, u, th)
+    rows = list(zip(d.tolist(), u.tolist(), th.tolist()))
+    out, k = [], 0
+    for n in counts:
+        out.append(rows[k:k + n])
+        k += n
+    return out
 
 
 @dataclass(frozen=True)
@@ -317,17 +366,30 @@ def motion_log_lik(pose, predicted, cfg: FilterConfig) -> float:
 
 
 def apply_fits(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices_of, predicted=None,
-               cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+               cfg: FilterConfig = FilterConfig(), packed: PackedSplices | None = None) -> tuple[list[PoseParticle], np.ndarray]:
     """Particles placed at their best fit (u, θ re-read on the fit's splice) and their log L
     (fit quality + motion bias against each particle's own ``predicted`` pose, if given)."""
     out, ll = [], np.empty(len(moved))
+    ut = None
+    if packed is not None:
+        placed = [(i, p.hyp, f) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None]
+        m = len(placed)
+        d, uu, tt = np.zeros(m), np.zeros(m), np.zeros(m)
+        if m:
+            FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets,
+                            packed.rows([(h, f.splice) for _, h, f in placed]),
+                            np.ascontiguousarray(np.array([f.pose for _, _, f in placed], np.float64).reshape(m, 3)),
+                            d, uu, tt)
+        ut = {i: (float(uu[k]), float(tt[k])) for k, (i, _, _) in enumerate(placed)}
     for i, (p, f) in enumerate(zip(moved, fits)):
         if f is None:
             out.append(p)
             ll[i] = REJECTED_LOGL
             continue
-        sp = splices_of(p.hyp)[f.splice]
-        u, th = splice_utheta(sp, f.pose)
+        if ut is not None:
+            u, th = ut[i]
+        else:
+            u, th = splice_utheta(splices_of(p.hyp)[f.splice], f.pose)
         out.append(PoseParticle(p.hyp, f.splice, u, th, f.pose.copy(), p.ident))
         ll[i] = f.log_lik
         if predicted is not None and f.accepted:
@@ -365,14 +427,15 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
 
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
     splices_of = splices.__getitem__
-    moved, pred = move(particles, motion, splices_of, rng, cfg)
-    jobs, per = icp_jobs(moved, splices_of, cfg)
+    packed = PackedSplices.of(splices)
+    moved, pred = move(particles, motion, splices_of, rng, cfg, packed)
+    jobs, per = icp_jobs(moved, splices_of, cfg, packed)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
-    pairs = fit_all(ctx, jobs, cfg.n_jobs if n_jobs is None else n_jobs)
+    pairs = fit_all(ctx, jobs, cfg.n_jobs if n_jobs is None else n_jobs, packed)
     fits = [f for pr in pairs for f in pr]
     per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
     best = best_fits(fits, per2, pred, cfg)
-    placed, ll = apply_fits(moved, best, splices_of, pred, cfg)
+    placed, ll = apply_fits(moved, best, splices_of, pred, cfg, packed)
     return PoseUpdate(placed, ll, moved, pred, len(jobs), best)

@@ -17,6 +17,15 @@ Decisions:
   estimate even at twice its nominal σ. Measured (pf, 7 worlds × 3 seeds,
   experiments/results/noise.md): motion ×2, pass 2/21 (constants) -> 6/21 (every term) -> 9/21
   (heading terms only); the other two variants were deleted.
+* **Position terms follow only a flagged step.** Where the node's own σx exceeds
+  ``MotionConfig.position_follow_above`` (3) × the nominal σx — a Bullet step the gait knows
+  went wrong: recovered from an obstruction, slipped, stalled with sweep drift
+  (:mod:`mhmap.motion.step_sigma`) — the position bias σ, gate and ICP arc prior scale by
+  σx / σx₀ as well: such an estimate has been measured 0.5–0.9 m off, far outside the fixed
+  0.12 m gate. Replayed on the 7 session-16 Bullet explorations (held out from the σ
+  calibration): mean coverage 0.318 → 0.350, centreline 0.933 → 0.848 m, ATE 1.576 → 1.434 m
+  against the heading terms alone (experiments/results/bullet_explore_table.md). Synthetic
+  noise up to ×3 is below the threshold, so the measurement above stands for it.
 * **Clamped below** at ``MotionConfig.min_sigma_scale`` (1.0): the constants also absorb
   sensing and host-curve error that does not shrink with the odometry's σ (a noise-free source
   would otherwise get zero-width gates), and narrower-than-nominal gates were never measured.
@@ -38,6 +47,9 @@ from ..errors import MhmapError
 # the 8.6 heading terms that follow the node's heading σ
 GATE_TERMS = ("motion_sigma_theta", "motion_gate_theta", "prior_sigma_theta")
 FILTER_TERMS = ("motion_sigma_ang", "icp_prior_sigma_theta")
+# the 8.6 position terms that follow a flagged step's position σ
+GATE_POS_TERMS = ("motion_sigma", "motion_gate", "prior_sigma_arc")
+FILTER_POS_TERMS = ("motion_sigma_pos", "icp_prior_sigma_arc")
 
 
 class MotionNoiseError(MhmapError, ValueError):
@@ -101,10 +113,25 @@ def node_sigma(record, motion: MotionConfig = MotionConfig()) -> np.ndarray:
     return _sigma3(s, f"node {getattr(record, 'node', '?')}: extra['motion_sigma']")
 
 
+def position_scale(sigma, motion: MotionConfig = MotionConfig()) -> float:
+    """σx / σx₀ of a motion σ where it exceeds ``motion.position_follow_above``, else 1."""
+    s = _sigma3(sigma, "motion sigma")
+    n = _sigma3(motion.nominal_sigma, "nominal motion sigma")
+    k = float(s[0] / n[0]) if n[0] > 0 else 1.0
+    return k if k > motion.position_follow_above else 1.0
+
+
+def _with_position(obj, terms, k: float):
+    return obj if k == 1.0 else dataclasses.replace(obj, **{name: getattr(obj, name) * k for name in terms})
+
+
 def node_params(record, cfg, params: LocalizeConfig) -> LocalizeConfig:
-    """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion``."""
+    """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion``, and the
+    position terms of a flagged step (:func:`position_scale`)."""
     m = cfg.motion
-    return scaled_gate(params, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
+    s = node_sigma(record, m)
+    return _with_position(scaled_gate(params, s, m.nominal_sigma, m.min_sigma_scale), GATE_POS_TERMS,
+                          position_scale(s, m))
 
 
 def fit_gain(record, cfg) -> float:
@@ -124,4 +151,6 @@ def fit_gain(record, cfg) -> float:
 def node_filter(record, cfg) -> FilterConfig:
     """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ."""
     m = cfg.motion
-    return scaled_filter(cfg.filter, node_sigma(record, m), m.nominal_sigma, m.min_sigma_scale)
+    s = node_sigma(record, m)
+    return _with_position(scaled_filter(cfg.filter, s, m.nominal_sigma, m.min_sigma_scale), FILTER_POS_TERMS,
+                          position_scale(s, m))
