@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..mapping.kernels import divergence_code, icp_gn_prior, min_distance, overlap_metrics
+from ..mapping.kernels import closest_sample, divergence_code, icp_gn_prior, min_distance, overlap_metrics
 
 # columns of the outputs, per candidate: floats (pose, arc, dθ, overlap metrics) and ints
 X, Y, TH, ARC, DTHETA, OVERLAP, CONTIG, ANG = range(8)
@@ -85,27 +85,9 @@ def _host_frame(pts, dist, unw, arc):
 
 
 @njit(cache=True, nogil=True)
-def _closest_arc(pts, dist, x, y):
-    """Arc of the splice sample closest to (x, y) (``SpliceCurve.closest``; first of equal ones)."""
-    best = np.inf
-    bi = 0
-    for i in range(pts.shape[0]):
-        dx = pts[i, 0] - x
-        dy = pts[i, 1] - y
-        d = dx * dx + dy * dy
-        if d != d:
-            bi = i
-            break
-        if d < best:
-            best = d
-            bi = i
-    return dist[bi]
-
-
-@njit(cache=True, nogil=True)
 def _utheta(pts, dist, unw, x, y, th):
     """:func:`mhmap.filter.particles.splice_utheta` of the pose (x, y, θ)."""
-    d = _closest_arc(pts, dist, x, y)
+    d = dist[closest_sample(pts, x, y)]          # SpliceCurve.closest
     return d, _wrap(th - _host_frame(pts, dist, unw, d)[2])
 
 
