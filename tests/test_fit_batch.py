@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from mhmap.config import DivergenceConfig, FilterConfig, ICPConfig, LocalizeConfig
+from mhmap.filter import fits as FF
 from mhmap.filter import particles as PP
+from mhmap.filter import splice_frames as SF
 from mhmap.filter.batch import fit_all
 from mhmap.filter.curves import to_curves
 from mhmap.geometry.curves import Curve, ExactCurve
@@ -30,15 +32,15 @@ def _scene(seed, cfg, motion=(0.3, 0.0, 0.0), n=40):
     particles = []
     for i in range(n):
         h = i % 2
-        u, th = PP.splice_utheta(splices[h][0], prev)
+        u, th = SF.splice_utheta(splices[h][0], prev)
         particles.append(PP.PoseParticle(h, 0, u, th, prev + rng.normal(0, [0.1, 0.05, 0.05]), i))
     moved, _ = PP.move(particles, motion, splices.__getitem__, rng, cfg)
-    jobs, _ = PP.icp_jobs(moved, splices.__getitem__, cfg)
+    jobs, _ = FF.icp_jobs(moved, splices.__getitem__, cfg)
     icp = replace(ICPConfig(), max_iter=min(ICPConfig().max_iter, cfg.icp_max_iter))
-    return PP.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
+    return FF.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
 
 
-def _same(a: PP.Fit, b: PP.Fit) -> bool:
+def _same(a: FF.Fit, b: FF.Fit) -> bool:
     for name in a.__dataclass_fields__:
         x, y = getattr(a, name), getattr(b, name)
         if isinstance(x, np.ndarray):
@@ -57,7 +59,7 @@ def _same(a: PP.Fit, b: PP.Fit) -> bool:
 ], ids=["nominal", "far", "no-prior", "beyond"])
 def test_the_batch_equals_the_python_reference_bit_for_bit(seed, cfg, motion):
     ctx, jobs = _scene(seed, cfg, motion)
-    ref = PP.fit_jobs(ctx, jobs)
+    ref = FF.fit_jobs(ctx, jobs)
     one = fit_all(ctx, jobs, 1)
     two = fit_all(ctx, jobs, 2)
     assert len(ref) == len(one) == len(two) == len(jobs) > 10
@@ -75,7 +77,7 @@ def test_splices_the_kernel_was_not_written_for_go_through_the_reference():
     ctx, jobs = _scene(0, FilterConfig())
     plain = {h: [Curve(sp.points, spline=False, samples=len(sp.points)) for sp in sps] for h, sps in ctx.splices.items()}
     ctx2 = replace(ctx, splices=plain)
-    ref = PP.fit_jobs(ctx2, jobs)
+    ref = FF.fit_jobs(ctx2, jobs)
     got = fit_all(ctx2, jobs, 2)
     assert all(_same(x, y) for r, g in zip(ref, got) for x, y in zip(r, g))
     assert fit_all(ctx, [], 2) == []
@@ -102,13 +104,13 @@ def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, m
     assert all(x.hyp == y.hyp and x.splice == y.splice and x.arc == y.arc and x.dtheta == y.dtheta
                and np.array_equal(x.pose, y.pose) for x, y in zip(a, b))
     a = a[:-1]
-    ja, per_a = PP.icp_jobs(a, splices.__getitem__, cfg)
-    jb, per_b = PP.icp_jobs(a, splices.__getitem__, cfg, packed)
+    ja, per_a = FF.icp_jobs(a, splices.__getitem__, cfg)
+    jb, per_b = FF.icp_jobs(a, splices.__getitem__, cfg, packed)
     assert ja == jb and per_a == per_b and len(ja) > 5
     ctx = replace(ctx, splices=splices)
-    fits = [f for pr in PP.fit_jobs(ctx, ja) for f in pr]
+    fits = [f for pr in FF.fit_jobs(ctx, ja) for f in pr]
     per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per_a]
-    best = PP.best_fits(fits, per2, pa[:-1], cfg)
+    best = FF.best_fits(fits, per2, pa[:-1], cfg)
     qa, la = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg)
     qb, lb = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg, packed)
     assert np.array_equal(la, lb)

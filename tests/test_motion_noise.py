@@ -10,7 +10,7 @@ from mhmap.io.experience import NodeRecord
 from mhmap.mapping.localize import Candidate, best
 from mhmap.mapping.motion_noise import (GATE_TERMS, MotionNoiseError, heading_scale, node_filter, node_params,
                                         node_sigma, scaled_filter, scaled_gate)
-from mhmap.filter.particles import motion_log_lik
+from mhmap.filter.fits import motion_log_lik
 
 NOMINAL = MotionConfig().nominal_sigma
 

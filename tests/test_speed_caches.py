@@ -242,7 +242,7 @@ def test_closest_within_equals_reference_and_contiguity_unchanged(seed):
 
 def test_splice_curve_closest_and_distance_equal_numpy():
     from mhmap.filter.curves import SpliceCurve
-    from mhmap.filter.particles import splice_distance
+    from mhmap.filter.splice_frames import splice_distance
     from mhmap.mapping import kernels as K
     from mhmap.mapping import kernels_ref as R
     rng = np.random.default_rng(7)

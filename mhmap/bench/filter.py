@@ -20,7 +20,8 @@ import numpy as np
 from ..config import FilterConfig
 from ..filter.branches import make_grid
 from ..filter.curves import to_curves
-from ..filter.particles import PoseParticle, pose_update, splice_utheta
+from ..filter.particles import PoseParticle, pose_update
+from ..filter.splice_frames import splice_utheta
 
 
 def t_map():

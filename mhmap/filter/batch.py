@@ -2,7 +2,7 @@
 :func:`mhmap.filter.fit_kernel.fit_batch`: the splices and starts packed into arrays, the
 kernel run in ``n_jobs`` threads (it releases the GIL), its rows read back as :class:`Fit`.
 
-The result equals :func:`mhmap.filter.particles.fit_jobs` (the Python reference) bit for bit;
+The result equals :func:`mhmap.filter.fits.fit_jobs` (the Python reference) bit for bit;
 curves the kernel was not written for (a node curve that is not an ``ExactCurve``, a splice that
 is not a ``SpliceCurve``) go through the reference."""
 from __future__ import annotations
@@ -18,7 +18,7 @@ from ..mapping.icp import prior_weights, reference_point, tangent_period
 from . import fit_kernel as FK
 from .packed import PackedSplices
 from .parallel import run_strided
-from .particles import Fit, FitContext, FitJob, fit_jobs, judge_fit
+from .fits import Fit, FitContext, FitJob, fit_jobs, judge_fit
 
 _KINDS = (CONTAINED, EXTENDING, DIVERGING)
 
@@ -30,7 +30,7 @@ def _fit(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray) -> Fit:
 
 def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
             packed: PackedSplices | None = None) -> list[tuple[Fit, ...]]:
-    """:func:`mhmap.filter.particles.fit_job_pair` of every job, the kernel's work shared by
+    """:func:`mhmap.filter.fits.fit_job_pair` of every job, the kernel's work shared by
     ``n_jobs`` threads (interleaved starts: neighbouring starts cost alike). ``packed``: the
     context's splices as arrays (packed here when not given)."""
     if not jobs:

@@ -1,10 +1,10 @@
 """Steps 2–3 of the particle-filter update (section 8.14.1) for a batch of distinct ICP starts in
 one numba call that releases the GIL, so two threads share the particles' fits.
 
-:func:`fit_batch` computes, for each start, what :func:`mhmap.filter.particles.fit_job_pair`
+:func:`fit_batch` computes, for each start, what :func:`mhmap.filter.fits.fit_job_pair`
 computes in Python — the (u, θ) ICP of 6.2.1 with the 8.6 prior, the start unmoved, the start
 with the fit's heading ("align angle only") — and the 8.10.5 evaluation of each candidate
-(:func:`mhmap.filter.particles.evaluate_fit`). The Python functions stay as the reference: the
+(:func:`mhmap.filter.fits.evaluate_fit`). The Python functions stay as the reference: the
 arithmetic here repeats theirs operation for operation (``SpliceCurve.point_at`` for the host
 position, numpy's ``interp`` for the host heading, ``arctan2(sin, cos)`` for wrapping), and the
 tests require the same bits.
@@ -86,7 +86,7 @@ def _host_frame(pts, dist, unw, arc):
 
 @njit(cache=True, nogil=True)
 def _utheta(pts, dist, unw, x, y, th):
-    """:func:`mhmap.filter.particles.splice_utheta` of the pose (x, y, θ)."""
+    """:func:`mhmap.filter.splice_frames.splice_utheta` of the pose (x, y, θ)."""
     d = dist[closest_sample(pts, x, y)]          # SpliceCurve.closest
     return d, _wrap(th - _host_frame(pts, dist, unw, d)[2])
 
@@ -194,7 +194,7 @@ def move_batch(pts_all, dist_all, unw_all, offsets, rows, preds, noise, sig_arc,
         u, th = _utheta(pts, dist, unw, px, py, pth)
         L = dist[dist.shape[0] - 1]
         along = 0.0
-        if not (0.0 < u < L):                           # particles._beyond
+        if not (0.0 < u < L):                           # splice_frames.beyond
             bx, by, bh = _host_frame(pts, dist, unw, u)
             d = (px - bx) * math.cos(bh) + (py - by) * math.sin(bh)
             if (u >= L and d > 0) or (u <= 0.0 and d < 0):
@@ -203,7 +203,7 @@ def move_batch(pts_all, dist_all, unw_all, offsets, rows, preds, noise, sig_arc,
         th = th + sig_theta * noise[i, 1]
         hx, hy, hh = _host_frame(pts, dist, unw, u)
         fx, fy, fh = _host_frame(pts, dist, unw, u - sig_arc * noise[i, 0])
-        lat = -(px - fx) * math.sin(fh) + (py - fy) * math.cos(fh)      # particles._lateral
+        lat = -(px - fx) * math.sin(fh) + (py - fy) * math.cos(fh)      # splice_frames.lateral
         c = math.cos(hh)
         sn = math.sin(hh)
         out_u[i] = u
@@ -216,8 +216,8 @@ def move_batch(pts_all, dist_all, unw_all, offsets, rows, preds, noise, sig_arc,
 @njit(cache=True, nogil=True)
 def splice_reads(pts_all, dist_all, unw_all, offsets, rows, poses, out_d, out_u, out_th):
     """For each (splice row, pose) pair: the pose's distance to the splice
-    (:func:`mhmap.filter.particles.splice_distance`) and its (u, θ) on it
-    (:func:`mhmap.filter.particles.splice_utheta`)."""
+    (:func:`mhmap.filter.splice_frames.splice_distance`) and its (u, θ) on it
+    (:func:`mhmap.filter.splice_frames.splice_utheta`)."""
     for m in range(rows.shape[0]):
         k = rows[m]
         o0 = offsets[k]

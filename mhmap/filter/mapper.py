@@ -52,7 +52,9 @@ from . import decisions
 from .branch_scoring import BranchScoring
 from .placement import NodePlacement
 from .curves import to_curves
-from .particles import PoseParticle, motion_log_lik, pose_update, splice_distance, splice_utheta
+from .fits import motion_log_lik
+from .particles import PoseParticle, pose_update
+from .splice_frames import splice_distance, splice_utheta
 from .population import PopulationLog
 from .resampling import effective_sample_size, normalize_log_weights, systematic_resample
 
