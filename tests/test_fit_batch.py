@@ -34,8 +34,8 @@ def _scene(seed, cfg, motion=(0.3, 0.0, 0.0), n=40):
         h = i % 2
         u, th = SF.splice_utheta(splices[h][0], prev)
         particles.append(PP.PoseParticle(h, 0, u, th, prev + rng.normal(0, [0.1, 0.05, 0.05]), i))
-    moved, _ = PP.move(particles, motion, splices.__getitem__, rng, cfg)
-    jobs, _ = FF.icp_jobs(moved, splices.__getitem__, cfg)
+    moved, _ = PP.move(particles, motion, splices, rng, cfg)
+    jobs, _ = FF.icp_jobs(moved, splices, cfg)
     icp = replace(ICPConfig(), max_iter=min(ICPConfig().max_iter, cfg.icp_max_iter))
     return FF.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
 
@@ -98,20 +98,20 @@ def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, m
     parts.append(PP.PoseParticle(7, 0, 0.0, 0.0, prev.copy(), 99))           # a hypothesis without splices
     splices = {**splices, 7: []}
     packed = PackedSplices.of(splices)
-    a, pa = PP.move(parts, motion, splices.__getitem__, np.random.default_rng(5), cfg)
-    b, pb = PP.move(parts, motion, splices.__getitem__, np.random.default_rng(5), cfg, packed)
+    a, pa = PP.move_ref(parts, motion, splices, np.random.default_rng(5), cfg)
+    b, pb = PP.move(parts, motion, splices, np.random.default_rng(5), cfg, packed)
     assert np.array_equal(pa, pb)
     assert all(x.hyp == y.hyp and x.splice == y.splice and x.arc == y.arc and x.dtheta == y.dtheta
                and np.array_equal(x.pose, y.pose) for x, y in zip(a, b))
     a = a[:-1]
-    ja, per_a = FF.icp_jobs(a, splices.__getitem__, cfg)
-    jb, per_b = FF.icp_jobs(a, splices.__getitem__, cfg, packed)
+    ja, per_a = FF.icp_jobs_ref(a, splices, cfg)
+    jb, per_b = FF.icp_jobs(a, splices, cfg, packed)
     assert ja == jb and per_a == per_b and len(ja) > 5
     ctx = replace(ctx, splices=splices)
     fits = [f for pr in FF.fit_jobs(ctx, ja) for f in pr]
     per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per_a]
     best = FF.best_fits(fits, per2, pa[:-1], cfg)
-    qa, la = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg)
-    qb, lb = PP.apply_fits(a, best, splices.__getitem__, pa[:-1], cfg, packed)
+    qa, la = PP.apply_fits_ref(a, best, splices, pa[:-1], cfg)
+    qb, lb = PP.apply_fits(a, best, splices, pa[:-1], cfg, packed)
     assert np.array_equal(la, lb)
     assert all(x.arc == y.arc and x.dtheta == y.dtheta and np.array_equal(x.pose, y.pose) for x, y in zip(qa, qb))

@@ -100,7 +100,7 @@ class WalkOdometer:
         self.tracker = MotionTracker(cfg.robot, cfg.gpac, origin=origin)
         self.anchors = AnchorOdometry(driver, gait, cfg.robot) if cfg.motion.anchor_odometry else None
         self._refs = None
-        self.sigma, self.step_class, self._last_forward = None, None, None
+        self.step_class, self._last_forward = None, None
 
     def start(self, forward: bool) -> StepResult:
         """The initial anchor (``initial_anchor``) and node 0's rest frame."""
@@ -123,9 +123,13 @@ class WalkOdometer:
         body = self.anchors.finish(res) if self.anchors else refs_body
         previous = self.step_class if self._last_forward == forward else None
         self.step_class = step_class(res.status, res.stages, previous)
-        self.sigma = class_sigma(self.step_class, self.cfg.motion.step_sigma)
         self._last_forward = forward
         return res, self.tracker.rest(body, self.d.phi)
+
+    @property
+    def sigma(self) -> np.ndarray | None:
+        """The last step's motion σ (x, y, θ), from its class (None before the first step)."""
+        return None if self.step_class is None else class_sigma(self.step_class, self.cfg.motion.step_sigma)
 
     def refs_motion(self) -> np.ndarray:
         """The last step's GPAC motion as the per-tick references saw it (for comparison)."""

@@ -64,31 +64,36 @@ def _q(v: float, q: float) -> float:
     return float(np.round(v / q) * q) if q > 0 else float(v)
 
 
-def icp_jobs(moved: Sequence, splices_of, cfg: FilterConfig = FilterConfig(),
+def icp_jobs(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig(),
              packed: PackedSplices | None = None):
-    """Distinct ICP starts over all particles and their local splices (with ``packed``, each
-    particle's distance to and (u, θ) on its splices from one call of
-    :func:`mhmap.filter.fit_kernel.splice_reads`).
+    """Distinct ICP starts over all particles and their local splices. Each particle's distance
+    to and (u, θ) on the splices of its hypothesis come from one call of
+    :func:`mhmap.filter.fit_kernel.splice_reads` on the ``packed`` splices (packed here when not
+    given; :func:`icp_jobs_ref` reads them in Python).
 
     Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
+    packed = PackedSplices.of(splices) if packed is None else packed
+    if packed is None:
+        return icp_jobs_ref(moved, splices, cfg)
+    return _starts(moved, splices, cfg, _reads(moved, splices, packed))
+
+
+def icp_jobs_ref(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig()):
+    """:func:`icp_jobs` with the splice reads in Python (the kernel's reference)."""
+    reads = [[(splice_distance(sp, p.pose), *splice_utheta(sp, p.pose)) for sp in splices[p.hyp]] for p in moved]
+    return _starts(moved, splices, cfg, reads)
+
+
+def _starts(moved, splices: dict, cfg: FilterConfig, reads):
     index: dict = {}
     jobs: list[FitJob] = []
     per = []
-    reads = _reads(moved, splices_of, packed) if packed is not None else None
-    for i, p in enumerate(moved):
-        splices = splices_of(p.hyp)
+    for p, mine_reads in zip(moved, reads):
         mine = []
-        for s, sp in enumerate(splices):
-            if reads is not None:
-                d, ru, rth = reads[i][s]
-            if s != p.splice and (d if reads is not None else splice_distance(sp, p.pose)) > cfg.local_splice_dist:
+        for s, (sp, (d, ru, rth)) in enumerate(zip(splices[p.hyp], mine_reads)):
+            if s != p.splice and d > cfg.local_splice_dist:
                 continue
-            if s == p.splice:
-                u, th = p.arc, p.dtheta
-            elif reads is not None:
-                u, th = ru, rth
-            else:
-                u, th = splice_utheta(sp, p.pose)
+            u, th = (p.arc, p.dtheta) if s == p.splice else (ru, rth)
             key = (p.hyp, s, round(u / cfg.icp_arc_quantum) if cfg.icp_arc_quantum > 0 else u,
                    round(th / cfg.icp_theta_quantum) if cfg.icp_theta_quantum > 0 else th)
             if key not in index:
@@ -102,11 +107,11 @@ def icp_jobs(moved: Sequence, splices_of, cfg: FilterConfig = FilterConfig(),
     return jobs, per
 
 
-def _reads(particles, splices_of, packed: PackedSplices) -> list[list[tuple[float, float, float]]]:
+def _reads(particles, splices: dict, packed: PackedSplices) -> list[list[tuple[float, float, float]]]:
     """Per particle, per splice of its hypothesis: (distance, u, θ) of its pose."""
     keys, poses, counts = [], [], []
     for p in particles:
-        n = len(splices_of(p.hyp))
+        n = len(splices[p.hyp])
         counts.append(n)
         keys += [(p.hyp, s) for s in range(n)]
         poses += [p.pose] * n
@@ -125,7 +130,7 @@ def _reads(particles, splices_of, packed: PackedSplices) -> list[list[tuple[floa
 
 @dataclass(frozen=True)
 class FitContext:
-    """What a worker needs: the source curve (node frame) and every hypothesis' splices."""
+    """What the fits read: the source curve (node frame) and every hypothesis' splices."""
     curve: Curve                      # the spatial curve in the node frame (ExactCurve)
     splices: dict                     # hyp -> list of Curves (world frame)
     filter: FilterConfig
@@ -171,11 +176,10 @@ def judge_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta, n_matches, overla
                not reason, reason, float(util), float(ll))
 
 
-def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
+def fit_job(ctx: FitContext, job: FitJob) -> Fit:
     """Steps 2–3 for one distinct start: ICP on the splice in the (u, θ) form of 6.2.1 (the full
     (x, y, θ) form was measured worse for the particles and deleted:
-    experiments/results/filter_table.md), then :func:`evaluate_fit`.
-    (Deterministic: ``rng`` is unused, accepted for :func:`mhmap.filter.parallel.evaluate`.)"""
+    experiments/results/filter_table.md), then :func:`evaluate_fit`."""
     sp = ctx.splices[job.hyp][job.splice]
     f = ctx.filter
     prior = f.icp_prior_sigma_arc > 0 and f.icp_prior_sigma_theta > 0   # 8.6 prior about the start
@@ -190,7 +194,7 @@ def fit_job(ctx: FitContext, job: FitJob, rng=None) -> Fit:
     return evaluate_fit(ctx, job, pose, arc, dth)
 
 
-def fit_job_pair(ctx: FitContext, job: FitJob, rng=None) -> tuple[Fit, ...]:
+def fit_job_pair(ctx: FitContext, job: FitJob) -> tuple[Fit, ...]:
     """Candidates of one start: the ICP fit; the start itself, unmoved; and the start at its own
     arc with the heading (and lateral offset) of the ICP fit — "align angle only" (8.14.1).
     ICP on a straight pipe is unconstrained along it and slides towards fewer matches; the

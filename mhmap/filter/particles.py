@@ -63,24 +63,41 @@ class PoseParticle:
                 "theta": self.dtheta, "pose": [float(v) for v in self.pose]}
 
 
-def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.Generator,
+def move(particles: Sequence[PoseParticle], motion, splices: dict, rng: np.random.Generator,
          cfg: FilterConfig = FilterConfig(), packed: PackedSplices | None = None) -> tuple[list[PoseParticle], np.ndarray]:
     """Step 1: predicted pose = pose ∘ motion, projected on the particle's splice, displaced by
-    N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices_of(hyp)`` → list of Curves.
-    Returns the moved particles and the (N, 3) predicted (noise-free) poses. With ``packed``
-    (the same splices as arrays) the arithmetic runs in :func:`mhmap.filter.fit_kernel.move_batch`,
-    bit for bit this loop's."""
+    N(0, σ_u) along it, heading offset + N(0, σ_θ). ``splices``: hyp → list of Curves; ``packed``
+    (the same splices as arrays, packed here when not given) runs the arithmetic in
+    :func:`mhmap.filter.fit_kernel.move_batch`, bit for bit :func:`move_ref`'s loop; splices
+    the kernel was not written for go through that loop. Returns the moved particles and the
+    (N, 3) predicted (noise-free) poses."""
+    preds, noise = _predict(particles, motion, rng)
+    packed = PackedSplices.of(splices) if packed is None else packed
+    if packed is None:
+        return _move_loop(particles, preds, noise, splices.__getitem__, cfg), preds
+    return _move_packed(particles, preds, noise, splices.__getitem__, cfg, packed), preds
+
+
+def move_ref(particles: Sequence[PoseParticle], motion, splices: dict, rng: np.random.Generator,
+             cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+    """:func:`move` in Python loops (the kernel's reference)."""
+    preds, noise = _predict(particles, motion, rng)
+    return _move_loop(particles, preds, noise, splices.__getitem__, cfg), preds
+
+
+def _predict(particles, motion, rng) -> tuple[np.ndarray, np.ndarray]:
+    """The (N, 3) predicted poses and the (N, 2) move noise, drawn in particle order."""
     motion = np.asarray(motion, float).reshape(3)
-    out = []
     preds = np.array([compose(p.pose, motion) for p in particles]).reshape(-1, 3)
-    noise = rng.normal(size=(len(particles), 2))
-    if packed is not None:
-        return _move_packed(particles, preds, noise, splices_of, cfg, packed), preds
-    for p, (nu, nt) in zip(particles, noise):
+    return preds, rng.normal(size=(len(particles), 2))
+
+
+def _move_loop(particles, preds, noise, splices_of, cfg) -> list[PoseParticle]:
+    out = []
+    for p, pred, (nu, nt) in zip(particles, preds, noise):
         splices = splices_of(p.hyp)
-        pred = compose(p.pose, motion)
         if not splices:
-            out.append(replace(p, pose=pred))
+            out.append(replace(p, pose=pred.copy()))
             continue
         s = p.splice if 0 <= p.splice < len(splices) else 0
         sp = splices[s]
@@ -95,7 +112,7 @@ def move(particles: Sequence[PoseParticle], motion, splices_of, rng: np.random.G
         c, sn = math.cos(h[2]), math.sin(h[2])
         pose = np.array([h[0] - sn * lat, h[1] + c * lat, float(wrap_angle(h[2] + th))])
         out.append(PoseParticle(p.hyp, s, float(u), float(th), pose, p.ident))
-    return out, preds
+    return out
 
 
 def _move_packed(particles, preds, noise, splices_of, cfg, packed) -> list[PoseParticle]:
@@ -112,31 +129,42 @@ def _move_packed(particles, preds, noise, splices_of, cfg, packed) -> list[PoseP
             for i, p in enumerate(particles)]
 
 
-def apply_fits(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices_of, predicted=None,
+def apply_fits(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices: dict, predicted=None,
                cfg: FilterConfig = FilterConfig(), packed: PackedSplices | None = None) -> tuple[list[PoseParticle], np.ndarray]:
-    """Particles placed at their best fit (u, θ re-read on the fit's splice) and their log L
-    (fit quality + motion bias against each particle's own ``predicted`` pose, if given)."""
+    """Particles placed at their best fit (u, θ re-read on the fit's splice, through
+    :func:`mhmap.filter.fit_kernel.splice_reads` on the ``packed`` splices, packed here when not
+    given) and their log L (fit quality + motion bias against each particle's own ``predicted``
+    pose, if given)."""
+    packed = PackedSplices.of(splices) if packed is None else packed
+    if packed is None:
+        return apply_fits_ref(moved, fits, splices, predicted, cfg)
+    placed = [(i, p.hyp, f) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None]
+    m = len(placed)
+    d, uu, tt = np.zeros(m), np.zeros(m), np.zeros(m)
+    if m:
+        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets,
+                        packed.rows([(h, f.splice) for _, h, f in placed]),
+                        np.ascontiguousarray(np.array([f.pose for _, _, f in placed], np.float64).reshape(m, 3)),
+                        d, uu, tt)
+    ut = {i: (float(uu[k]), float(tt[k])) for k, (i, _, _) in enumerate(placed)}
+    return _landed(moved, fits, ut, predicted, cfg)
+
+
+def apply_fits_ref(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices: dict, predicted=None,
+                   cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+    """:func:`apply_fits` with the (u, θ) read in Python (the kernel's reference)."""
+    ut = {i: splice_utheta(splices[p.hyp][f.splice], f.pose) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None}
+    return _landed(moved, fits, ut, predicted, cfg)
+
+
+def _landed(moved, fits, ut: dict, predicted, cfg) -> tuple[list[PoseParticle], np.ndarray]:
     out, ll = [], np.empty(len(moved))
-    ut = None
-    if packed is not None:
-        placed = [(i, p.hyp, f) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None]
-        m = len(placed)
-        d, uu, tt = np.zeros(m), np.zeros(m), np.zeros(m)
-        if m:
-            FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets,
-                            packed.rows([(h, f.splice) for _, h, f in placed]),
-                            np.ascontiguousarray(np.array([f.pose for _, _, f in placed], np.float64).reshape(m, 3)),
-                            d, uu, tt)
-        ut = {i: (float(uu[k]), float(tt[k])) for k, (i, _, _) in enumerate(placed)}
     for i, (p, f) in enumerate(zip(moved, fits)):
         if f is None:
             out.append(p)
             ll[i] = REJECTED_LOGL
             continue
-        if ut is not None:
-            u, th = ut[i]
-        else:
-            u, th = splice_utheta(splices_of(p.hyp)[f.splice], f.pose)
+        u, th = ut[i]
         out.append(PoseParticle(p.hyp, f.splice, u, th, f.pose.copy(), p.ident))
         ll[i] = f.log_lik
         if predicted is not None and f.accepted:
@@ -157,25 +185,23 @@ class PoseUpdate:
 
 def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict, rng: np.random.Generator,
                 *, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
-                div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig(),
-                n_jobs: int | None = None) -> PoseUpdate:
+                div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig()) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
     ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts of all
-    particles are fitted in one GIL-free numba batch shared by ``n_jobs`` threads
+    particles are fitted in one GIL-free numba batch shared by ``cfg.n_jobs`` threads
     (:func:`mhmap.filter.batch.fit_all`; :func:`fit_jobs` is its Python reference); a fit
     depends only on its start, so the result is identical for any n_jobs. Moving the particles
     and choosing their best fits stay in this thread."""
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
-    splices_of = splices.__getitem__
     packed = PackedSplices.of(splices)
-    moved, pred = move(particles, motion, splices_of, rng, cfg, packed)
-    jobs, per = icp_jobs(moved, splices_of, cfg, packed)
+    moved, pred = move(particles, motion, splices, rng, cfg, packed)
+    jobs, per = icp_jobs(moved, splices, cfg, packed)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
-    pairs = fit_all(ctx, jobs, cfg.n_jobs if n_jobs is None else n_jobs, packed)
+    pairs = fit_all(ctx, jobs, cfg.n_jobs, packed)
     fits = [f for pr in pairs for f in pr]
     per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
     best = best_fits(fits, per2, pred, cfg)
-    placed, ll = apply_fits(moved, best, splices_of, pred, cfg, packed)
+    placed, ll = apply_fits(moved, best, splices, pred, cfg, packed)
     return PoseUpdate(placed, ll, moved, pred, len(jobs), best)
