@@ -78,11 +78,13 @@ def heading_scale(sigma, nominal=MotionConfig.nominal_sigma, min_scale: float = 
     return max(float(s[2] / n[2]), float(min_scale))
 
 
+def _times(obj, terms, k: float):
+    """``obj`` with ``terms`` multiplied by ``k``; ``obj`` itself at k = 1."""
+    return obj if k == 1.0 else dataclasses.replace(obj, **{name: getattr(obj, name) * k for name in terms})
+
+
 def _scaled(obj, terms, sigma, nominal, min_scale):
-    k = heading_scale(sigma, nominal, min_scale)
-    if k == 1.0:
-        return obj
-    return dataclasses.replace(obj, **{name: getattr(obj, name) * k for name in terms})
+    return _times(obj, terms, heading_scale(sigma, nominal, min_scale))
 
 
 def scaled_gate(params: LocalizeConfig, sigma, nominal=MotionConfig.nominal_sigma,
@@ -121,16 +123,12 @@ def position_scale(sigma, motion: MotionConfig = MotionConfig()) -> float:
     return k if k > motion.position_follow_above else 1.0
 
 
-def _with_position(obj, terms, k: float):
-    return obj if k == 1.0 else dataclasses.replace(obj, **{name: getattr(obj, name) * k for name in terms})
-
-
 def node_params(record, cfg, params: LocalizeConfig) -> LocalizeConfig:
     """:func:`scaled_gate` of ``params`` for ``record``'s σ under ``cfg.motion``, and the
     position terms of a flagged step (:func:`position_scale`)."""
     m = cfg.motion
     s = node_sigma(record, m)
-    return _with_position(scaled_gate(params, s, m.nominal_sigma, m.min_sigma_scale), GATE_POS_TERMS,
+    return _times(scaled_gate(params, s, m.nominal_sigma, m.min_sigma_scale), GATE_POS_TERMS,
                           position_scale(s, m))
 
 
@@ -152,5 +150,5 @@ def node_filter(record, cfg) -> FilterConfig:
     """:func:`scaled_filter` of ``cfg.filter`` for ``record``'s σ."""
     m = cfg.motion
     s = node_sigma(record, m)
-    return _with_position(scaled_filter(cfg.filter, s, m.nominal_sigma, m.min_sigma_scale), FILTER_POS_TERMS,
+    return _times(scaled_filter(cfg.filter, s, m.nominal_sigma, m.min_sigma_scale), FILTER_POS_TERMS,
                           position_scale(s, m))
