@@ -75,7 +75,7 @@ def classes(track: list) -> list[str]:
         stages = {"front_extend": {"status": "stalled" if t["obstructed"] else "ok"}, "partial": t["partial"],
                   "short": t["short"], **({"front_extend_retries": {}} if t["retries"] else {}),
                   **({"catch_up": {}} if t["catch_up"] else {})}
-        c = step_class(t["status"], stages, prev if prev_move == t["move"] else None)
+        c = step_class(t["status"], stages, prev if prev_move == t["move"] else None, first=not out)
         out.append(c)
         prev, prev_move = c, t["move"]
     return out

@@ -57,10 +57,11 @@ def test_motion_estimate_survives_the_sweeps_of_the_bullet_source():
     assert true[0] > 0.3                                      # the robot advanced
     assert abs(rec.motion[0] - true[0]) < 0.1                 # forward travel (seed 0: 0.576 vs 0.587 m)
     assert abs(rec.motion[1] - true[1]) < 0.2 and abs(rec.motion[2] - true[2]) < 0.2
-    # the odometer reports its own σ with the step (a free step: the "ok" class), in both sweeps' records
+    # the odometer reports its own σ with the step (the walk's first free step after the initial
+    # anchor: the "first" class), in both sweeps' records
     from mhmap.config import StepSigmaConfig
     for r in exp.nodes[2:]:
-        assert r.extra["step_class"] == "ok" and r.extra["motion_sigma"] == list(StepSigmaConfig().ok)
+        assert r.extra["step_class"] == "first" and r.extra["motion_sigma"] == list(StepSigmaConfig().first)
     assert "motion_sigma" not in exp.nodes[0].extra                  # the start: no step
     # the start the mappers use is the brain's own estimate of node 0's GPAC frame, not the
     # straight body's placement, which the initial anchor has moved

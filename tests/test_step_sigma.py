@@ -34,6 +34,15 @@ def test_a_free_step_after_a_recovered_or_slipped_one_is_classed_apart():
     assert step_class("ok", {**FREE, "partial": True}, "recovered") == "recovered"
 
 
+def test_the_walks_first_free_step_after_the_initial_anchor_is_classed_apart():
+    assert step_class("ok", FREE, None, first=True) == "first"
+    # what went wrong with it says more than its being first
+    assert step_class("ok", {**FREE, "partial": True}, None, first=True) == "recovered"
+    assert step_class("slipped", FREE, None, first=True) == "slipped"
+    s_first, s_ok = class_sigma("first"), class_sigma("ok")
+    assert s_first[0] > 3 * s_ok[0] and s_first[2] > 2 * s_ok[2] and s_first[1] >= s_ok[1]
+
+
 def test_the_sigma_of_a_class_comes_from_the_configuration():
     cfg = StepSigmaConfig(recovered=(0.3, 0.2, 0.25))
     assert class_sigma("ok", cfg).tolist() == list(StepSigmaConfig().ok)

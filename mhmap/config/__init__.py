@@ -79,6 +79,10 @@ class StepSigmaConfig:
     slipped: tuple = (0.64, 0.27, 0.17)        # weak front anchor, section 4.2 (4)
     stalled: tuple = (0.15, 0.06, 0.05)        # no step; the sweeps' drift remains (5)
     anchor_failed: tuple = (0.64, 0.27, 0.17)  # not seen in the measurement: taken as slipped
+    # the first step after the initial anchor (formed from the straight start body), free:
+    # 9 first steps on 7 worlds, biased (mean error +0.10 m along, +0.04 rad), robust σ
+    # (0.20, 0.016, 0.077); y kept at the ok value (session 17, odometry_sigma.md)
+    first: tuple = (0.20, 0.035, 0.08)
 
 
 @dataclass(frozen=True)

@@ -122,7 +122,7 @@ class WalkOdometer:
         self._refs = (prev, refs_body, np.asarray(self.d.phi, float).copy())
         body = self.anchors.finish(res) if self.anchors else refs_body
         previous = self.step_class if self._last_forward == forward else None
-        self.step_class = step_class(res.status, res.stages, previous)
+        self.step_class = step_class(res.status, res.stages, previous, first=self.step_class is None)
         self._last_forward = forward
         return res, self.tracker.rest(body, self.d.phi)
 

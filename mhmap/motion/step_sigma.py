@@ -13,6 +13,9 @@ not discriminate slip: experiments/results/gait_matrix.md), but the gait knows h
 * ``after_recovery``: a free step right after a recovered or slipped one in the same
   direction: it starts from the posture those anchors left (measured: heading error σ 0.12 rad
   against 0.03 for other free steps);
+* ``first``: a free step that is the walk's first after the initial anchor (5.11), which forms
+  the anchors from the straight start body: measured 0.09–0.20 m short and +0.03…+0.06 rad off
+  on every built-in world (experiments/results/odometry_sigma.md, session 17);
 * ``slipped``, ``stalled``, ``anchor_failed``: the step's own status.
 
 The σ of each class is :class:`mhmap.config.StepSigmaConfig`, measured in Bullet.
@@ -23,12 +26,13 @@ import numpy as np
 
 from ..config import StepSigmaConfig
 
-CLASSES = ("ok", "recovered", "after_recovery", "slipped", "stalled", "anchor_failed")
+CLASSES = ("ok", "first", "recovered", "after_recovery", "slipped", "stalled", "anchor_failed")
 
 
-def step_class(status: str, stages: dict, previous: str | None = None) -> str:
-    """The step's class from its status, its stage log (``StepResult.stages``) and the class of
-    the previous step if it went the same way (None otherwise)."""
+def step_class(status: str, stages: dict, previous: str | None = None, first: bool = False) -> str:
+    """The step's class from its status, its stage log (``StepResult.stages``), the class of
+    the previous step if it went the same way (None otherwise) and whether it is the walk's
+    first step after the initial anchor."""
     if status != "ok":
         return status if status in CLASSES else "stalled"
     fe = stages.get("front_extend")
@@ -36,6 +40,8 @@ def step_class(status: str, stages: dict, previous: str | None = None) -> str:
     if (obstructed or bool(stages.get("partial")) or bool(stages.get("short"))
             or "front_extend_retries" in stages or "catch_up" in stages):
         return "recovered"
+    if first:
+        return "first"
     return "after_recovery" if previous in ("recovered", "slipped") else "ok"
 
 
