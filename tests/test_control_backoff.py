@@ -57,19 +57,3 @@ def test_from_gait_reads_the_recovery_section():
     assert (p.after, p.max_here, p.reset) == (1, 3, 0.5)
     assert run(p, ["stalled", "ok"] * 4) == "fbfbfbff"
     assert StallBackoff.from_gait(GaitConfig(recovery=RecoveryConfig(backoff=None))).after is None
-
-
-def test_a_partial_step_counts_as_a_stall():
-    """At a dead end the tail's partial recovery reports ok for a step that did not happen."""
-    p = StallBackoff(2, max_here=1)
-    taken = []
-    for st, stages in [("stalled", {}), ("ok", {"partial": True}), ("ok", {}), ("ok", {"partial": True}),
-                       ("stalled", {})]:
-        a = p.action("b")
-        taken.append(a)
-        p.record("b", a, st, stages, (0.0, 0.0, 0.0))
-    assert "".join(taken) == "bbfbb"          # stall + partial -> back off; then the stall is final
-    assert p.stalls == 2 and p.backoffs == 1
-    from mhmap.control.backoff import is_stall
-    assert is_stall("ok", {"partial": True}) and is_stall("stalled", {})
-    assert not is_stall("ok", {"front_extend_retries": {}}) and not is_stall("stalled", {"catch_up": {}})

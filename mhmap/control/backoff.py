@@ -6,26 +6,12 @@ that ran into the outer corner of an L bend stalls the same way (Bullet, L_left 
 final, the walk steps once the other way and approaches again, so that the head meets the walls
 with a different posture. ``StallBackoff`` decides the next action from the planned one and the
 statuses of the steps taken; it reads only step statuses and the brain's own pose estimate.
-
-A *partial* step (the obstructed front anchored where it stopped, control.recovery) counts as a
-stall here. At a dead end the tail pushed against the end wall is obstructed, and the partial
-recovery anchors it where it stands: the step reports ``ok`` with an estimate 0.2–0.9 m off a
-motion that did not happen (sometimes of the wrong sign; experiments/results/odometry_sigma.md).
-Counted as a success it broke every run of stalls, and the Bullet robot spent 10–35 moves at the
-back dead end of each built-in world (bullet_explore_table.md, session 16). The recoveries that
-found a way at junctions and bends were curled retries, not partial steps (same rows).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-
-
-def is_stall(status: str, stages: dict) -> bool:
-    """A step that got nowhere by the gait's own account: stalled (not a tail catch-up), or a
-    partial step (see the module docstring)."""
-    return (status == "stalled" and "catch_up" not in stages) or bool(stages.get("partial"))
 
 
 class StallBackoff:
@@ -69,7 +55,7 @@ class StallBackoff:
             return
         if self.after is None:
             return
-        if is_stall(status, stages):
+        if status == "stalled" and "catch_up" not in stages:
             self.stalls += 1
         else:
             self.stalls = 0

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..body import Felt, Move
 from ..config import MhmapConfig
-from ..control.backoff import StallBackoff, is_stall
+from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
 from ..mapping.skeleton import SkeletonError
 from .frontier import FELT, Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
@@ -366,7 +366,7 @@ class Explorer:
         self.backoff.record(planned, move.direction, felt.status, felt.info.get("stages", {}), pose)
         b = self.backoff
         event = None
-        if is_stall(felt.status, felt.info.get("stages", {})) and move.direction == planned and b.after is not None \
+        if felt.status == "stalled" and move.direction == planned and b.after is not None \
                 and b.stalls >= b.after and b.backoffs >= b.max_here and not b.pending:
             event = self._landmark_at_tip(move.direction, views[0])
             self.backoff = self._new_backoff()

@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..body import Move
-from ..control.backoff import is_stall
 from .frontier import hypotheses
 from .planner import RoutePlanner
 
@@ -69,7 +68,7 @@ class Navigator:
                "status": felt.status, "remaining": None if np.isnan(plan.remaining) else round(float(plan.remaining), 3),
                "nodes": len(ex.nodes)}
         self.steps.append(rec)
-        self.stalls = self.stalls + 1 if is_stall(felt.status, felt.info.get("stages", {})) else 0
+        self.stalls = self.stalls + 1 if felt.status == "stalled" else 0
         if self.stalls >= max(ex.ecfg.backoff_after, 1):
             near = np.hypot(*(self.believed_tip() - self.target)) <= cfg.explained
             self.exit_reason = "arrived" if near and plan.kind in ("ahead", "behind") else "stuck"
