@@ -5,8 +5,9 @@ mapping's share of a closed-loop result, on the very same experiences.
 
 Each run directory's ``experience.npz`` is mapped again (``MappingPipeline``, pf, the run's seed)
 twice: as recorded (``extra["motion_sigma"]`` per step, the mapper of this checkout) and with the
-σ stripped (every step at the nominal σ: the mapper before the σ existed). Prints one JSON row
-per replay and the means.
+σ stripped (every step at the nominal σ: the mapper before the σ existed). ``--variants`` adds
+``first_as_ok``: the walk's first step (class ``first``) given the ``ok`` class's σ. Prints one
+JSON row per replay and the means.
 """
 from __future__ import annotations
 
@@ -15,12 +16,13 @@ import glob
 import json
 from pathlib import Path
 
-VARIANTS = ("nominal", "recorded")
+VARIANTS = ("nominal", "recorded", "first_as_ok")
+DEFAULT_VARIANTS = ("nominal", "recorded")
 
 
 def replay(run_dir: str, variant: str, out: str) -> dict:
     from experiments.runner import passed
-    from mhmap.config import MhmapConfig
+    from mhmap.config import MhmapConfig, StepSigmaConfig
     from mhmap.io.experience import Experience
     from mhmap.pipeline import MappingPipeline
     from sim.evaluate import evaluate
@@ -29,6 +31,10 @@ def replay(run_dir: str, variant: str, out: str) -> dict:
     if variant == "nominal":
         for n in exp.nodes:
             n.extra = {k: v for k, v in n.extra.items() if k != "motion_sigma"}
+    elif variant == "first_as_ok":
+        for n in exp.nodes:
+            if n.extra.get("step_class") == "first":
+                n.extra = {**n.extra, "motion_sigma": list(StepSigmaConfig().ok)}
     dest = Path(out) / variant / Path(run_dir).name
     MappingPipeline(MhmapConfig(), "pf", int(exp.meta.get("seed", 0) or 0), command="replay").run(exp, dest, progress=False)
     ev = evaluate(dest, world)
@@ -42,16 +48,17 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", required=True, help="glob of run directories")
     ap.add_argument("--out", required=True)
     ap.add_argument("--n-jobs", type=int, default=1)
+    ap.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(DEFAULT_VARIANTS))
     a = ap.parse_args(argv)
     runs = sorted(glob.glob(a.runs))
     if not runs:
         raise SystemExit(f"replay_sigma: no run directory matches {a.runs!r}")
-    rows = Parallel(n_jobs=a.n_jobs)(delayed(replay)(r, v, a.out) for v in VARIANTS for r in runs)
+    rows = Parallel(n_jobs=a.n_jobs)(delayed(replay)(r, v, a.out) for v in a.variants for r in runs)
     for r in rows:
         print(json.dumps(r))
-    for v in VARIANTS:
+    for v in a.variants:
         rs = [r for r in rows if r["variant"] == v]
-        print(f"{v:9s} mean coverage {sum(r['coverage'] for r in rs) / len(rs):.3f}, centreline "
+        print(f"{v:11s} mean coverage {sum(r['coverage'] for r in rs) / len(rs):.3f}, centreline "
               f"{sum(r['centreline_error'] for r in rs) / len(rs):.3f} m, ATE {sum(r['ate'] for r in rs) / len(rs):.3f} m, "
               f"topology {sum(bool(r['topology_ok']) for r in rs)}/{len(rs)}, pass {sum(bool(r['pass']) for r in rs)}")
     return 0
