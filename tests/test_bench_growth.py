@@ -37,3 +37,15 @@ def test_bench_growth_quick(capsys, tmp_path):
     png = out.strip().splitlines()[-1].split("picture: ")[1]
     from pathlib import Path
     assert Path(png).stat().st_size > 0
+
+
+def test_replayed_costs_time_each_block_from_its_pickle():
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_overrides
+    from sim.bench.growth import replayed_costs
+    from sim.synthetic import SyntheticSource
+    w, _ = network(n_arms=1, arm=2.0)
+    exp = SyntheticSource(w, seed=0).run("explore", max_nodes=16)
+    early, late = replayed_costs(apply_overrides(MhmapConfig(), 8), exp, [(3, 6), (12, 16)], repeats=2)
+    assert early.shape == (3,) and late.shape == (4,)
+    assert np.all(np.isfinite(early)) and np.all(early > 0) and np.all(late > 0)

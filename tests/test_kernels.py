@@ -333,3 +333,37 @@ def test_divergence_code_equals_reference_and_compute_divergence(seed):
         assert ("contained", "extending", "diverging")[code] == kind
         seen.add(kind)
     assert len(seen) >= 2          # the sample exercises more than one outcome
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_branch_scores_equal_reference_and_the_whole_host_score(seed):
+    """The kernel's scores are its numpy twin's bit for bit, and the host cut to the box about
+    the placed child scores as the whole host does (compare + branch_score, the 8.15 score)."""
+    from mhmap.config import DivergenceConfig, ICPConfig
+    from mhmap.filter.branches import branch_score
+    from mhmap.geometry.poses import transform_points
+    from mhmap.mapping.overlap import compare
+    rng = np.random.default_rng(seed)
+    host = random_curve(rng, 300) * 3.0           # a long parent, the child near one part of it
+    child = resample_polyline(host[100:140], 60) + rng.normal(0.0, 0.03, (60, 2))
+    child = child - child[0]                         # in its own frame, the branch point at 0
+    frames = [np.array([*host[100 + 3 * k] + rng.normal(0.0, 0.05, 2), rng.normal(0.0, 0.1)])
+              for k in range(12)]
+    frames.append(np.array([1e3, 1e3, 0.0]))        # far from the host: no host point near
+    placements = np.array([[f[0], f[1], np.cos(f[2]), np.sin(f[2])] for f in frames])
+    args = (host, tangent_angles(host), child, placements, 0.2, math.pi / 4, math.pi)
+    got, ref = K.branch_scores(*args), R.branch_scores(*args)
+    assert np.array_equal(got, ref) and got[-1] == 0.0 and (got[:-1] > 0).sum() >= 6
+    icp = ICPConfig(match_dist=0.2, angle_gate=math.pi / 4, directed_tangents=False)
+    whole = [branch_score((ov := compare(host, transform_points(f, child), (0.0, 0.0, 0.0), icp,
+                                         DivergenceConfig())).n_matches, ov.overlap_mean, 0.2) for f in frames]
+    assert np.array_equal(got, np.array(whole))
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 57])
+def test_tangent_angles_are_np_gradients_bit_for_bit(n):
+    p = np.random.default_rng(n).normal(size=(n, 2)) * 100.0
+    g = np.gradient(p, axis=0)
+    assert np.array_equal(tangent_angles(p), np.arctan2(g[:, 1], g[:, 0]))
+    with pytest.raises(ValueError):
+        tangent_angles(p[:1])

@@ -37,6 +37,19 @@ def test_T_union_contains_one_branch_near_the_true_junction():
     assert len(s.junction_points(1.0)) == 1
 
 
+def test_junction_points_are_kept_for_moved_copies_and_per_min_arm():
+    w = load_world("T_side_junction")
+    tr = truth_of(w)
+    s = generate_skeleton(disc_hulls(w, np.vstack([np.asarray(c)[::20] for c in tr.centreline])))
+    pose = np.array([1.0, -2.0, 0.7])
+    moved = s.transformed(pose)
+    fresh = generate_skeleton(disc_hulls(w, np.vstack([np.asarray(c)[::20] for c in tr.centreline])))
+    assert len(s.junction_points(1.0)) == 1 and len(s.junction_points(50.0)) == 0   # one memo entry each
+    np.testing.assert_allclose(moved.junction_points(1.0), transform_points(pose, s.junction_points(1.0)), atol=1e-9)
+    np.testing.assert_array_equal(moved.junction_points(1.0), fresh.transformed(pose).junction_points(1.0))
+    assert len(moved.junction_points(50.0)) == 0
+
+
 def test_transformed_geometry_is_a_rigid_move():
     w = load_world("L_left_junction")
     tr = truth_of(w)

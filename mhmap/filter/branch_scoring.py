@@ -4,19 +4,48 @@ weights and configuration)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..config import ICPConfig
+from ..geometry.curves import tangent_angles
 from ..geometry.poses import compose, transform_points
-from ..mapping.overlap import compare
+from ..mapping import kernels as K
+from ..mapping.icp import tangent_period
 from ..mapping.skeleton import polyline_length
 from ..mapping.skeleton_map import SkeletonMap
-from .branches import branch_score, make_grid_from_bins, window
+from .branches import make_grid_from_bins, window
 from .resampling import normalize_log_weights
 
 if TYPE_CHECKING:
     from .mapper import Hypothesis
+
+
+@dataclass(frozen=True)
+class _BranchSite:
+    """A child's branch grid, read once per scoring (:meth:`BranchScoring._site`)."""
+    local: np.ndarray                 # the host splice in the parent's frame
+    host: np.ndarray                  # the same in the world
+    parent_frame: np.ndarray
+    edges: np.ndarray | None          # the child's medial-axis edges stacked, in the child's frame
+    tangents: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "tangents", tangent_angles(self.host))
+
+    def scores(self, frames: list, icp: ICPConfig) -> np.ndarray:
+        """The 8.15 score of the child placed at each world frame (one numba call,
+        :func:`mhmap.mapping.kernels.branch_scores`: only the host points near the placed child
+        are matched, with the whole host's tangents — the late side arms of a 30 m parent
+        compared the whole parent, mostly unmatched, bin after bin in Python)."""
+        if self.edges is None or not frames:
+            return np.zeros(len(frames))
+        # cos and sin as transform_points takes them, so the placed points are its bits
+        placements = np.array([[f[0], f[1], np.cos(f[2]), np.sin(f[2])] for f in frames], np.float64)
+        return K.branch_scores(self.host, self.tangents, self.edges, placements, float(icp.match_dist),
+                               float(icp.angle_gate), float(tangent_period(icp)))
 
 
 class BranchScoring:
@@ -25,42 +54,48 @@ class BranchScoring:
     def _parent_host(self, m: SkeletonMap, child: int) -> np.ndarray | None:
         """World polyline of the parent splice the child's branch point slides on (the u-space
         of the branch grid, :meth:`SkeletonMap.branch_host`)."""
+        site = self._site(m, child)
+        return None if site is None else site.host
+
+    def _site(self, m: SkeletonMap, child: int) -> "_BranchSite | None":
+        """What every bin of the child's grid reads, found once per scoring: the host splice
+        (parent frame and world), its arc lengths, the parent's world frame and the child's
+        medial-axis points in its own frame."""
         par = m.skeletons[child].parent
         g = m.skeletons[par].geometry
         if g is None or not g.splices:
             return None
-        return transform_points(m.world_frame(par), m.branch_host(child))
+        local = m.branch_host(child)
+        parent_frame = m.world_frame(par)
+        cg = m.skeletons[child].geometry
+        edges = np.vstack([pl for _, _, pl in cg.edges]) if cg is not None and cg.edges else None
+        return _BranchSite(local, transform_points(parent_frame, local), parent_frame, edges)
 
-    def _bin_score(self, h: Hypothesis, child: int, b: int, host: np.ndarray) -> float:
+    def _bin_scores(self, h: Hypothesis, child: int, bins, site: "_BranchSite") -> np.ndarray:
+        """Scores of the child's branch point at each of ``bins`` (cached per hypothesis and
+        child until the child changes): the child's polylines with its branch point at the
+        bin's arc, what m.with_branch(...)'s world geometry holds, without copying the map or
+        moving the child's polygon and splices."""
         cache = h.bin_scores.setdefault(child, {})
-        if b in cache:
-            return cache[b]
-        m = h.map
-        arc = min(max(b * self.fcfg.branch_bin_width, 0.0), polyline_length(host))
-        # the child's polylines with its branch point at ``arc`` (what m.with_branch(...)'s world
-        # geometry holds, without copying the map or moving the child's polygon and splices)
-        g = m.skeletons[child].geometry
-        score = 0.0
-        if g is not None and g.edges:
-            par = m.skeletons[child].parent
-            frame = compose(m.world_frame(par), m.branch_on_parent(child, arc))
-            pts = np.vstack([transform_points(frame, pl) for _, _, pl in g.edges])
-            ov = compare(host, pts, (0.0, 0.0, 0.0), self.cfg.mapping.icp, self.cfg.mapping.divergence)
-            score = branch_score(ov.n_matches, ov.overlap_mean, self.cfg.mapping.icp.match_dist)
-        cache[b] = score
-        return score
+        todo = sorted({int(b) for b in bins} - set(cache))
+        L = polyline_length(site.host)
+        frames = [compose(site.parent_frame, h.map.branch_on_parent(
+            child, min(max(b * self.fcfg.branch_bin_width, 0.0), L), site.local)) for b in todo]
+        for b, sc in zip(todo, site.scores(frames, self.cfg.mapping.icp)):
+            cache[b] = float(sc)
+        return np.array([cache[int(b)] for b in bins])
 
     def _grid(self, h: Hypothesis, child: int):
         idx = [i for i, p in enumerate(self.particles) if p.hyp == h.id and child in self.windows[i]]
-        host = self._parent_host(h.map, child)
-        if not idx or host is None:
+        site = self._site(h.map, child)
+        if not idx or site is None:
             return None, idx
-        L = polyline_length(host)
+        L = polyline_length(site.host)
         max_bin = int(math.floor(L / self.fcfg.branch_bin_width + 1e-9))
         bins = np.stack([window(self.windows[i][child], self.fcfg.n_branch_bins, max_bin) for i in idx])
         g = make_grid_from_bins(child, h.map.skeletons[child].parent, bins, self.fcfg.branch_bin_width, L)
         before = len(h.bin_scores.get(child, {}))
-        g.scores = np.array([self._bin_score(h, child, int(b), host) for b in g.unique])
+        g.scores = self._bin_scores(h, child, g.unique, site)
         g.n_evaluations = len(h.bin_scores[child]) - before
         return g, idx
 
@@ -102,8 +137,7 @@ class BranchScoring:
                 self.branch_factor[i][child] = float(new[j])
             top = idx[int(np.argmax(w[idx]))]
             bb = self._chosen_bin(g, idx.index(top), self.windows[top][child])
-            host = self._parent_host(h.map, child)
-            arc = min(bb * self.fcfg.branch_bin_width, polyline_length(host))
+            arc = min(bb * self.fcfg.branch_bin_width, polyline_length(self._parent_host(h.map, child)))
             h.map = h.map.with_branch(child, h.map.branch_on_parent(child, arc))
             h.members_seen[child] = len(h.map.skeletons[child].members)
             rec = g.to_record()

@@ -34,9 +34,17 @@ def resample_polyline(pts, n: int) -> np.ndarray:
 
 
 def tangent_angles(pts) -> np.ndarray:
-    """Tangent angle at each point of an ordered polyline (central differences)."""
+    """Tangent angle at each point of an ordered polyline (central differences, one-sided at
+    the ends: ``np.gradient``'s arithmetic, written out — a third of its call cost on the
+    short curves the filter compares thousands of times)."""
     pts = np.asarray(pts, float)
-    g = np.gradient(pts, axis=0)
+    if pts.ndim != 2 or len(pts) < 2:
+        g = np.gradient(pts, axis=0)          # np.gradient's own error for a bad shape
+    else:
+        g = np.empty_like(pts)
+        g[1:-1] = (pts[2:] - pts[:-2]) / 2.0
+        g[0] = pts[1] - pts[0]
+        g[-1] = pts[-1] - pts[-2]
     return np.arctan2(g[:, 1], g[:, 0])
 
 

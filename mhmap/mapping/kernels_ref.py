@@ -373,6 +373,26 @@ def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cont
     return len(pairs), float(d.sum()), float(da.sum()), float(cost), contig
 
 
+def branch_scores(host, ang_host, child, placements, max_dist, angle_gate, period):
+    """The 8.15 score of each placement (x, y, cos θ, sin θ) of ``child`` on ``host`` (numpy;
+    the definitions are in :func:`mhmap.mapping.kernels.branch_scores`)."""
+    out = np.zeros(len(placements))
+    for u, (x, y, c, s) in enumerate(np.asarray(placements, np.float64)):
+        pts = np.column_stack([x + c * child[:, 0] - s * child[:, 1], y + s * child[:, 0] + c * child[:, 1]])
+        g = np.gradient(pts, axis=0)
+        tang = np.arctan2(g[:, 1], g[:, 0])
+        lo, hi = pts.min(axis=0) - 1.01 * max_dist, pts.max(axis=0) + 1.01 * max_dist
+        keep = np.all((host >= lo) & (host <= hi), axis=1)
+        if not keep.any():
+            continue
+        a, ang_a = (host, ang_host) if keep.sum() < 2 else (host[keep], ang_host[keep])
+        pairs = match_pairs(a, ang_a, pts, tang, max_dist, angle_gate, period)
+        if len(pairs):
+            mean = float(np.hypot(*(a[pairs[:, 0]] - pts[pairs[:, 1]]).T).sum()) / len(pairs)
+            out[u] = len(pairs) * max(0.0, 1.0 - mean / max_dist)
+    return out
+
+
 def divergence_code(h, ang_h, c0, ang_c0, pose, div_dist, div_ang, period, ext_tol):
     """0 contained, 1 extending, 2 diverging: the kind of the 7.1 test of ``c0`` placed at
     ``pose`` on host ``h`` (numpy; the definitions are in :mod:`mhmap.mapping.divergence`)."""

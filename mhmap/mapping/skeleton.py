@@ -139,6 +139,9 @@ class SkeletonGeometry:
     branches: tuple
     splices: tuple
     polygon: Polygon | None = field(default=None, compare=False)
+    # min_arm -> indices of junction_points' nodes; shared by the rigidly moved copies, whose
+    # arms are as long (the population log asks every hypothesis' map at every node)
+    _junction_memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def polylines(self) -> list[np.ndarray]:
@@ -156,8 +159,14 @@ class SkeletonGeometry:
         """Branch nodes with at least three arms reaching ``min_arm`` or farther (the arm's
         reach is the longest path out of the node through that edge): real junctions inside one
         skeleton tree, not hull-bump spurs."""
+        key = float(min_arm)
+        if key not in self._junction_memo:
+            self._junction_memo[key] = self._junction_nodes(key)
+        return self.nodes[list(self._junction_memo[key])].reshape(-1, 2)
+
+    def _junction_nodes(self, min_arm: float) -> tuple:
         if not self.branches:
-            return np.zeros((0, 2))
+            return ()
         kg = nx.Graph()
         for i, j, pl in self.edges:
             kg.add_edge(i, j, weight=polyline_length(pl))
@@ -170,8 +179,8 @@ class SkeletonGeometry:
                 reach = kg[b][nb]["weight"] + max(nx.single_source_dijkstra_path_length(h, nb).values())
                 arms += reach >= min_arm
             if arms >= 3:
-                out.append(self.nodes[b])
-        return np.array(out).reshape(-1, 2)
+                out.append(b)
+        return tuple(out)
 
     def points(self) -> np.ndarray:
         """All polyline points (the skeleton's point soup)."""
@@ -190,7 +199,8 @@ class SkeletonGeometry:
             nodes=tp(self.nodes), edges=tuple((i, j, tp(p)) for i, j, p in self.edges),
             leaves=self.leaves, branches=self.branches,
             splices=tuple((i, j, tp(p)) for i, j, p in self.splices),
-            polygon=None if self.polygon is None else transform_polygon(pose, self.polygon))
+            polygon=None if self.polygon is None else transform_polygon(pose, self.polygon),
+            _junction_memo=self._junction_memo)
 
 
 def union_shape(hulls: Sequence, closing: float) -> Polygon:

@@ -182,16 +182,16 @@ class SkeletonMap(MapGraph, MapCaches):
         host = self.branch_host(sid)
         self.skeletons[sid] = replace(self.skeletons[sid], host=(*map(float, host[0]), *map(float, host[-1])))
 
-    def branch_on_parent(self, sid: int, arc: float) -> np.ndarray:
+    def branch_on_parent(self, sid: int, arc: float, host: np.ndarray | None = None) -> np.ndarray:
         """The frame (in the parent's frame) at arc length ``arc`` along the branch's host splice
         (:meth:`branch_host`), with the child's current heading: the grid of branch locations of
         8.15 slides a branch along its parent with this. The heading is kept (a translation, not
         a rotation): the splice tangent near a junction bends towards the branch, and taking it
         as the frame's θ rotated the whole child about its branch point (Y_junction seed 3, node
         32: the branch frame's θ 0.70 rad became 0.00–0.63 rad across the 11 bins, the node
-        moved 0.72 m)."""
+        moved 0.72 m). ``host``: :meth:`branch_host`'s splice when the caller has it already."""
         s = self.skeletons[sid]
-        host = self.branch_host(sid)
+        host = self.branch_host(sid) if host is None else host
         d = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(host, axis=0).T))])
         a = float(np.clip(arc, 0.0, d[-1]))
         x, y = np.interp(a, d, host[:, 0]), np.interp(a, d, host[:, 1])

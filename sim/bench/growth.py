@@ -10,10 +10,19 @@ ratio of the mean over the last 30 nodes to that over nodes 30–60; ``growth.pn
 temporary directory unless ``--out``, path printed) plots both against the node index, and the
 peak resident memory of the process (``getrusage``) is printed after the experience and after
 the mapping. Wall figures depend on machine load: the load average is printed beside them.
+
+That single pass measures nodes 30–60 and the last 30 minutes apart, and this machine's speed
+drifts over minutes (the same code gave ×1.32–2.42 in one evening, its early nodes 35 or 50 ms
+from one run to the next). So the bench also *replays* the two blocks interleaved
+(:func:`replayed_costs`): the mapper is pickled just before each block (warm-up nodes included),
+and each block is run again from its pickle ``--repeats`` times, early and late alternating; a
+node's cost is the minimum over the repeats (the same deterministic work each time: the mapper
+carries its random generator). The ratio of those means is printed beside the single pass's.
 """
 from __future__ import annotations
 
 import os
+import pickle
 import resource
 import tempfile
 import time
@@ -61,6 +70,44 @@ def peak_ratio(seconds: np.ndarray) -> float:
         return float("nan")
     blocks = [seconds[a:a + 30].mean() for a in range(30, len(seconds) - 29, 30)]
     return float(max(blocks) / seconds[30:60].mean())
+
+
+WARMUP = 5
+
+
+def replayed_costs(cfg, experience, blocks, repeats: int, sensed=None) -> list[np.ndarray]:
+    """Per-node ``add_node`` seconds of each block (start, stop) of ``experience``, the minimum
+    over ``repeats`` replays run interleaved (block 1, block 2, …, block 1, …) from the mapper
+    pickled ``WARMUP`` nodes before each block (those nodes run untimed, to warm the caches a
+    pickle does not carry). One pf mapper is built and fed the experience once to make the
+    pickles."""
+    from mhmap.mappers import make_mapper
+    from mhmap.pipeline import start_pose
+    from mhmap.sensing.pipeline import SpatialSensor
+    if sensed is None:
+        sensor = SpatialSensor(cfg)
+        sensed = [sensor.process(r) for r in experience.nodes]
+    starts = sorted({max(0, a - WARMUP) for a, _ in blocks})
+    mapper = make_mapper("pf", cfg, np.random.default_rng(0))
+    mapper.set_origin(start_pose(experience))
+    snaps = {}
+    for i, (rec, sn) in enumerate(zip(experience.nodes, sensed)):
+        if i in starts:
+            snaps[i] = pickle.dumps(mapper)
+        if i >= max(b for _, b in blocks):
+            break
+        mapper.add_node(rec, sn)
+    best = [np.full(b - a, np.inf) for a, b in blocks]
+    for _ in range(max(1, repeats)):
+        for k, (a, b) in enumerate(blocks):
+            m = pickle.loads(snaps[max(0, a - WARMUP)])
+            for i in range(max(0, a - WARMUP), b):
+                t0 = time.perf_counter()
+                m.add_node(experience.nodes[i], sensed[i])
+                dt = time.perf_counter() - t0
+                if i >= a:
+                    best[k][i - a] = min(best[k][i - a], dt)
+    return best
 
 
 def save_png(path: Path, seconds: np.ndarray, update: np.ndarray, title: str) -> None:
@@ -121,6 +168,12 @@ def main(args) -> int:
         print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
         print(f"growth: costliest block of 30 / nodes 30-60: x{peak_ratio(s):.2f} (node), x{peak_ratio(s - u):.2f} (rest)")
     print(f"peak resident memory: {rss_exp:.0f} MB after the experience, {peak_rss_mb():.0f} MB after the mapping")
+    repeats = int(getattr(args, "repeats", None) or (2 if quick else 5))
+    if len(s) >= 90:
+        t0 = time.perf_counter()
+        early, late = replayed_costs(cfg, exp, [(30, 60), (len(s) - 30, len(s))], repeats)
+        print(f"growth, blocks replayed interleaved (min of {repeats}, {time.perf_counter() - t0:.0f} s): "
+              f"nodes 30-60 {early.mean():.3f} s, last 30 {late.mean():.3f} s: x{late.mean() / early.mean():.2f}")
     png = out / "growth.png"
     save_png(png, s, u, f"{world.name}: pf node cost vs node (load {load[0]:.1f})")
     print(f"picture: {png}")
