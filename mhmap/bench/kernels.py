@@ -57,6 +57,8 @@ def main(args) -> int:
         w = K.gicp_weights(aa, ab, pose[2], ip, 0.05, 0.001)
         eye, none = np.eye(3), np.zeros(0)
         ov_args = (0.2, gate, per, 0.2, 0.05, 0.001)
+        child = b[: n // 2] - b[0]          # a branch grid's 11 placements of half a curve on a
+        place = np.array([[*a[min(k * n // 40, n - 1)], math.cos(0.03 * k), math.sin(0.03 * k)] for k in range(11)])
         cases = {
             "match_pairs": (lambda: K.match_pairs(a, aa, b, ab, 0.2, gate, per),
                             lambda: R.match_pairs(a, aa, b, ab, 0.2, gate, per)),
@@ -71,6 +73,8 @@ def main(args) -> int:
                             lambda: R.gn_minimize(a, b, pose, 0, a, none, none, pose, ip, w, 1e-4)),
             "overlap_metrics": (lambda: K.overlap_metrics(a, aa, b, ab, pose, *ov_args),
                                 lambda: R.overlap_metrics(a, aa, b, ab, pose, *ov_args)),
+            "branch_scores": (lambda: K.branch_scores(a, aa, child, place, 0.2, gate, per),
+                              lambda: R.branch_scores(a, aa, child, place, 0.2, gate, per)),
             "divergence_code": (lambda: K.divergence_code(a, aa, b, ab, pose, 0.3, math.pi / 6, per, -1.0),
                                 lambda: R.divergence_code(a, aa, b, ab, pose, 0.3, math.pi / 6, per, -1.0)),
         }
