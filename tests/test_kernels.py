@@ -367,3 +367,15 @@ def test_tangent_angles_are_np_gradients_bit_for_bit(n):
     assert np.array_equal(tangent_angles(p), np.arctan2(g[:, 1], g[:, 0]))
     with pytest.raises(ValueError):
         tangent_angles(p[:1])
+
+
+def test_closest_indices_distances_are_a_kd_trees():
+    """localize._same reads its crops' closest distances from the brute-force kernel: the very
+    values of scipy's k-d tree (the dedupe of 8.10.2 unchanged to the bit)."""
+    from scipy.spatial import cKDTree
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n, m = rng.integers(3, 120, 2)
+        a = np.cumsum(rng.normal(0.0, 0.05, (n, 2)), axis=0) + rng.normal(0.0, 10.0, 2)
+        b = a[rng.integers(0, n, m)] + rng.normal(0.0, 0.03, (m, 2))
+        assert np.array_equal(K.closest_indices(a, b)[1], cKDTree(b).query(a)[0])

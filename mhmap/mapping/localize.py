@@ -24,11 +24,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..config import DivergenceConfig, ICPConfig, LocalizeConfig
 from ..geometry.curves import Curve, ExactCurve
 from ..geometry.poses import wrap_angle
+from . import kernels as K
 from .divergence import CONTAINED, DIVERGING, EXTENDING, divergence_kind
 from .icp import ICPResult, curve_arrays, icp_full, pose_from_utheta, reference_point, utheta_from_pose
 from .overlap import compare
@@ -72,10 +72,15 @@ def crop_splice(splice: np.ndarray, xy, radius: float) -> np.ndarray | None:
 
 
 def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    """Two crops are one splice when each one's mean distance to the other is below ``tol``
+    (8.10.2's dedupe; the closest distances by the numba brute force, the same values as a
+    k-d tree's on these ~100-point crops, without building two trees per pair)."""
     if abs(len(a) - len(b)) > max(3, 0.1 * len(a)):     # the cheap half of the test first
         return False
-    da, _ = cKDTree(b).query(a)
-    db, _ = cKDTree(a).query(b)
+    a = np.ascontiguousarray(a, np.float64)
+    b = np.ascontiguousarray(b, np.float64)
+    _, da = K.closest_indices(a, b)
+    _, db = K.closest_indices(b, a)
     return max(float(da.mean()), float(db.mean())) < tol
 
 

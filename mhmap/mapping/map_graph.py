@@ -85,12 +85,11 @@ class MapGraph:
         ends = {sid: [np.asarray(t, float) for t in g.terminals]
                 for sid in sorted(self.skeletons) if (g := self.world_geometry(sid)) is not None}
         out = []
+        tree = cKDTree(pts) if len(pts) else None     # one tree; a terminal asks for other skeletons' points near it
         for sid, terms in ends.items():
-            others = pts[ids != sid]
-            tree = cKDTree(others) if len(others) else None
             for t in terms:
-                if tree is not None and tree.query(t)[0] <= self.params.terminal_contained and \
-                        not self._shared_end(sid, t, ends, pts, ids):
+                near = tree.query_ball_point(t, self.params.terminal_contained) if tree is not None else []
+                if any(ids[i] != sid for i in near) and not self._shared_end(sid, t, ends, pts, ids):
                     continue
                 if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
                     continue
