@@ -1,4 +1,6 @@
-"""Raw motion-fit heading error vs odometry, relative to the previous node (pf mapper re-run)."""
+"""Raw motion-fit heading error vs odometry, relative to the previous node (pf mapper re-run).
+Session 18 added the split by stretch (straight / bend: true step turn above 0.06 rad) and by
+move and sweep; the session-17 lines (extending, contained) are printed first, as before."""
 import sys, numpy as np
 from mhmap.io.experience import Experience
 from mhmap.config import MhmapConfig
@@ -32,10 +34,13 @@ for run in sys.argv[1:]:
             odo = wrap(rec.motion[2] - dtrue)
             if f is not None:
                 fe = wrap(f[0][2] - prevE[2] - dtrue)
-                out.append((odo, fe, f[1] != CONTAINED))
+                out.append((odo, fe, f[1] != CONTAINED, abs(dtrue) > 0.06, rec.action == 'f', rec.sweep == 'front'))
         prevT = T; prevE = m.ml_hyp.map.node_pose(rec.node)
-o = np.array([(a, b, c) for a, b, c in out])
-for lab, sel in (("extending", o[:, 2] == 1), ("contained", o[:, 2] == 0)):
+o = np.array(out, float)
+ext, bend, fwd, front = (o[:, i] == 1 for i in range(2, 6))
+for lab, sel in (("extending", ext), ("contained", ~ext), ("fwd front", fwd & front), ("fwd back", fwd & ~front),
+                 ("bwd front", ~fwd & front), ("bwd back", ~fwd & ~front), ("extending straight", ext & ~bend),
+                 ("extending bend", ext & bend), ("contained straight", ~ext & ~bend), ("contained bend", ~ext & bend)):
     q = o[sel]
     if len(q):
-        print(lab, len(q), "odo sd %.4f  fit sd %.4f  fit mean %.4f  corr %.2f" % (q[:, 0].std(), q[:, 1].std(), q[:, 1].mean(), np.corrcoef(q[:, 0], q[:, 1])[0, 1]))
+        print(lab, len(q), "odo mean %.4f" % q[:, 0].mean(), "odo sd %.4f  fit sd %.4f  fit mean %.4f  corr %.2f" % (q[:, 0].std(), q[:, 1].std(), q[:, 1].mean(), np.corrcoef(q[:, 0], q[:, 1])[0, 1]))
