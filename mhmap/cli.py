@@ -100,7 +100,7 @@ def _bench_command(sub) -> None:
     p.add_argument("--particles", type=int, default=None, help="growth: particles of the pf mapper (default 40)")
     p.add_argument("--out", default=None, help="growth: directory for the run and growth.png (default: a temporary one)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="growth: replays of the two compared blocks, interleaved (default 5; 2 with --quick)")
+                   help="growth: replays of the two compared blocks, interleaved (default 5; 2 with --quick; 0: none)")
 
 
 def _walk_command(sub) -> None:

@@ -49,3 +49,11 @@ def test_replayed_costs_time_each_block_from_its_pickle():
     early, late = replayed_costs(apply_overrides(MhmapConfig(), 8), exp, [(3, 6), (12, 16)], repeats=2)
     assert early.shape == (3,) and late.shape == (4,)
     assert np.all(np.isfinite(early)) and np.all(early > 0) and np.all(late > 0)
+    with pytest.raises(ValueError, match="repeats"):
+        replayed_costs(apply_overrides(MhmapConfig(), 8), exp, [(3, 6)], repeats=0)
+
+
+def test_bench_growth_refuses_negative_repeats():
+    from sim.bench.growth import main
+    with pytest.raises(SystemExit, match="repeats"):
+        main(SimpleNamespace(quick=True, particles=8, out=None, repeats=-1))

@@ -77,13 +77,15 @@ WARMUP = 5
 
 def replayed_costs(cfg, experience, blocks, repeats: int, sensed=None) -> list[np.ndarray]:
     """Per-node ``add_node`` seconds of each block (start, stop) of ``experience``, the minimum
-    over ``repeats`` replays run interleaved (block 1, block 2, …, block 1, …) from the mapper
+    over ``repeats`` (≥ 1) replays run interleaved (block 1, block 2, …, block 1, …) from the mapper
     pickled ``WARMUP`` nodes before each block (those nodes run untimed, to warm the caches a
     pickle does not carry). One pf mapper is built and fed the experience once to make the
     pickles."""
     from mhmap.mappers import make_mapper
     from mhmap.pipeline import start_pose
     from mhmap.sensing.pipeline import SpatialSensor
+    if repeats < 1:
+        raise ValueError(f"replayed_costs: repeats must be >= 1, got {repeats}")
     if sensed is None:
         sensor = SpatialSensor(cfg)
         sensed = [sensor.process(r) for r in experience.nodes]
@@ -98,7 +100,7 @@ def replayed_costs(cfg, experience, blocks, repeats: int, sensed=None) -> list[n
             break
         mapper.add_node(rec, sn)
     best = [np.full(b - a, np.inf) for a, b in blocks]
-    for _ in range(max(1, repeats)):
+    for _ in range(repeats):
         for k, (a, b) in enumerate(blocks):
             m = pickle.loads(snaps[max(0, a - WARMUP)])
             for i in range(max(0, a - WARMUP), b):
@@ -139,6 +141,10 @@ def main(args) -> int:
     from ..synthetic import SyntheticSource
 
     quick = bool(getattr(args, "quick", False))
+    repeats = getattr(args, "repeats", None)
+    repeats = (2 if quick else 5) if repeats is None else int(repeats)
+    if repeats < 0:
+        raise SystemExit(f"bench growth: --repeats must be >= 0 (0: no replay), got {repeats}")
     world, length = network(n_arms=1, arm=2.0) if quick else network()
     src = SyntheticSource(world, seed=0)
     t0 = time.perf_counter()
@@ -168,8 +174,7 @@ def main(args) -> int:
         print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
         print(f"growth: costliest block of 30 / nodes 30-60: x{peak_ratio(s):.2f} (node), x{peak_ratio(s - u):.2f} (rest)")
     print(f"peak resident memory: {rss_exp:.0f} MB after the experience, {peak_rss_mb():.0f} MB after the mapping")
-    repeats = int(getattr(args, "repeats", None) or (2 if quick else 5))
-    if len(s) >= 90:
+    if len(s) >= 90 and repeats > 0:
         t0 = time.perf_counter()
         early, late = replayed_costs(cfg, exp, [(30, 60), (len(s) - 30, len(s))], repeats)
         print(f"growth, blocks replayed interleaved (min of {repeats}, {time.perf_counter() - t0:.0f} s): "
