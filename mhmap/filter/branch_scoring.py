@@ -31,9 +31,11 @@ class _BranchSite:
     parent_frame: np.ndarray
     edges: np.ndarray | None          # the child's medial-axis edges stacked, in the child's frame
     tangents: np.ndarray = field(init=False)
+    length: float = field(init=False)  # of the host splice: the grid's u-space
 
     def __post_init__(self):
         object.__setattr__(self, "tangents", tangent_angles(self.host))
+        object.__setattr__(self, "length", polyline_length(self.host))
 
     def scores(self, frames: list, icp: ICPConfig) -> np.ndarray:
         """The 8.15 score of the child placed at each world frame (one numba call,
@@ -54,13 +56,16 @@ class BranchScoring:
     def _parent_host(self, m: SkeletonMap, child: int) -> np.ndarray | None:
         """World polyline of the parent splice the child's branch point slides on (the u-space
         of the branch grid, :meth:`SkeletonMap.branch_host`)."""
-        site = self._site(m, child)
-        return None if site is None else site.host
+        par = m.skeletons[child].parent
+        g = m.skeletons[par].geometry
+        if g is None or not g.splices:
+            return None
+        return transform_points(m.world_frame(par), m.branch_host(child))
 
     def _site(self, m: SkeletonMap, child: int) -> "_BranchSite | None":
         """What every bin of the child's grid reads, found once per scoring: the host splice
-        (parent frame and world), its arc lengths, the parent's world frame and the child's
-        medial-axis points in its own frame."""
+        (parent frame and world, its tangents and length), the parent's world frame and the
+        child's medial-axis points in its own frame."""
         par = m.skeletons[child].parent
         g = m.skeletons[par].geometry
         if g is None or not g.splices:
@@ -78,9 +83,8 @@ class BranchScoring:
         moving the child's polygon and splices."""
         cache = h.bin_scores.setdefault(child, {})
         todo = sorted({int(b) for b in bins} - set(cache))
-        L = polyline_length(site.host)
         frames = [compose(site.parent_frame, h.map.branch_on_parent(
-            child, min(max(b * self.fcfg.branch_bin_width, 0.0), L), site.local)) for b in todo]
+            child, min(max(b * self.fcfg.branch_bin_width, 0.0), site.length), site.local)) for b in todo]
         for b, sc in zip(todo, site.scores(frames, self.cfg.mapping.icp)):
             cache[b] = float(sc)
         return np.array([cache[int(b)] for b in bins])
@@ -89,15 +93,15 @@ class BranchScoring:
         idx = [i for i, p in enumerate(self.particles) if p.hyp == h.id and child in self.windows[i]]
         site = self._site(h.map, child)
         if not idx or site is None:
-            return None, idx
-        L = polyline_length(site.host)
+            return None, idx, site
+        L = site.length
         max_bin = int(math.floor(L / self.fcfg.branch_bin_width + 1e-9))
         bins = np.stack([window(self.windows[i][child], self.fcfg.n_branch_bins, max_bin) for i in idx])
         g = make_grid_from_bins(child, h.map.skeletons[child].parent, bins, self.fcfg.branch_bin_width, L)
         before = len(h.bin_scores.get(child, {}))
         g.scores = self._bin_scores(h, child, g.unique, site)
         g.n_evaluations = len(h.bin_scores[child]) - before
-        return g, idx
+        return g, idx, site
 
     def _chosen_bin(self, g, row: int, centre: int) -> int:
         """The bin a hypothesis moves its child to: the best slot of its most probable
@@ -125,7 +129,7 @@ class BranchScoring:
             if child not in h.map.skeletons:
                 continue
             h.bin_scores.pop(child, None)
-            g, idx = self._grid(h, child)
+            g, idx, site = self._grid(h, child)
             if g is None:
                 continue
             if g.scores.max() <= 0:
@@ -137,8 +141,8 @@ class BranchScoring:
                 self.branch_factor[i][child] = float(new[j])
             top = idx[int(np.argmax(w[idx]))]
             bb = self._chosen_bin(g, idx.index(top), self.windows[top][child])
-            arc = min(bb * self.fcfg.branch_bin_width, polyline_length(self._parent_host(h.map, child)))
-            h.map = h.map.with_branch(child, h.map.branch_on_parent(child, arc))
+            arc = min(bb * self.fcfg.branch_bin_width, site.length)
+            h.map = h.map.with_branch(child, h.map.branch_on_parent(child, arc, site.local))
             h.members_seen[child] = len(h.map.skeletons[child].members)
             rec = g.to_record()
             rec.update(hyp=h.id, chosen_bin=int(bb), chosen_arc=float(arc), new_evaluations=g.n_evaluations)

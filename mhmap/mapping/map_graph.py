@@ -89,7 +89,7 @@ class MapGraph:
         for sid, terms in ends.items():
             for t in terms:
                 near = tree.query_ball_point(t, self.params.terminal_contained) if tree is not None else []
-                if any(ids[i] != sid for i in near) and not self._shared_end(sid, t, ends, pts, ids):
+                if np.any(ids[near] != sid) and not self._shared_end(sid, t, ends, pts, ids):
                     continue
                 if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
                     continue

@@ -75,7 +75,7 @@ def peak_ratio(seconds: np.ndarray) -> float:
 WARMUP = 5
 
 
-def replayed_costs(cfg, experience, blocks, repeats: int, sensed=None) -> list[np.ndarray]:
+def replayed_costs(cfg, experience, blocks, repeats: int) -> list[np.ndarray]:
     """Per-node ``add_node`` seconds of each block (start, stop) of ``experience``, the minimum
     over ``repeats`` (≥ 1) replays run interleaved (block 1, block 2, …, block 1, …) from the mapper
     pickled ``WARMUP`` nodes before each block (those nodes run untimed, to warm the caches a
@@ -86,18 +86,15 @@ def replayed_costs(cfg, experience, blocks, repeats: int, sensed=None) -> list[n
     from mhmap.sensing.pipeline import SpatialSensor
     if repeats < 1:
         raise ValueError(f"replayed_costs: repeats must be >= 1, got {repeats}")
-    if sensed is None:
-        sensor = SpatialSensor(cfg)
-        sensed = [sensor.process(r) for r in experience.nodes]
-    starts = sorted({max(0, a - WARMUP) for a, _ in blocks})
+    sensor = SpatialSensor(cfg)
+    sensed = [sensor.process(r) for r in experience.nodes[:max(b for _, b in blocks)]]
+    starts = {max(0, a - WARMUP) for a, _ in blocks}
     mapper = make_mapper("pf", cfg, np.random.default_rng(0))
     mapper.set_origin(start_pose(experience))
     snaps = {}
     for i, (rec, sn) in enumerate(zip(experience.nodes, sensed)):
         if i in starts:
             snaps[i] = pickle.dumps(mapper)
-        if i >= max(b for _, b in blocks):
-            break
         mapper.add_node(rec, sn)
     best = [np.full(b - a, np.inf) for a, b in blocks]
     for _ in range(repeats):

@@ -168,68 +168,73 @@ def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cont
 
 
 @njit(cache=True)
+def _placed_with_tangents(child, x, y, c, sn, pts, tang):
+    """``child`` placed at (x, y) with cos θ = ``c``, sin θ = ``sn`` into ``pts``, its tangents into
+    ``tang`` (central differences, one-sided at the ends: ``tangent_angles``); returns the placed
+    points' box (x min, x max, y min, y max)."""
+    n = child.shape[0]
+    for j in range(n):
+        pts[j, 0] = x + c * child[j, 0] - sn * child[j, 1]
+        pts[j, 1] = y + sn * child[j, 0] + c * child[j, 1]
+    lo0 = hi0 = pts[0, 0]
+    lo1 = hi1 = pts[0, 1]
+    for j in range(n):
+        gx = pts[min(j + 1, n - 1), 0] - pts[max(j - 1, 0), 0]
+        gy = pts[min(j + 1, n - 1), 1] - pts[max(j - 1, 0), 1]
+        if 0 < j < n - 1:
+            gx = gx / 2.0
+            gy = gy / 2.0
+        tang[j] = math.atan2(gy, gx)
+        lo0 = min(lo0, pts[j, 0])
+        hi0 = max(hi0, pts[j, 0])
+        lo1 = min(lo1, pts[j, 1])
+        hi1 = max(hi1, pts[j, 1])
+    return lo0, hi0, lo1, hi1
+
+
+@njit(cache=True)
+def _host_in_box(host, ang_host, lo0, hi0, lo1, hi1):
+    """The host points (and tangents) inside the box, in order; the whole host when fewer than
+    2 are inside but some are; none (0 rows) when none is."""
+    nh = host.shape[0]
+    keep = np.empty(nh, np.bool_)
+    m = 0
+    for i in range(nh):
+        keep[i] = lo0 <= host[i, 0] <= hi0 and lo1 <= host[i, 1] <= hi1
+        m += keep[i]
+    if m == 1:
+        return host, ang_host
+    a = np.empty((m, 2), np.float64)
+    ang_a = np.empty(m, np.float64)
+    k = 0
+    for i in range(nh):
+        if keep[i]:
+            a[k, 0] = host[i, 0]
+            a[k, 1] = host[i, 1]
+            ang_a[k] = ang_host[i]
+            k += 1
+    return a, ang_a
+
+
+@njit(cache=True)
 def branch_scores(host, ang_host, child, placements, max_dist, angle_gate, period):
     """The 8.15 score of each placement of a child skeleton on its parent's host splice
     (:func:`mhmap.filter.branches.branch_score`: matches × (1 − mean distance / D), 0 without a
     match). ``child`` (n, 2): the child's points in its frame; ``placements`` (U, 4): x, y,
-    cos θ, sin θ of each placement. The child's tangents are taken at each placement (central
-    differences of the placed points, as ``tangent_angles``), and the host is cut to the box
-    about the placed child widened by 1.01 D: no host point outside it can be matched, so the
-    score is that of the whole host (fewer than 2 host points inside: 0 without any, else the
-    whole host)."""
+    cos θ, sin θ of each placement. The child's tangents are taken at each placement, and the
+    host is cut to the box about the placed child widened by 1.01 D: no host point outside it
+    can be matched, so the score is that of the whole host."""
     n = child.shape[0]
-    nh = host.shape[0]
     out = np.zeros(placements.shape[0], np.float64)
     pts = np.empty((n, 2), np.float64)
     tang = np.empty(n, np.float64)
-    keep = np.empty(nh, np.bool_)
     pad = 1.01 * max_dist
     for u in range(placements.shape[0]):
-        x = placements[u, 0]
-        y = placements[u, 1]
-        c = placements[u, 2]
-        sn = placements[u, 3]
-        for j in range(n):
-            pts[j, 0] = x + c * child[j, 0] - sn * child[j, 1]
-            pts[j, 1] = y + sn * child[j, 0] + c * child[j, 1]
-        lo0 = pts[0, 0]
-        hi0 = pts[0, 0]
-        lo1 = pts[0, 1]
-        hi1 = pts[0, 1]
-        for j in range(n):
-            gx = (pts[min(j + 1, n - 1), 0] - pts[max(j - 1, 0), 0])
-            gy = (pts[min(j + 1, n - 1), 1] - pts[max(j - 1, 0), 1])
-            if 0 < j < n - 1:
-                gx = gx / 2.0
-                gy = gy / 2.0
-            tang[j] = math.atan2(gy, gx)
-            lo0 = min(lo0, pts[j, 0])
-            hi0 = max(hi0, pts[j, 0])
-            lo1 = min(lo1, pts[j, 1])
-            hi1 = max(hi1, pts[j, 1])
-        lo0 -= pad
-        hi0 += pad
-        lo1 -= pad
-        hi1 += pad
-        m = 0
-        for i in range(nh):
-            keep[i] = lo0 <= host[i, 0] <= hi0 and lo1 <= host[i, 1] <= hi1
-            m += keep[i]
-        if m == 0:
+        lo0, hi0, lo1, hi1 = _placed_with_tangents(child, placements[u, 0], placements[u, 1], placements[u, 2],
+                                                   placements[u, 3], pts, tang)
+        a, ang_a = _host_in_box(host, ang_host, lo0 - pad, hi0 + pad, lo1 - pad, hi1 + pad)
+        if a.shape[0] == 0:
             continue
-        if m < 2:
-            a = host
-            ang_a = ang_host
-        else:
-            a = np.empty((m, 2), np.float64)
-            ang_a = np.empty(m, np.float64)
-            k = 0
-            for i in range(nh):
-                if keep[i]:
-                    a[k, 0] = host[i, 0]
-                    a[k, 1] = host[i, 1]
-                    ang_a[k] = ang_host[i]
-                    k += 1
         pairs = match_pairs(a, ang_a, pts, tang, max_dist, angle_gate, period)
         npairs = pairs.shape[0]
         if npairs == 0:
@@ -237,8 +242,7 @@ def branch_scores(host, ang_host, child, placements, max_dist, angle_gate, perio
         d = np.empty(npairs, np.float64)
         for k in range(npairs):
             d[k] = math.hypot(a[pairs[k, 0], 0] - pts[pairs[k, 1], 0], a[pairs[k, 0], 1] - pts[pairs[k, 1], 1])
-        mean = pairwise_sum(d) / npairs
-        out[u] = float(npairs) * max(0.0, 1.0 - mean / max_dist)
+        out[u] = float(npairs) * max(0.0, 1.0 - (pairwise_sum(d) / npairs) / max_dist)
     return out
 
 
