@@ -43,6 +43,31 @@ def test_match_pairs_equal(seed, period):
     assert np.all(dang <= math.pi / 4)
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_match_pairs_on_grid_equal_match_pairs(seed):
+    """The one-pass grid matching gives match_pairs' pairs: random overlaps, points on a lattice
+    (equal distances: the ties go to the lowest index both ways), a source with non-finite
+    points, a source far from the host and an empty source."""
+    rng = np.random.default_rng(seed)
+    a, aa, b, ab = pair(rng, 60 + 10 * seed, 80)
+    cases = [(a, aa, b, ab)]
+    lat = np.round(a / 0.05) * 0.05                       # lattice: many equal distances
+    blat = np.round(b / 0.05) * 0.05
+    cases.append((lat, tangent_angles(a), blat, tangent_angles(b)))
+    bn = b.copy()
+    bn[rng.integers(0, len(b), 5)] = np.nan
+    cases.append((a, aa, bn, ab))
+    cases.append((a, aa, b + 50.0, ab))
+    cases.append((a, aa, np.zeros((0, 2)), np.zeros(0)))
+    for ha, hang, s, sang in cases:
+        for period in (math.pi, 2 * math.pi):
+            grid = K.host_grid(ha, 0.2)
+            got = K.match_pairs_on_grid(ha, hang, grid, s, sang, 0.2, math.pi / 4, period)
+            ref = K.match_pairs(ha, hang, s, sang, 0.2, math.pi / 4, period)
+            np.testing.assert_array_equal(got, ref)
+    assert len(K.match_pairs_on_grid(a, aa, K.host_grid(a, 0.2), b, ab, 0.2, math.pi / 4, math.pi)) > 20
+
+
 def test_directed_gate_rejects_reversed_curve():
     rng = np.random.default_rng(11)
     a = random_curve(rng, 80)
@@ -311,6 +336,24 @@ def test_overlap_metrics_equal_reference(seed, period):
         assert k[0] == r[0] and k[1] == r[1] and k[2] == r[2] and k[4] == r[4]   # bit for bit
         assert k[3] == pytest.approx(r[3], rel=1e-12, abs=1e-12)                 # cost: summed in another order
         assert 0.0 <= k[4] <= 1.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_overlap_metrics_on_grid_equal_overlap_metrics(seed):
+    """The bucketed-host form gives overlap_metrics' five values to the bit: random overlaps
+    either curve the shorter, points on a lattice (ties), a contiguity gate narrower than the
+    cell, and a gate wider than it (the fallback)."""
+    from mhmap.mapping.kernels.overlap import _arc
+    rng = np.random.default_rng(300 + seed)
+    for t in range(16):
+        a, aa, b, ab = pair(rng, int(rng.integers(10, 200)), int(rng.integers(10, 150)))
+        if t % 5 == 4:
+            a, b = np.round(a / 0.05) * 0.05, np.round(b / 0.05) * 0.05
+        pose = rng.normal(0.0, [0.1, 0.1, 0.15]) if t % 4 else np.zeros(3)
+        for gate in (0.2, 0.12, 0.35):
+            args = (pose, 0.2, math.pi / 4, math.pi, gate, 0.0025, 0.0004)
+            got = K.overlap_metrics_on_grid(a, aa, K.host_grid(a, 0.2), _arc(a), b, ab, *args)
+            assert got == K.overlap_metrics(a, aa, b, ab, *args)
 
 
 @pytest.mark.parametrize("seed", range(8))

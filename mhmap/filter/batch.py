@@ -53,10 +53,11 @@ def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
     div_p = np.array([div.contig_gate, div.div_dist, div.div_ang], np.float64)
     out_f = np.zeros((len(jobs), 3, FK.N_FLOAT), np.float64)
     out_i = np.zeros((len(jobs), 3, FK.N_INT), np.int64)
+    order = FK.by_splice(job_splice)
 
     def share(first: int, step: int) -> None:
         FK.fit_batch(pts, ang, dist, unw, offsets, job_splice, job_start, b, ang_b, ref, inv_ref, icp_p,
-                     int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, first, step, out_f, out_i)
+                     int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, order, first, step, out_f, out_i)
 
     run_strided(share, n_jobs)
     return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]

@@ -19,7 +19,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ..mapping.kernels import closest_sample, divergence_code, icp_gn_prior, min_distance, overlap_metrics
+from ..mapping.kernels import closest_sample, divergence_code, host_grid, min_distance, overlap_metrics_on_grid
+from ..mapping.kernels.gauss_newton import _icp_on_grid
+from ..mapping.kernels.overlap import _arc
 
 # columns of the outputs, per candidate: floats (pose, arc, dθ, overlap metrics) and ints
 X, Y, TH, ARC, DTHETA, OVERLAP, CONTIG, ANG = range(8)
@@ -100,12 +102,13 @@ def _compose(ax, ay, ath, bx, by, bth):
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(pts, ang, b, ang_b, pose, icp_p, div_p, of, oi):
+def _evaluate(pts, ang, grid, arc, b, ang_b, pose, icp_p, div_p, of, oi):
     """The overlap metrics (:func:`mhmap.mapping.overlap.compare`) and divergence kind of
-    ``pose`` into the rows ``of`` / ``oi``; ``icp_p`` = (match_dist, angle_gate, period,
-    cov_along, cov_across), ``div_p`` = (contig_gate, div_dist, div_ang)."""
-    n, s, sa, _, contig = overlap_metrics(pts, ang, b, ang_b, pose, icp_p[0], icp_p[1], icp_p[2], div_p[0],
-                                          icp_p[3], icp_p[4])
+    ``pose`` into the rows ``of`` / ``oi``; ``grid``/``arc``: the splice bucketed
+    (:func:`~mhmap.mapping.kernels.host_grid`) and its arc length; ``icp_p`` = (match_dist,
+    angle_gate, period, cov_along, cov_across), ``div_p`` = (contig_gate, div_dist, div_ang)."""
+    n, s, sa, _, contig = overlap_metrics_on_grid(pts, ang, grid, arc, b, ang_b, pose, icp_p[0], icp_p[1], icp_p[2],
+                                                  div_p[0], icp_p[3], icp_p[4])
     of[X] = pose[0]
     of[Y] = pose[1]
     of[TH] = pose[2]
@@ -118,12 +121,21 @@ def _evaluate(pts, ang, b, ang_b, pose, icp_p, div_p, of, oi):
 
 @njit(cache=True, nogil=True)
 def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_start, b, ang_b, ref, inv_ref, icp_p, max_iter,
-              cost_tol, prior_w, div_p, first, step, out_f, out_i):
-    """Starts ``first``, ``first + step``, …: the three candidates of ``fit_job_pair`` each, written into
-    ``out_f`` (k, 3, N_FLOAT) and ``out_i`` (k, 3, N_INT). ``b``/``ang_b``: the node's curve and
-    tangents in the node frame; ``ref``: its reference point (x, y, tangent), ``inv_ref`` the
+              cost_tol, prior_w, div_p, order, first, step, out_f, out_i):
+    """Starts ``order[first]``, ``order[first + step]``, …: the three candidates of
+    ``fit_job_pair`` each, written into ``out_f`` (k, 3, N_FLOAT) and ``out_i`` (k, 3, N_INT).
+    ``order``: the starts grouped by splice (:func:`by_splice`), so that each splice is bucketed
+    once per run of its starts; the result does not depend on it. ``b``/``ang_b``: the node's curve
+    and tangents in the node frame; ``ref``: its reference point (x, y, tangent), ``inv_ref`` the
     inverse pose."""
-    for r in range(first, job_splice.shape[0], step):
+    n = order.shape[0]
+    if first >= n:
+        return
+    cur = job_splice[order[first]]
+    grid = host_grid(pts_all[offsets[cur]:offsets[cur + 1]], icp_p[0])
+    arc_s = _arc(pts_all[offsets[cur]:offsets[cur + 1]])
+    for q in range(first, n, step):
+        r = order[q]
         s = job_splice[r]
         o0 = offsets[s]
         o1 = offsets[s + 1]
@@ -131,12 +143,16 @@ def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_star
         ang = ang_all[o0:o1]
         dist = dist_all[o0:o1]
         unw = unw_all[o0:o1]
+        if s != cur:
+            cur = s
+            grid = host_grid(pts, icp_p[0])
+            arc_s = _arc(pts)
         start = job_start[r]
         # the ICP fit (fit_job): start converted through the placed reference point (utheta_from_pose)
         px, py, pth = _compose(start[0], start[1], start[2], ref[0], ref[1], ref[2])
         p0 = np.empty(2, np.float64)
         p0[0], p0[1] = _utheta(pts, dist, unw, px, py, pth)
-        params, _, _ = icp_gn_prior(pts, ang, b, ang_b, p0.copy(), 1, dist, unw, inv_ref, icp_p[0], icp_p[1],
+        params, _, _ = _icp_on_grid(grid, pts, ang, b, ang_b, p0.copy(), 1, dist, unw, inv_ref, icp_p[0], icp_p[1],
                                     icp_p[2], icp_p[3], icp_p[4], max_iter, cost_tol, p0, prior_w)
         hx, hy, hh = _host_frame(pts, dist, unw, params[0])
         pose = np.empty(3, np.float64)
@@ -145,12 +161,12 @@ def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_star
         dth = _wrap(params[1])
         if not (math.isfinite(pose[0]) and math.isfinite(pose[1]) and math.isfinite(pose[2])):
             pose[0], pose[1], pose[2] = start[0], start[1], start[2]
-        _evaluate(pts, ang, b, ang_b, pose, icp_p, div_p, out_f[r, 0], out_i[r, 0])
+        _evaluate(pts, ang, grid, arc_s, b, ang_b, pose, icp_p, div_p, out_f[r, 0], out_i[r, 0])
         out_f[r, 0, ARC] = arc
         out_f[r, 0, DTHETA] = dth
         # the start itself
         u0, th0 = _utheta(pts, dist, unw, start[0], start[1], start[2])
-        _evaluate(pts, ang, b, ang_b, start.copy(), icp_p, div_p, out_f[r, 1], out_i[r, 1])
+        _evaluate(pts, ang, grid, arc_s, b, ang_b, start.copy(), icp_p, div_p, out_f[r, 1], out_i[r, 1])
         out_f[r, 1, ARC] = u0
         out_f[r, 1, DTHETA] = th0
         # the start at its own arc with the fit's heading and lateral offset
@@ -165,12 +181,17 @@ def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_star
             aligned[0] = gx - sn * lat
             aligned[1] = gy + c * lat
             aligned[2] = _wrap(gh + th1)
-            _evaluate(pts, ang, b, ang_b, aligned, icp_p, div_p, out_f[r, 2], out_i[r, 2])
+            _evaluate(pts, ang, grid, arc_s, b, ang_b, aligned, icp_p, div_p, out_f[r, 2], out_i[r, 2])
             out_f[r, 2, ARC] = u0
             out_f[r, 2, DTHETA] = th1
         else:
             out_f[r, 2] = out_f[r, 1]
             out_i[r, 2] = out_i[r, 1]
+
+
+def by_splice(job_splice) -> np.ndarray:
+    """The starts' order for :func:`fit_batch`: grouped by splice, in start order within one."""
+    return np.argsort(np.asarray(job_splice), kind="stable").astype(np.int64)
 
 
 # ---------------------------------------------------------------- the particles' own reads of their splices

@@ -56,6 +56,6 @@ from .matching import (  # noqa: F401
     closest_sample,
     min_distance,
     GRID_MARGIN)
-from .overlap import branch_scores, divergence_code, overlap_metrics, pairwise_sum  # noqa: F401,E402
+from .overlap import branch_scores, divergence_code, overlap_metrics, overlap_metrics_on_grid, pairwise_sum  # noqa: F401,E402
 from .skeleton_tree import mst_edges, prune_spurs, tree_adjacency, tree_chains  # noqa: F401,E402
 from .polyline import extend_tip, resample_polyline, smooth_polyline, tip_tangent  # noqa: F401,E402

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .matching import wrap_period, match_pairs_on_grid, host_grid, _pair_info, gicp_cost
+from .matching import wrap_period, match_pairs_on_grid, host_grid, host_trig, _pair_info, _pair_terms, gicp_cost, gicp_cost_trig
 
 # ---------------------------------------------------------------- Gauss-Newton / LM minimization of eq. 6.5
 #
@@ -27,6 +27,20 @@ def gicp_weights(ang_a, ang_b, th, pairs, cov_along, cov_across):
         i = pairs[k, 0]
         j = pairs[k, 1]
         m11, m12, m22, det = _pair_info(ang_a[i], ang_b[j], th, cov_along, cov_across)
+        out[k, 0] = m22 / det
+        out[k, 1] = -m12 / det
+        out[k, 2] = m11 / det
+    return out
+
+
+@njit(cache=True)
+def gicp_weights_trig(trig_a, ang_b, th, pairs, cov_along, cov_across):
+    """:func:`gicp_weights` with the host tangents' cos and sin read from ``trig_a`` (:func:`host_trig`)."""
+    m = pairs.shape[0]
+    out = np.empty((m, 3), np.float64)
+    for k in range(m):
+        m11, m12, m22, det = _pair_terms(trig_a[pairs[k, 0], 0], trig_a[pairs[k, 0], 1], ang_b[pairs[k, 1]] + th,
+                                         cov_along, cov_across)
         out[k, 0] = m22 / det
         out[k, 1] = -m12 / det
         out[k, 2] = m11 / det
@@ -359,6 +373,7 @@ def _icp_on_grid(grid, a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, i
                  cov_along, cov_across, max_iter, cost_tol, prior0, prior_w):
     """:func:`icp_gn_prior` with the host already bucketed (``grid`` = :func:`host_grid` of ``a``)."""
     na = a.shape[0]
+    trig = host_trig(ang_a)
     p = params0.copy()
     prev = np.inf
     p_prev = p.copy()          # params after the previous iteration
@@ -372,10 +387,10 @@ def _icp_on_grid(grid, a, ang_a, b, ang_b, params0, mode, host_dist, host_ang, i
                                b.shape[0])
         if pairs.shape[0] == 0:
             break
-        w = gicp_weights(ang_a, ang_b, pose[2], pairs, cov_along, cov_across)
+        w = gicp_weights_trig(trig, ang_b, pose[2], pairs, cov_along, cov_across)
         p, _ = gn_minimize_prior(a, b, p, mode, a, host_dist, host_ang, inv_ref, pairs, w, cost_tol, prior0, prior_w)
         pose, _ = params_pose_jac(mode, p, a, host_dist, host_ang, inv_ref)
-        cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across) + prior_cost(p, prior0, prior_w)
+        cost = gicp_cost_trig(a, trig, b, ang_b, pose, pairs, cov_along, cov_across) + prior_cost(p, prior0, prior_w)
         if it > 1 and abs(prev - cost) < cost_tol:
             converged = True
             break

@@ -227,19 +227,72 @@ def host_grid(a, max_dist):
 
 
 @njit(cache=True)
+def nearest_on_grid(a, grid, h, b):
+    """Closest points both ways between the host ``a``, bucketed in cells of side ``h``
+    (``grid`` = :func:`host_grid`), and the points ``b``, in one pass over ``b``: (j_a, d2_a,
+    i_b, d2_b) — for each host point the closest point of ``b`` among those whose 3 × 3 host
+    cells hold it, for each point of ``b`` the closest host point in those cells (−1 and inf when
+    none). Each is the closest point overall whenever that one lies within ``h`` (a nearer or
+    equally near point lies within ``h`` too; ties go to the lowest index), so a distance gate
+    ≤ ``h`` gives :func:`closest_within`'s result both ways, with its squared distances to the
+    bit ((−d)² = d²)."""
+    x0, y0, mx, my, start, members = grid
+    na = a.shape[0]
+    nb = b.shape[0]
+    d2_a = np.full(na, np.inf)
+    j_a = np.full(na, -1, np.int64)
+    d2_b = np.full(nb, np.inf)
+    i_b = np.full(nb, -1, np.int64)
+    for j in range(nb):
+        bx = b[j, 0]
+        by = b[j, 1]
+        if not (math.isfinite(bx) and math.isfinite(by)):
+            continue
+        fx = math.floor((bx - x0) / h)
+        fy = math.floor((by - y0) / h)
+        if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+            continue                      # no host point within h
+        cx = int(fx)
+        cy = int(fy)
+        for col in range(max(cx - 1, 0), min(cx + 1, mx) + 1):
+            for row in range(max(cy - 1, 0), min(cy + 1, my) + 1):
+                c = col * (my + 1) + row
+                for r in range(start[c], start[c + 1]):
+                    i = members[r]
+                    dx = bx - a[i, 0]
+                    dy = by - a[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < d2_b[j] or (d2 == d2_b[j] and i < i_b[j]):
+                        d2_b[j] = d2
+                        i_b[j] = i
+                    if d2 < d2_a[i] or (d2 == d2_a[i] and j < j_a[i]):
+                        d2_a[i] = d2
+                        j_a[i] = j
+    return j_a, d2_a, i_b, d2_b
+
+
+@njit(cache=True)
+def gate_nearest(near, d2, ang_q, ang_t, max_dist, angle_gate, period):
+    """The nearest indices of :func:`nearest_on_grid` kept (else −1) when within ``max_dist`` and
+    the tangent gate (query tangents ``ang_q``, target tangents ``ang_t``): :func:`_gated`."""
+    out = np.full(near.shape[0], -1, np.int64)
+    for q in range(near.shape[0]):
+        t = near[q]
+        if t >= 0 and math.sqrt(d2[q]) <= max_dist and abs(wrap_period(ang_q[q] - ang_t[t], period)) <= angle_gate:
+            out[q] = t
+    return out
+
+
+@njit(cache=True)
 def match_pairs_on_grid(a, ang_a, grid, b, ang_b, max_dist, angle_gate, period):
-    """:func:`match_pairs` with the B→A search in the host grid of :func:`host_grid` (the same
-    pairs: every point within the gate is among a query's 3 × 3 cells, ties to the lowest index)."""
+    """:func:`match_pairs` with both searches in one pass over ``b`` in the host grid of
+    :func:`host_grid` (:func:`nearest_on_grid`; the same pairs)."""
     x0, y0, mx, my, start, members = grid
     if start[0] < 0:
         return match_pairs(a, ang_a, b, ang_b, max_dist, angle_gate, period)
-    ab = _gated(a, ang_a, b, ang_b, max_dist, angle_gate, period)
-    idx, _ = _query(b, a, x0, y0, mx, my, start, members, max_dist * (1.0 + GRID_MARGIN), max_dist)
-    ba = np.full(b.shape[0], -1, np.int64)
-    for j in range(b.shape[0]):
-        i = idx[j]
-        if i >= 0 and abs(wrap_period(ang_b[j] - ang_a[i], period)) <= angle_gate:
-            ba[j] = i
+    j_a, d2_a, i_b, d2_b = nearest_on_grid(a, grid, max_dist * (1.0 + GRID_MARGIN), b)
+    ab = gate_nearest(j_a, d2_a, ang_a, ang_b, max_dist, angle_gate, period)
+    ba = gate_nearest(i_b, d2_b, ang_b, ang_a, max_dist, angle_gate, period)
     return _pairs(ab, ba, a.shape[0], b.shape[0])
 
 
@@ -263,12 +316,10 @@ def _pairs(ab, ba, na, nb):
 
 
 @njit(cache=True)
-def _pair_info(ang_ai, ang_bj, th, cov_along, cov_across):
-    """(m11, m12, m22, det) of C_a + R(θ) C_b R(θ)ᵀ for one pair (eq. 6.4 covariances)."""
+def _pair_terms(ca, sa, eb, cov_along, cov_across):
+    """(m11, m12, m22, det) of C_a + R(θ) C_b R(θ)ᵀ for one pair from cos and sin of the host
+    tangent (``ca``, ``sa``) and the placed source tangent ``eb`` = ang_b + θ (eq. 6.4)."""
     dal = cov_along - cov_across
-    ca = math.cos(ang_ai)
-    sa = math.sin(ang_ai)
-    eb = ang_bj + th
     cb = math.cos(eb)
     sb = math.sin(eb)
     m11 = cov_along * ca * ca + cov_across * sa * sa + cov_along * cb * cb + cov_across * sb * sb
@@ -278,11 +329,34 @@ def _pair_info(ang_ai, ang_bj, th, cov_along, cov_across):
 
 
 @njit(cache=True)
+def _pair_info(ang_ai, ang_bj, th, cov_along, cov_across):
+    """(m11, m12, m22, det) of C_a + R(θ) C_b R(θ)ᵀ for one pair (eq. 6.4 covariances)."""
+    return _pair_terms(math.cos(ang_ai), math.sin(ang_ai), ang_bj + th, cov_along, cov_across)
+
+
+@njit(cache=True)
+def host_trig(ang_a):
+    """(n, 2) cos and sin of the host tangents: an ICP keeps its host, so its loop reads them
+    instead of taking them again for every pair of every iteration (the same values)."""
+    out = np.empty((ang_a.shape[0], 2), np.float64)
+    for i in range(ang_a.shape[0]):
+        out[i, 0] = math.cos(ang_a[i])
+        out[i, 1] = math.sin(ang_a[i])
+    return out
+
+
+@njit(cache=True)
+def _pair_cost(a, b, i, j, x, y, c, s, m11, m12, m22, det):
+    """dᵢᵀ (C_aᵢ + R C_bᵢ Rᵀ)⁻¹ dᵢ of one pair, dᵢ = a_i − T(b_j), T = (x, y, θ) with cos θ = c."""
+    dx = a[i, 0] - (x + c * b[j, 0] - s * b[j, 1])
+    dy = a[i, 1] - (y + s * b[j, 0] + c * b[j, 1])
+    return (m22 * dx * dx - 2.0 * m12 * dx * dy + m11 * dy * dy) / det
+
+
+@njit(cache=True)
 def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
     """Eq. 6.5: Σ dᵢᵀ (C_aᵢ + R C_bᵢ Rᵀ)⁻¹ dᵢ, dᵢ = a_i − T(b_j), with the point covariances of
     eq. 6.4 (diag(along, across) rotated to the tangent, R Σ Rᵀ). ``pose`` = (x, y, θ) of T."""
-    x = pose[0]
-    y = pose[1]
     th = pose[2]
     c = math.cos(th)
     s = math.sin(th)
@@ -290,12 +364,23 @@ def gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across):
     for k in range(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        bx = x + c * b[j, 0] - s * b[j, 1]
-        by = y + s * b[j, 0] + c * b[j, 1]
-        dx = a[i, 0] - bx
-        dy = a[i, 1] - by
         m11, m12, m22, det = _pair_info(ang_a[i], ang_b[j], th, cov_along, cov_across)
-        total += (m22 * dx * dx - 2.0 * m12 * dx * dy + m11 * dy * dy) / det
+        total += _pair_cost(a, b, i, j, pose[0], pose[1], c, s, m11, m12, m22, det)
+    return total
+
+
+@njit(cache=True)
+def gicp_cost_trig(a, trig_a, b, ang_b, pose, pairs, cov_along, cov_across):
+    """:func:`gicp_cost` with the host tangents' cos and sin read from ``trig_a`` (:func:`host_trig`)."""
+    th = pose[2]
+    c = math.cos(th)
+    s = math.sin(th)
+    total = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        m11, m12, m22, det = _pair_terms(trig_a[i, 0], trig_a[i, 1], ang_b[j] + th, cov_along, cov_across)
+        total += _pair_cost(a, b, i, j, pose[0], pose[1], c, s, m11, m12, m22, det)
     return total
 
 

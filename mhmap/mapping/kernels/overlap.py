@@ -10,7 +10,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .matching import closest_indices, closest_within, gicp_cost, match_pairs, wrap_period
+from .matching import (GRID_MARGIN, _pairs, closest_indices, closest_within, gate_nearest, gicp_cost, match_pairs,
+                       nearest_on_grid, wrap_period)
 
 _BLOCK = 128     # numpy's pairwise-summation block (PW_BLOCKSIZE)
 
@@ -102,14 +103,13 @@ def _arc(p):
 
 
 @njit(cache=True)
-def _contig_run(s, ang_s, o, ang_o, gate, angle_gate, period):
-    """Longest run of points of ``s`` whose closest point of ``o`` lies within ``gate`` and
-    passes the tangent gate (8.11 getContiguity, before dividing by len(s))."""
-    idx, dist = closest_within(s, o, gate)
+def _longest_run(near, dist, ang_s, ang_o, gate, angle_gate, period):
+    """Longest run of points whose closest point ``near`` (at ``dist``) lies within ``gate`` and
+    passes the tangent gate."""
     best = 0
     run = 0
-    for i in range(s.shape[0]):
-        j = idx[i] if idx[i] >= 0 else 0
+    for i in range(near.shape[0]):
+        j = near[i] if near[i] >= 0 else 0
         ok = dist[i] <= gate and abs(wrap_period(ang_s[i] - ang_o[j], period)) <= angle_gate
         if ok:
             run += 1
@@ -118,6 +118,14 @@ def _contig_run(s, ang_s, o, ang_o, gate, angle_gate, period):
         else:
             run = 0
     return best
+
+
+@njit(cache=True)
+def _contig_run(s, ang_s, o, ang_o, gate, angle_gate, period):
+    """Longest run of points of ``s`` whose closest point of ``o`` lies within ``gate`` and
+    passes the tangent gate (8.11 getContiguity, before dividing by len(s))."""
+    idx, dist = closest_within(s, o, gate)
+    return _longest_run(idx, dist, ang_s, ang_o, gate, angle_gate, period)
 
 
 @njit(cache=True)
@@ -153,6 +161,12 @@ def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cont
     else:
         run = _contig_run(a, ang_a, tb, tang, contig_gate, angle_gate, period)
         contig = run / a.shape[0]
+    return _metrics(a, ang_a, b, ang_b, tb, tang, pose, pairs, contig, period, cov_along, cov_across)
+
+
+@njit(cache=True)
+def _metrics(a, ang_a, b, ang_b, tb, tang, pose, pairs, contig, period, cov_along, cov_across):
+    """:func:`overlap_metrics`' result from its pairs and contiguity fraction."""
     m = pairs.shape[0]
     if m == 0:
         return 0, 0.0, 0.0, 0.0, contig
@@ -165,6 +179,34 @@ def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, cont
         da[k] = abs(wrap_period(ang_a[i] - tang[j], period))
     cost = gicp_cost(a, ang_a, b, ang_b, pose, pairs, cov_along, cov_across)
     return m, pairwise_sum(d), pairwise_sum(da), cost, contig
+
+
+@njit(cache=True)
+def overlap_metrics_on_grid(a, ang_a, grid, arc_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate,
+                            cov_along, cov_across):
+    """:func:`overlap_metrics` with the host ``a`` bucketed once (``grid`` = :func:`host_grid` of
+    ``a`` for ``max_dist``; ``arc_a`` = ``_arc(a)``): the matches and the contiguity read from one
+    pass of :func:`nearest_on_grid` (the same result; a contiguity gate wider than the cell, or a
+    host that could not be bucketed, goes through :func:`overlap_metrics`)."""
+    h = max_dist * (1.0 + GRID_MARGIN)
+    if grid[4][0] < 0 or not contig_gate <= h:
+        return overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along,
+                               cov_across)
+    th = pose[2]
+    nb = b.shape[0]
+    tb = _placed_points(pose, b)
+    tang = np.empty(nb, np.float64)
+    for j in range(nb):
+        tang[j] = ang_b[j] + th
+    j_a, d2_a, i_b, d2_b = nearest_on_grid(a, grid, h, tb)
+    ab = gate_nearest(j_a, d2_a, ang_a, tang, max_dist, angle_gate, period)
+    ba = gate_nearest(i_b, d2_b, tang, ang_a, max_dist, angle_gate, period)
+    pairs = _pairs(ab, ba, a.shape[0], nb)
+    if _arc(tb) <= arc_a:
+        contig = _longest_run(i_b, np.sqrt(d2_b), tang, ang_a, contig_gate, angle_gate, period) / nb
+    else:
+        contig = _longest_run(j_a, np.sqrt(d2_a), ang_a, tang, contig_gate, angle_gate, period) / a.shape[0]
+    return _metrics(a, ang_a, b, ang_b, tb, tang, pose, pairs, contig, period, cov_along, cov_across)
 
 
 @njit(cache=True)
