@@ -137,7 +137,7 @@ def window(centre_bin: int, n_bins: int, max_bin: int) -> np.ndarray:
     half = n_bins // 2
     lo = centre_bin - half
     if max_bin + 1 >= n_bins:
-        lo = int(np.clip(lo, 0, max_bin + 1 - n_bins))
+        lo = int(min(max(lo, 0), max_bin + 1 - n_bins))
         return np.arange(lo, lo + n_bins)
     return np.clip(np.arange(lo, lo + n_bins), 0, max_bin)
 

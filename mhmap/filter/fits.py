@@ -61,7 +61,7 @@ class Fit:
 
 
 def _q(v: float, q: float) -> float:
-    return float(np.round(v / q) * q) if q > 0 else float(v)
+    return float(round(v / q) * q) if q > 0 else float(v)      # round: half to even, as np.round
 
 
 def icp_jobs(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig(),

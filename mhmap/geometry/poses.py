@@ -5,11 +5,16 @@ is written here in matrix form. A pose P_b^a is pose b expressed in frame a.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def wrap_angle(a):
-    """Wrap angle(s) to (−π, π]."""
+    """Wrap angle(s) to (−π, π]: ``arctan2(sin a, cos a)``; a single float through ``math``
+    (the same libm values as numpy's, a sixth of the call cost; a float is returned)."""
+    if isinstance(a, float) and math.isfinite(a):       # (math.sin refuses ±inf)
+        return math.atan2(math.sin(a), math.cos(a))
     return np.arctan2(np.sin(a), np.cos(a))
 
 
