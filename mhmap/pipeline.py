@@ -30,6 +30,7 @@ from .errors import MhmapError
 from .io.experience import Experience
 from .io.run_dir import RunDir, atomic_pickle, load_checkpoint, trajectory_rows
 from .mappers import make_mapper
+from .sensing.held_joints import with_held_means
 
 log = logging.getLogger(__name__)
 
@@ -111,7 +112,7 @@ class MappingPipeline:
             for i in range(done, len(experience)):
                 if self.stop_after is not None and i >= self.stop_after:
                     raise KeyboardInterrupt(f"stopped after {i} nodes")
-                rec = experience.nodes[i]
+                rec = with_held_means(experience.nodes[i])    # the held joints read once (σ > 0)
                 t0 = time.perf_counter()
                 sensed = self.sensor.process(rec)
                 t1 = time.perf_counter()

@@ -269,7 +269,8 @@ class SyntheticSource:
                 snapshots=rec_snaps, snapshot_poses=np.zeros((len(snaps), 3)),
                 motion=motion if k == 0 else np.zeros(3),
                 truth_body_pose=pose.copy(), truth_gpac_pose=gp.copy(),
-                extra={"rest": state["rest"], "leg": label, "motion_sigma": self.motion_noise.tolist()}))
+                extra={"rest": state["rest"], "leg": label, "motion_sigma": self.motion_noise.tolist(),
+                       "joint_sigma": self.joint_noise}))
         state["prev_gpac"] = gp
         state["rest"] += 1
 

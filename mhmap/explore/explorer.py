@@ -24,6 +24,7 @@ from ..mapping.skeleton import SkeletonError
 from .frontier import FELT, Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
 from .probes import feature_landmarks, probe_frontiers
+from ..sensing.held_joints import with_held_means
 
 log = logging.getLogger(__name__)
 
@@ -116,14 +117,15 @@ class Explorer:
     def absorb(self, felt: Felt) -> list:
         """Sense every node of a move and add it to the map, in order; returns the hypotheses
         after it (most probable first)."""
-        for rec in felt.nodes:
+        for raw in felt.nodes:
+            rec = with_held_means(raw)                   # the held joints read once (σ > 0)
             t0 = time.perf_counter()
             sensed = self.sensor.process(rec)
             t1 = time.perf_counter()
             self.mapper.add_node(rec, sensed)
             self.timings["sensing"] += t1 - t0
             self.timings["mapping"] += time.perf_counter() - t1
-            self.nodes.append(rec)
+            self.nodes.append(raw)
             self._feel(rec, sensed)
         views = hypotheses(self.mapper)
         self._remember(views)
