@@ -13,7 +13,8 @@ Tune on the generator seeds 1000–1059 and report on 2000–2059 (not tuned on)
 * ``explore`` — the kinematic body driven by the Explorer (``sim.exploration.explore_world``,
   the closed loop of DESIGN.md "The robot loop"); needs that function on the branch.
 
-Conditions: ``nominal``; ``noisy`` = joint σ 0.01 rad and motion noise × 2; ``exact`` = no joint
+Conditions: ``nominal``; ``noisy`` = joint σ 0.01 rad and motion noise × 2 (``joint`` and ``motion2``:
+each of the two alone); ``exact`` = no joint
 and no motion noise (the odometry is the truth: a mapper that makes such a map worse than dead
 reckoning, which is exact here, introduces its own error — experiments/results/map_accuracy.md,
 session 12). A run passes when
@@ -34,6 +35,8 @@ from sim.generator import CLASSES, generate_world
 
 CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
               "noisy": dict(joint_noise=0.01, motion_scale=2.0),
+              "joint": dict(joint_noise=0.01, motion_scale=1.0),       # the noisy condition's two parts apart
+              "motion2": dict(joint_noise=0.0, motion_scale=2.0),
               "exact": dict(joint_noise=0.0, motion_scale=0.0)}
 SOURCES = ("synth", "explore")
 
