@@ -89,6 +89,19 @@ def _bucket(b, near, nn, h):
 
 
 @njit(cache=True)
+def _home_cell(px, py, x0, y0, mx, my, h):
+    """(near, col, row) of the point (px, py) in a grid of (mx + 1) × (my + 1) cells of side
+    ``h`` from (x0, y0); near is False for a non-finite point or one whose 3 × 3 cells miss the grid."""
+    if not (math.isfinite(px) and math.isfinite(py)):
+        return False, 0, 0
+    fx = math.floor((px - x0) / h)
+    fy = math.floor((py - y0) / h)
+    if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+        return False, 0, 0
+    return True, int(fx), int(fy)
+
+
+@njit(cache=True)
 def _query(a, b, x0, y0, mx, my, start, members, h, max_dist):
     """For every point of ``a`` its closest bucketed point of ``b`` within ``max_dist`` (else −1
     and inf), searching the 3 × 3 cells around it (cell side h ≥ max_dist), ties to the lowest index."""
@@ -98,14 +111,9 @@ def _query(a, b, x0, y0, mx, my, start, members, h, max_dist):
     for i in range(na):
         ax = a[i, 0]
         ay = a[i, 1]
-        if not (math.isfinite(ax) and math.isfinite(ay)):
-            continue
-        fx = math.floor((ax - x0) / h)
-        fy = math.floor((ay - y0) / h)
-        if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+        near, cx, cy = _home_cell(ax, ay, x0, y0, mx, my, h)
+        if not near:
             continue                      # no point of b within max_dist
-        cx = int(fx)
-        cy = int(fy)
         best = np.inf
         bj = -1
         for col in range(max(cx - 1, 0), min(cx + 1, mx) + 1):
@@ -246,14 +254,9 @@ def nearest_on_grid(a, grid, h, b):
     for j in range(nb):
         bx = b[j, 0]
         by = b[j, 1]
-        if not (math.isfinite(bx) and math.isfinite(by)):
-            continue
-        fx = math.floor((bx - x0) / h)
-        fy = math.floor((by - y0) / h)
-        if fx < -1.0 or fy < -1.0 or fx > mx + 1.0 or fy > my + 1.0:
+        near, cx, cy = _home_cell(bx, by, x0, y0, mx, my, h)
+        if not near:
             continue                      # no host point within h
-        cx = int(fx)
-        cy = int(fy)
         for col in range(max(cx - 1, 0), min(cx + 1, mx) + 1):
             for row in range(max(cy - 1, 0), min(cy + 1, my) + 1):
                 c = col * (my + 1) + row

@@ -143,17 +143,23 @@ def _placed_points(pose, pts):
 
 
 @njit(cache=True)
+def _placed_curve(pose, b, ang_b):
+    """Curve ``b`` with tangents ``ang_b`` (own frame) placed at ``pose``: points and tangents."""
+    tb = _placed_points(pose, b)
+    tang = np.empty(b.shape[0], np.float64)
+    for j in range(b.shape[0]):
+        tang[j] = ang_b[j] + pose[2]
+    return tb, tang
+
+
+@njit(cache=True)
 def overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along, cov_across):
     """Curve ``b`` (own frame) placed at ``pose`` on ``a``: (n_matches, overlap_sum, ang_sum,
     cost, contig_frac) — the bidirectional gated matches, the sum of their distances and of
     their wrapped tangent differences, the eq. 6.5 cost over them, and the contiguity fraction
     of the shorter curve (by arc length; ``b`` on ties)."""
-    th = pose[2]
     nb = b.shape[0]
-    tb = _placed_points(pose, b)
-    tang = np.empty(nb, np.float64)
-    for j in range(nb):
-        tang[j] = ang_b[j] + th
+    tb, tang = _placed_curve(pose, b, ang_b)
     pairs = match_pairs(a, ang_a, tb, tang, max_dist, angle_gate, period)
     if _arc(tb) <= _arc(a):
         run = _contig_run(tb, tang, a, ang_a, contig_gate, angle_gate, period)
@@ -192,12 +198,8 @@ def overlap_metrics_on_grid(a, ang_a, grid, arc_a, b, ang_b, pose, max_dist, ang
     if grid[4][0] < 0 or not contig_gate <= h:
         return overlap_metrics(a, ang_a, b, ang_b, pose, max_dist, angle_gate, period, contig_gate, cov_along,
                                cov_across)
-    th = pose[2]
     nb = b.shape[0]
-    tb = _placed_points(pose, b)
-    tang = np.empty(nb, np.float64)
-    for j in range(nb):
-        tang[j] = ang_b[j] + th
+    tb, tang = _placed_curve(pose, b, ang_b)
     j_a, d2_a, i_b, d2_b = nearest_on_grid(a, grid, h, tb)
     ab = gate_nearest(j_a, d2_a, ang_a, tang, max_dist, angle_gate, period)
     ba = gate_nearest(i_b, d2_b, tang, ang_a, max_dist, angle_gate, period)
