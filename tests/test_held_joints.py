@@ -80,3 +80,42 @@ def test_synthetic_source_records_its_joint_sigma():
     assert all(r.extra["joint_sigma"] == 0.01 for r in exp.nodes)
     nominal = SyntheticSource("straight", seed=1).run("forward", max_nodes=2)
     assert all(r.extra["joint_sigma"] == 0.0 for r in nominal.nodes)
+
+
+class _Seen(Exception):
+    pass
+
+
+class _CapturingSensor:
+    """Stops the loop at the first node it is given to sense, carrying that record."""
+
+    def process(self, rec):
+        raise _Seen(rec)
+
+
+def _noisy_record():
+    rng = np.random.default_rng(3)
+    rest, true, noisy = _sweep(rng, 0.01)
+    return NodeRecord(0, "front", "0", noisy[0], noisy, np.zeros((len(noisy), 3)), np.zeros(3),
+                      extra={"joint_sigma": 0.01})
+
+
+def test_both_brain_loops_sense_the_held_means(tmp_path):
+    from mhmap.body import Felt
+    from mhmap.explore.explorer import Explorer
+    from mhmap.io.experience import Experience
+    from mhmap.pipeline import MappingPipeline
+    raw = _noisy_record()
+    want, want_rest = held_means(raw.snapshots, raw.rest_phi, 0.01)
+    # the mapping pipeline over a recorded experience
+    exp = Experience([raw], {"world": "straight", "start": [0.0, 0.0, 0.0]})
+    with pytest.raises(_Seen) as seen:
+        MappingPipeline(mapper_kind="pf", sensor=_CapturingSensor()).run(exp, tmp_path / "run", progress=False)
+    np.testing.assert_array_equal(seen.value.args[0].snapshots, want)
+    np.testing.assert_array_equal(seen.value.args[0].rest_phi, want_rest)
+    # the explorer's online loop; the experience it keeps is the raw one
+    ex = Explorer(body=None, mapper=None, sensor=_CapturingSensor())
+    with pytest.raises(_Seen) as seen:
+        ex.absorb(Felt("ok", [raw]))
+    np.testing.assert_array_equal(seen.value.args[0].snapshots, want)
+    np.testing.assert_array_equal(raw.snapshots, _noisy_record().snapshots)
