@@ -34,9 +34,10 @@ def _scene(seed, cfg, motion=(0.3, 0.0, 0.0), n=40):
         h = i % 2
         u, th = SF.splice_utheta(splices[h][0], prev)
         particles.append(PP.PoseParticle(h, 0, u, th, prev + rng.normal(0, [0.1, 0.05, 0.05]), i))
-    moved, _ = PP.move(particles, motion, splices, rng, cfg)
-    jobs, _ = FF.icp_jobs(moved, splices, cfg)
+    moved, pred = PP.move(particles, motion, splices, rng, cfg)
+    jobs, per = FF.icp_jobs(moved, splices, cfg)
     icp = replace(ICPConfig(), max_iter=min(ICPConfig().max_iter, cfg.icp_max_iter))
+    _scene.last = (per, pred)              # each particle's jobs and predicted pose, for the best-fit test
     return FF.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
 
 
@@ -115,3 +116,29 @@ def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, m
     qb, lb = PP.apply_fits(a, best, splices, pa[:-1], cfg, packed)
     assert np.array_equal(la, lb)
     assert all(x.arc == y.arc and x.dtheta == y.dtheta and np.array_equal(x.pose, y.pose) for x, y in zip(qa, qb))
+
+
+@pytest.mark.parametrize("seed,cfg,motion", [
+    (0, FilterConfig(), (0.3, 0.0, 0.0)),
+    (1, FilterConfig(), (0.8, 0.1, 0.3)),                          # far moves: rejections, extensions
+    (3, FilterConfig(), (4.0, 0.0, 0.0)),                          # past the splices' ends: all rejected
+], ids=["nominal", "far", "beyond"])
+@pytest.mark.parametrize("with_prediction", [True, False])
+def test_best_of_rows_equals_best_fits_of_the_fits(seed, cfg, motion, with_prediction):
+    """The filter's choice from the kernel's rows (candidates judged as numbers, the chosen made
+    Fits) is best_fits over every candidate's Fit: the same fit of every particle, bit for bit."""
+    from mhmap.filter.batch import best_of_rows, fit_rows
+    ctx, jobs = _scene(seed, cfg, motion)
+    per, pred = _scene.last
+    pred = pred if with_prediction else None
+    out_f, out_i = fit_rows(ctx, jobs, 1)
+    fits = [f for pr in fit_all(ctx, jobs, 1) for f in pr]
+    ref = FF.best_fits(fits, [[3 * j + e for j in js for e in (0, 1, 2)] for js in per], pred, cfg)
+    got = best_of_rows(ctx, jobs, out_f, out_i, per, pred, cfg)
+    assert len(got) == len(ref) and sum(f is not None for f in got) > 10
+    assert all((a is None and b is None) or _same(a, b) for a, b in zip(got, ref))
+    if motion[0] > 3:
+        assert not any(f.accepted for f in got)               # the fallback branch was the one taken
+    else:
+        assert sum(f.accepted for f in got) > 10
+    assert best_of_rows(ctx, jobs, out_f, out_i, [[] for _ in per], pred, cfg) == [None] * len(per)

@@ -18,7 +18,7 @@ from ..mapping.icp import prior_weights, reference_point, tangent_period
 from . import fit_kernel as FK
 from .packed import PackedSplices
 from .parallel import run_strided
-from .fits import Fit, FitContext, FitJob, fit_jobs, judge_fit
+from .fits import Fit, FitContext, FitJob, fit_jobs, judge_fit, judge_scalars, motion_log_lik
 
 _KINDS = (CONTAINED, EXTENDING, DIVERGING)
 
@@ -35,10 +35,21 @@ def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
     context's splices as arrays (packed here when not given)."""
     if not jobs:
         return []
+    rows = fit_rows(ctx, jobs, n_jobs, packed)
+    if rows is None:
+        return fit_jobs(ctx, jobs)
+    out_f, out_i = rows
+    return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]
+
+
+def fit_rows(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
+             packed: PackedSplices | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The kernel's rows of every job's three candidates, (k, 3, N_FLOAT) and (k, 3, N_INT); None
+    for curves the kernel was not written for (then :func:`mhmap.filter.fits.fit_jobs`)."""
     if packed is None:
         packed = PackedSplices.of(ctx.splices)
     if packed is None or not isinstance(ctx.curve, ExactCurve):
-        return fit_jobs(ctx, jobs)
+        return None
     offsets, pts, ang, dist, unw = packed.offsets, packed.pts, packed.ang, packed.dist, packed.unw
     job_splice = packed.rows([(j.hyp, j.splice) for j in jobs])
     job_start = np.array([j.start for j in jobs], np.float64).reshape(-1, 3)
@@ -60,4 +71,45 @@ def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
                      int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, order, first, step, out_f, out_i)
 
     run_strided(share, n_jobs)
-    return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]
+    return out_f, out_i
+
+
+def best_of_rows(ctx: FitContext, jobs: Sequence[FitJob], out_f: np.ndarray, out_i: np.ndarray, per_particle,
+                 predicted, cfg) -> list[Fit | None]:
+    """:func:`mhmap.filter.fits.best_fits` of the rows of :func:`fit_rows` (``per_particle``:
+    each particle's job indices), without a :class:`Fit` for every candidate: each candidate is
+    judged as numbers (:func:`mhmap.filter.fits.judge_scalars`, once per candidate) and only the
+    chosen ones become Fits (:func:`_fit`). The same choice and the same Fits."""
+    F = out_f.tolist()
+    I = out_i.tolist()
+    f, loc = ctx.filter, ctx.loc
+    judged: dict = {}
+
+    def judge(r: int, c: int):
+        v = judged.get((r, c))
+        if v is None:
+            of, oi = F[r][c], I[r][c]
+            v = judged[(r, c)] = judge_scalars(f, loc, jobs[r].predicted, of, oi[FK.MATCHES], of[FK.OVERLAP],
+                                               of[FK.CONTIG], of[FK.ANG], _KINDS[oi[FK.KIND]] != CONTAINED)
+        return v
+
+    out = []
+    for i, js in enumerate(per_particle):
+        best = best_key = None
+        for j in js:
+            for c in range(3):
+                _, _, _, code, util, ll = judge(j, c)
+                if code:
+                    continue
+                m = ll if predicted is None else ll + motion_log_lik(F[j][c], predicted[i], cfg)
+                key = (m, util, -jobs[j].splice)
+                if best_key is None or key > best_key:
+                    best, best_key = (j, c), key
+        if best is None:                       # no accepted fit: the rejected one of highest utility
+            for j in js:
+                for c in range(3):
+                    key = (judge(j, c)[4], -jobs[j].splice)
+                    if best_key is None or key > best_key:
+                        best, best_key = (j, c), key
+        out.append(None if best is None else _fit(ctx, jobs[best[0]], out_f[best[0], best[1]], out_i[best[0], best[1]]))
+    return out

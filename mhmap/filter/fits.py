@@ -147,30 +147,44 @@ def evaluate_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta) -> Fit:
     return judge_fit(ctx, job, pose, arc, dtheta, ov.n_matches, ov.overlap_mean, ov.contig_frac, ov.ang_diff, kind)
 
 
-def judge_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta, n_matches, overlap_mean, contig_frac, ang_diff,
-              kind) -> Fit:
-    """The 8.10.5 filter and utility of a fit from its overlap metrics and divergence kind, and
-    its log-likelihood (fit quality; the motion bias is added per particle in apply_fits)."""
-    f, loc = ctx.filter, ctx.loc
-    pred = job.predicted
+REASONS = ("", "no overlap", "contigFrac {contig:.2f} <= {limit}", "posDist {pos:.2f} >= {limit}",
+           "angDiff {ang:.2f} > {limit}")
+
+
+def judge_scalars(f: FilterConfig, loc: LocalizeConfig, pred, pose, n_matches, overlap_mean, contig_frac, ang_diff,
+                  extends: bool) -> tuple:
+    """The numbers of :func:`judge_fit`: (pos_dist, heading_diff, ang, reason code — an index
+    of ``REASONS``, 0 = accepted —, utility, log-likelihood)."""
     pos_dist = float(math.hypot(pose[0] - pred[0], pose[1] - pred[1]))
     hd = float(abs(wrap_angle(pose[2] - pred[2])))
     ang = ang_diff if math.isfinite(ang_diff) else math.pi
-    reason = ""
+    code = 0
     if n_matches == 0:
-        reason = "no overlap"
+        code = 1
     elif contig_frac <= loc.min_contig_frac:
-        reason = f"contigFrac {contig_frac:.2f} <= {loc.min_contig_frac}"
+        code = 2
     elif pos_dist >= loc.max_pos_dist:
-        reason = f"posDist {pos_dist:.2f} >= {loc.max_pos_dist}"
+        code = 3
     elif ang > loc.max_ang_diff:
-        reason = f"angDiff {ang:.2f} > {loc.max_ang_diff}"
-    util = utility(ang, contig_frac, pos_dist, kind != CONTAINED)
-    if reason:
+        code = 4
+    util = utility(ang, contig_frac, pos_dist, extends)
+    if code:
         ll = REJECTED_LOGL
     else:
         ll = (-0.5 * (overlap_mean / f.fit_sigma) ** 2 - 0.5 * (ang / f.fit_sigma_ang) ** 2
               + math.log(max(contig_frac, 1e-9)))
+    return pos_dist, hd, ang, code, util, ll
+
+
+def judge_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta, n_matches, overlap_mean, contig_frac, ang_diff,
+              kind) -> Fit:
+    """The 8.10.5 filter and utility of a fit from its overlap metrics and divergence kind, and
+    its log-likelihood (fit quality; the motion bias is added per particle in apply_fits)."""
+    loc = ctx.loc
+    pos_dist, hd, ang, code, util, ll = judge_scalars(ctx.filter, loc, job.predicted, pose, n_matches, overlap_mean,
+                                                      contig_frac, ang_diff, kind != CONTAINED)
+    limit = (None, None, loc.min_contig_frac, loc.max_pos_dist, loc.max_ang_diff)[code]
+    reason = REASONS[code].format(contig=contig_frac, pos=pos_dist, ang=ang, limit=limit)
     return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(n_matches),
                float(overlap_mean), float(contig_frac), float(ang), pos_dist, hd, kind,
                not reason, reason, float(util), float(ll))

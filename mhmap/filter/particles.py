@@ -43,8 +43,8 @@ from ..geometry.curves import Curve, ExactCurve
 from ..geometry.poses import compose, wrap_angle
 from ..mapping.icp import host_frame
 from . import fit_kernel as FK
-from .batch import fit_all
-from .fits import REJECTED_LOGL, Fit, FitContext, best_fits, icp_jobs, motion_log_lik
+from .batch import best_of_rows, fit_rows
+from .fits import REJECTED_LOGL, Fit, FitContext, best_fits, fit_jobs, icp_jobs, motion_log_lik
 from .packed import PackedSplices
 from .splice_frames import beyond, lateral, splice_utheta
 
@@ -189,7 +189,8 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
     ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts of all
     particles are fitted in one GIL-free numba batch shared by ``cfg.n_jobs`` threads
-    (:func:`mhmap.filter.batch.fit_all`; :func:`fit_jobs` is its Python reference); a fit
+    (:func:`mhmap.filter.batch.fit_rows`, the best fits chosen from its rows by
+    :func:`mhmap.filter.batch.best_of_rows`; :func:`fit_jobs` and :func:`best_fits` are the Python reference); a fit
     depends only on its start, so the result is identical for any n_jobs. Moving the particles
     and choosing their best fits stay in this thread."""
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
@@ -199,9 +200,12 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
-    pairs = fit_all(ctx, jobs, cfg.n_jobs, packed)
-    fits = [f for pr in pairs for f in pr]
-    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
-    best = best_fits(fits, per2, pred, cfg)
+    rows = fit_rows(ctx, jobs, cfg.n_jobs, packed) if jobs else None
+    if rows is not None:                   # the kernel's rows, judged as numbers, the best made Fits
+        best = best_of_rows(ctx, jobs, rows[0], rows[1], per, pred, cfg)
+    else:
+        fits = [f for pr in fit_jobs(ctx, jobs) for f in pr]
+        per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
+        best = best_fits(fits, per2, pred, cfg)
     placed, ll = apply_fits(moved, best, splices, pred, cfg, packed)
     return PoseUpdate(placed, ll, moved, pred, len(jobs), best)
