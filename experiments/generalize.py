@@ -41,6 +41,14 @@ CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
 SOURCES = ("synth", "explore")
 
 
+def run_seed(gen_seed: int, seed: int) -> int:
+    """The seed a world's run draws its noise (and the mapper its particles) from: its generator
+    seed and the run seed together. Before session 19 every world's run used the run seed alone,
+    so all the worlds of a set drew the same motion-noise sequence, and one bad draw early in that
+    sequence weighed on all of them at once (experiments/results/generalize.md, session 19)."""
+    return 1000 * int(gen_seed) + int(seed)
+
+
 def explore_and_score(task: Task, run_dir: Path) -> dict:
     """The runner task: regenerate the world from its seed, explore it (``params['source']``),
     map it with the task's mapper and score the run directory."""
@@ -48,13 +56,14 @@ def explore_and_score(task: Task, run_dir: Path) -> dict:
     p = task.params
     world = generate_world(p["gen_seed"], task.cls)
     noise = dict(joint_noise=p["joint_noise"], motion_noise_scale=p["motion_scale"])
+    seed = run_seed(p["gen_seed"], task.seed)
     if p["source"] == "synth":
         from sim.synth_job import synth
-        synth(world, task.seed, run_dir, task.mapper, progress=False, **noise)
+        synth(world, seed, run_dir, task.mapper, progress=False, **noise)
         exit_reason = "complete"
     else:
         from sim import exploration
-        summary = exploration.explore_world(world, task.seed, run_dir, body="kinematic", mapper=task.mapper,
+        summary = exploration.explore_world(world, seed, run_dir, body="kinematic", mapper=task.mapper,
                                             progress=False, max_steps=600, **noise)
         exit_reason = summary["exit_reason"]
     r = evaluate(run_dir, world)

@@ -31,6 +31,24 @@ def test_explore_source_calls_the_exploration_job(monkeypatch, tmp_path):
     task = tasks_for(1, 2004, [0], ["noisy"], "junction", "explore")[0]
     row = run_task(explore_and_score, task, tmp_path)
     assert row["status"] == "done", row.get("traceback")
-    assert calls == [("gen_curved_2004", 0, "kinematic", "junction", 0.01, 2.0)]
+    assert calls == [("gen_curved_2004", 2004000, "kinematic", "junction", 0.01, 2.0)]   # run_seed(2004, 0)
     assert row["exit_reason"] == "budget" and row["class"] == "curved" and row["nodes"] == 3
     assert 0 < row["coverage"] < 0.9 and np.isfinite(row["centreline_error"])
+
+
+def test_each_world_draws_its_own_noise():
+    """Worlds of one set and run seed draw different noise: the run seed comes from the world's
+    generator seed and the run seed together."""
+    from experiments.generalize import run_seed
+    seeds = {run_seed(g, s) for g in range(1000, 1060) for s in range(3)}
+    assert len(seeds) == 180
+    from sim.generator import generate_world
+    from sim.synthetic import DEFAULT_MOTION_NOISE, SyntheticSource
+    from mhmap.geometry.poses import relative
+    errs = []
+    for g in (1002, 1008):
+        exp = SyntheticSource(generate_world(g, "curved"), seed=run_seed(g, 0),
+                              motion_noise=DEFAULT_MOTION_NOISE).run("explore", max_nodes=6)
+        fr = [n for n in exp.nodes if n.sweep == "front"]
+        errs.append([float((b.motion - relative(a.truth_gpac_pose, b.truth_gpac_pose))[0]) for a, b in zip(fr, fr[1:])])
+    assert len(errs[0]) >= 2 and errs[0][:2] != errs[1][:2]
