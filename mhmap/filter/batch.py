@@ -78,27 +78,20 @@ def best_of_rows(ctx: FitContext, jobs: Sequence[FitJob], out_f: np.ndarray, out
                  predicted, cfg) -> list[Fit | None]:
     """:func:`mhmap.filter.fits.best_fits` of the rows of :func:`fit_rows` (``per_particle``:
     each particle's job indices), without a :class:`Fit` for every candidate: each candidate is
-    judged as numbers (:func:`mhmap.filter.fits.judge_scalars`, once per candidate) and only the
+    judged as numbers once (:func:`mhmap.filter.fits.judge_scalars`) and only the
     chosen ones become Fits (:func:`_fit`). The same choice and the same Fits."""
     F = out_f.tolist()
     I = out_i.tolist()
     f, loc = ctx.filter, ctx.loc
-    judged: dict = {}
-
-    def judge(r: int, c: int):
-        v = judged.get((r, c))
-        if v is None:
-            of, oi = F[r][c], I[r][c]
-            v = judged[(r, c)] = judge_scalars(f, loc, jobs[r].predicted, of, oi[FK.MATCHES], of[FK.OVERLAP],
-                                               of[FK.CONTIG], of[FK.ANG], _KINDS[oi[FK.KIND]] != CONTAINED)
-        return v
-
+    judged = [[judge_scalars(f, loc, job.predicted, F[r][c], I[r][c][FK.MATCHES], F[r][c][FK.OVERLAP],
+                             F[r][c][FK.CONTIG], F[r][c][FK.ANG], _KINDS[I[r][c][FK.KIND]] != CONTAINED)
+               for c in range(3)] for r, job in enumerate(jobs)]
     out = []
     for i, js in enumerate(per_particle):
         best = best_key = None
         for j in js:
             for c in range(3):
-                _, _, _, code, util, ll = judge(j, c)
+                _, _, _, code, util, ll = judged[j][c]
                 if code:
                     continue
                 m = ll if predicted is None else ll + motion_log_lik(F[j][c], predicted[i], cfg)
@@ -108,7 +101,7 @@ def best_of_rows(ctx: FitContext, jobs: Sequence[FitJob], out_f: np.ndarray, out
         if best is None:                       # no accepted fit: the rejected one of highest utility
             for j in js:
                 for c in range(3):
-                    key = (judge(j, c)[4], -jobs[j].splice)
+                    key = (judged[j][c][4], -jobs[j].splice)
                     if best_key is None or key > best_key:
                         best, best_key = (j, c), key
         out.append(None if best is None else _fit(ctx, jobs[best[0]], out_f[best[0], best[1]], out_i[best[0], best[1]]))

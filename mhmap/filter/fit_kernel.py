@@ -123,70 +123,72 @@ def _evaluate(pts, ang, grid, arc, b, ang_b, pose, icp_p, div_p, of, oi):
 def fit_batch(pts_all, ang_all, dist_all, unw_all, offsets, job_splice, job_start, b, ang_b, ref, inv_ref, icp_p, max_iter,
               cost_tol, prior_w, div_p, order, first, step, out_f, out_i):
     """Starts ``order[first]``, ``order[first + step]``, …: the three candidates of
-    ``fit_job_pair`` each, written into ``out_f`` (k, 3, N_FLOAT) and ``out_i`` (k, 3, N_INT).
-    ``order``: the starts grouped by splice (:func:`by_splice`), so that each splice is bucketed
-    once per run of its starts; the result does not depend on it. ``b``/``ang_b``: the node's curve
-    and tangents in the node frame; ``ref``: its reference point (x, y, tangent), ``inv_ref`` the
-    inverse pose."""
-    n = order.shape[0]
-    if first >= n:
-        return
-    cur = job_splice[order[first]]
-    grid = host_grid(pts_all[offsets[cur]:offsets[cur + 1]], icp_p[0])
-    arc_s = _arc(pts_all[offsets[cur]:offsets[cur + 1]])
-    for q in range(first, n, step):
+    ``fit_job_pair`` each (:func:`_fit_start`), written into ``out_f`` (k, 3, N_FLOAT) and
+    ``out_i`` (k, 3, N_INT). ``order``: the starts grouped by splice (:func:`by_splice`), so that
+    each splice is bucketed once per run of its starts; the result does not depend on it.
+    ``b``/``ang_b``: the node's curve and tangents in the node frame; ``ref``: its reference point
+    (x, y, tangent), ``inv_ref`` the inverse pose."""
+    cur = -1
+    grid = host_grid(pts_all[:0], icp_p[0])      # (typed here; every splice is bucketed below)
+    arc_s = 0.0
+    for q in range(first, order.shape[0], step):
         r = order[q]
         s = job_splice[r]
         o0 = offsets[s]
         o1 = offsets[s + 1]
         pts = pts_all[o0:o1]
-        ang = ang_all[o0:o1]
-        dist = dist_all[o0:o1]
-        unw = unw_all[o0:o1]
         if s != cur:
             cur = s
             grid = host_grid(pts, icp_p[0])
             arc_s = _arc(pts)
-        start = job_start[r]
-        # the ICP fit (fit_job): start converted through the placed reference point (utheta_from_pose)
-        px, py, pth = _compose(start[0], start[1], start[2], ref[0], ref[1], ref[2])
-        p0 = np.empty(2, np.float64)
-        p0[0], p0[1] = _utheta(pts, dist, unw, px, py, pth)
-        params, _, _ = _icp_on_grid(grid, pts, ang, b, ang_b, p0.copy(), 1, dist, unw, inv_ref, icp_p[0], icp_p[1],
-                                    icp_p[2], icp_p[3], icp_p[4], max_iter, cost_tol, p0, prior_w)
-        hx, hy, hh = _host_frame(pts, dist, unw, params[0])
-        pose = np.empty(3, np.float64)
-        pose[0], pose[1], pose[2] = _compose(hx, hy, hh + params[1], inv_ref[0], inv_ref[1], inv_ref[2])
-        arc = params[0]
-        dth = _wrap(params[1])
-        if not (math.isfinite(pose[0]) and math.isfinite(pose[1]) and math.isfinite(pose[2])):
-            pose[0], pose[1], pose[2] = start[0], start[1], start[2]
-        _evaluate(pts, ang, grid, arc_s, b, ang_b, pose, icp_p, div_p, out_f[r, 0], out_i[r, 0])
-        out_f[r, 0, ARC] = arc
-        out_f[r, 0, DTHETA] = dth
-        # the start itself
-        u0, th0 = _utheta(pts, dist, unw, start[0], start[1], start[2])
-        _evaluate(pts, ang, grid, arc_s, b, ang_b, start.copy(), icp_p, div_p, out_f[r, 1], out_i[r, 1])
-        out_f[r, 1, ARC] = u0
-        out_f[r, 1, DTHETA] = th0
-        # the start at its own arc with the fit's heading and lateral offset
-        if out_i[r, 0, MATCHES] > 0:
-            u1, th1 = _utheta(pts, dist, unw, pose[0], pose[1], pose[2])
-            fx, fy, fh = _host_frame(pts, dist, unw, u1)
-            lat = -(pose[0] - fx) * math.sin(fh) + (pose[1] - fy) * math.cos(fh)
-            gx, gy, gh = _host_frame(pts, dist, unw, u0)
-            c = math.cos(gh)
-            sn = math.sin(gh)
-            aligned = np.empty(3, np.float64)
-            aligned[0] = gx - sn * lat
-            aligned[1] = gy + c * lat
-            aligned[2] = _wrap(gh + th1)
-            _evaluate(pts, ang, grid, arc_s, b, ang_b, aligned, icp_p, div_p, out_f[r, 2], out_i[r, 2])
-            out_f[r, 2, ARC] = u0
-            out_f[r, 2, DTHETA] = th1
-        else:
-            out_f[r, 2] = out_f[r, 1]
-            out_i[r, 2] = out_i[r, 1]
+        _fit_start(pts, ang_all[o0:o1], dist_all[o0:o1], unw_all[o0:o1], grid, arc_s, job_start[r], b, ang_b, ref,
+                   inv_ref, icp_p, max_iter, cost_tol, prior_w, div_p, out_f[r], out_i[r])
+
+
+@njit(cache=True, nogil=True)
+def _fit_start(pts, ang, dist, unw, grid, arc_s, start, b, ang_b, ref, inv_ref, icp_p, max_iter, cost_tol, prior_w,
+               div_p, of, oi):
+    """The three candidates of one start on one splice into ``of`` (3, N_FLOAT) / ``oi`` (3, N_INT):
+    the ICP fit, the start itself and the start with the fit's heading (``fit_job_pair``)."""
+    # the ICP fit (fit_job): start converted through the placed reference point (utheta_from_pose)
+    px, py, pth = _compose(start[0], start[1], start[2], ref[0], ref[1], ref[2])
+    p0 = np.empty(2, np.float64)
+    p0[0], p0[1] = _utheta(pts, dist, unw, px, py, pth)
+    params, _, _ = _icp_on_grid(grid, pts, ang, b, ang_b, p0.copy(), 1, dist, unw, inv_ref, icp_p[0], icp_p[1],
+                                icp_p[2], icp_p[3], icp_p[4], max_iter, cost_tol, p0, prior_w)
+    hx, hy, hh = _host_frame(pts, dist, unw, params[0])
+    pose = np.empty(3, np.float64)
+    pose[0], pose[1], pose[2] = _compose(hx, hy, hh + params[1], inv_ref[0], inv_ref[1], inv_ref[2])
+    arc = params[0]
+    dth = _wrap(params[1])
+    if not (math.isfinite(pose[0]) and math.isfinite(pose[1]) and math.isfinite(pose[2])):
+        pose[0], pose[1], pose[2] = start[0], start[1], start[2]
+    _evaluate(pts, ang, grid, arc_s, b, ang_b, pose, icp_p, div_p, of[0], oi[0])
+    of[0, ARC] = arc
+    of[0, DTHETA] = dth
+    # the start itself
+    u0, th0 = _utheta(pts, dist, unw, start[0], start[1], start[2])
+    _evaluate(pts, ang, grid, arc_s, b, ang_b, start.copy(), icp_p, div_p, of[1], oi[1])
+    of[1, ARC] = u0
+    of[1, DTHETA] = th0
+    # the start at its own arc with the fit's heading and lateral offset
+    if oi[0, MATCHES] > 0:
+        u1, th1 = _utheta(pts, dist, unw, pose[0], pose[1], pose[2])
+        fx, fy, fh = _host_frame(pts, dist, unw, u1)
+        lat = -(pose[0] - fx) * math.sin(fh) + (pose[1] - fy) * math.cos(fh)
+        gx, gy, gh = _host_frame(pts, dist, unw, u0)
+        c = math.cos(gh)
+        sn = math.sin(gh)
+        aligned = np.empty(3, np.float64)
+        aligned[0] = gx - sn * lat
+        aligned[1] = gy + c * lat
+        aligned[2] = _wrap(gh + th1)
+        _evaluate(pts, ang, grid, arc_s, b, ang_b, aligned, icp_p, div_p, of[2], oi[2])
+        of[2, ARC] = u0
+        of[2, DTHETA] = th1
+    else:
+        of[2] = of[1]
+        oi[2] = oi[1]
 
 
 def by_splice(job_splice) -> np.ndarray:
