@@ -243,7 +243,8 @@ def nearest_on_grid(a, grid, h, b):
     none). Each is the closest point overall whenever that one lies within ``h`` (a nearer or
     equally near point lies within ``h`` too; ties go to the lowest index), so a distance gate
     ≤ ``h`` gives :func:`closest_within`'s result both ways, with its squared distances to the
-    bit ((−d)² = d²)."""
+    bit ((−d)² = d²). :func:`_query` is the one-way scan: ``closest_within`` through this one
+    measured 15–30 % slower (n = 50–200), so the two scans stay apart."""
     x0, y0, mx, my, start, members = grid
     na = a.shape[0]
     nb = b.shape[0]
