@@ -175,7 +175,7 @@ def test_chosen_bin_prior_keeps_flat_scores_at_the_divergence_point():
 
     cfg = MhmapConfig()
     pf = ParticleFilterMapper(cfg, np.random.default_rng(0))
-    g = B.make_grid_from_bins(1, 0, [B.window(69, 11, 70)], 0.1, 7.0)   # window 60..70, centre 69
+    g = B.make_grid_from_bins(1, 0, B.windows([69], 11, 70), 0.1, 7.0)   # window 60..70, centre 69
     assert g.bins[0].tolist() == list(range(60, 71))
     flat = np.array([0.080, 0.082, 0.086, 0.095, 0.098, 0.096, 0.096, 0.093, 0.095, 0.092, 0.086])
     g.scores = flat

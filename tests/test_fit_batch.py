@@ -37,7 +37,7 @@ def _scene(seed, cfg, motion=(0.3, 0.0, 0.0), n=40):
     moved, pred = PP.move(particles, motion, splices, rng, cfg)
     jobs, per = FF.icp_jobs(moved, splices, cfg)
     icp = replace(ICPConfig(), max_iter=min(ICPConfig().max_iter, cfg.icp_max_iter))
-    _scene.last = (per, pred)              # each particle's jobs and predicted pose, for the best-fit test
+    _scene.last = (per, pred, moved)       # each particle's jobs, predicted pose and moved self, for the best-fit test
     return FF.FitContext(ExactCurve(curve), splices, cfg, icp, DivergenceConfig(), LocalizeConfig()), jobs
 
 
@@ -87,7 +87,7 @@ def test_splices_the_kernel_was_not_written_for_go_through_the_reference():
 @pytest.mark.parametrize("seed,motion", [(0, (0.3, 0.0, 0.0)), (1, (0.8, 0.1, 0.3)), (3, (4.0, 0.0, 0.0))],
                          ids=["nominal", "far", "beyond"])
 def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, motion):
-    """move, icp_jobs and apply_fits through the packed-splice kernels give the Python loops' bits."""
+    """move and icp_jobs through the packed-splice kernels give the Python loops' bits."""
     from mhmap.filter.packed import PackedSplices
     cfg = FilterConfig()
     ctx, _ = _scene(seed, cfg, motion)
@@ -108,14 +108,6 @@ def test_the_particles_move_start_and_land_alike_with_the_packed_splices(seed, m
     ja, per_a = FF.icp_jobs_ref(a, splices, cfg)
     jb, per_b = FF.icp_jobs(a, splices, cfg, packed)
     assert ja == jb and per_a == per_b and len(ja) > 5
-    ctx = replace(ctx, splices=splices)
-    fits = [f for pr in FF.fit_jobs(ctx, ja) for f in pr]
-    per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per_a]
-    best = FF.best_fits(fits, per2, pa[:-1], cfg)
-    qa, la = PP.apply_fits_ref(a, best, splices, pa[:-1], cfg)
-    qb, lb = PP.apply_fits(a, best, splices, pa[:-1], cfg, packed)
-    assert np.array_equal(la, lb)
-    assert all(x.arc == y.arc and x.dtheta == y.dtheta and np.array_equal(x.pose, y.pose) for x, y in zip(qa, qb))
 
 
 @pytest.mark.parametrize("seed,cfg,motion", [
@@ -128,17 +120,72 @@ def test_best_of_rows_equals_best_fits_of_the_fits(seed, cfg, motion, with_predi
     """The filter's choice from the kernel's rows (candidates judged as numbers, the chosen made
     Fits) is best_fits over every candidate's Fit: the same fit of every particle, bit for bit."""
     from mhmap.filter.batch import best_of_rows, fit_rows
+    from mhmap.filter.packed import PackedSplices
     ctx, jobs = _scene(seed, cfg, motion)
-    per, pred = _scene.last
+    per, pred, moved = _scene.last
     pred = pred if with_prediction else None
-    out_f, out_i = fit_rows(ctx, jobs, 1)
-    fits = [f for pr in fit_all(ctx, jobs, 1) for f in pr]
+    packed = PackedSplices.of(ctx.splices)
+    rows = fit_rows(ctx, FF.Starts.of_jobs(jobs, per, packed), packed, 1)
+    fits = [f for pr in FF.fit_jobs(ctx, jobs) for f in pr]
     ref = FF.best_fits(fits, [[3 * j + e for j in js for e in (0, 1, 2)] for js in per], pred, cfg)
-    got = best_of_rows(ctx, jobs, out_f, out_i, per, pred, cfg)
+    starts = FF.Starts.of_jobs(jobs, per, packed)
+    got, ll, bj, bc = best_of_rows(ctx, starts, rows, pred, cfg)
     assert len(got) == len(ref) and sum(f is not None for f in got) > 10
     assert all((a is None and b is None) or _same(a, b) for a, b in zip(got, ref))
+    ref_placed, ref_ll = PP.apply_fits(moved, ref, ctx.splices, pred, cfg)   # where and with what log L they land
+    assert np.array_equal(ll, ref_ll)
+    placed = PP.place_arrays(PP.ParticleArrays.of(moved), starts, rows[0], bj, bc, packed).particles()
+    assert all(x.hyp == y.hyp and x.splice == y.splice and x.arc == y.arc and x.dtheta == y.dtheta
+               and np.array_equal(x.pose, y.pose) and x.ident == y.ident for x, y in zip(placed, ref_placed))
     if motion[0] > 3:
         assert not any(f.accepted for f in got)               # the fallback branch was the one taken
     else:
         assert sum(f.accepted for f in got) > 10
-    assert best_of_rows(ctx, jobs, out_f, out_i, [[] for _ in per], pred, cfg) == [None] * len(per)
+    none, ll, bj, _ = best_of_rows(ctx, FF.Starts.of_jobs(jobs, [[] for _ in per]), rows, pred, cfg)
+    assert none == [None] * len(per) and np.all(ll == FF.REJECTED_LOGL) and np.all(bj == -1)
+
+
+@pytest.mark.parametrize("seed,motion", [(0, (0.3, 0.0, 0.0)), (1, (0.8, 0.1, 0.3)), (3, (4.0, 0.0, 0.0))],
+                         ids=["nominal", "far", "beyond"])
+def test_the_update_through_the_kernels_equals_the_python_update(seed, motion, monkeypatch):
+    """pose_update with the particles as arrays through the kernels equals pose_update through the
+    Python reference (the splices not packed) bit for bit, 1 or 2 threads: particles, log L,
+    best fits, number of starts; a hypothesis without splices keeps its particles."""
+    from mhmap.filter import packed as PK
+    cfg = FilterConfig()
+    ctx, _ = _scene(seed, cfg, motion)
+    splices = {**ctx.splices, 5: []}
+    rng = np.random.default_rng(seed)
+    prev = np.array([0.5, 0.02, 0.01])
+    parts = [PP.PoseParticle((0, 1, 5)[i % 3], i % 4, 0.1 * i, 0.0, prev + rng.normal(0, [0.3, 0.05, 0.05]), i)
+             for i in range(40)]
+    curve = ctx.curve.points
+    ups = [PP.pose_update(parts, motion, curve, splices, np.random.default_rng(9), cfg=replace(cfg, n_jobs=nj))
+           for nj in (1, 2)]
+    monkeypatch.setattr(PK.PackedSplices, "of", classmethod(lambda cls, sp: None))
+    ref = PP.pose_update(parts, motion, curve, splices, np.random.default_rng(9), cfg=cfg)
+    for up in ups:
+        assert up.n_icp == ref.n_icp > 5 and np.array_equal(up.log_lik, ref.log_lik)
+        assert np.array_equal(up.predicted, ref.predicted)
+        assert all(x.hyp == y.hyp and x.splice == y.splice and x.arc == y.arc and x.dtheta == y.dtheta
+                   and np.array_equal(x.pose, y.pose) and x.ident == y.ident for x, y in zip(up.particles, ref.particles))
+        assert all((a is None and b is None) or _same(a, b) for a, b in zip(up.best, ref.best))
+    assert all(up.best[i] is None and up.particles[i].splice == parts[i].splice for i in range(2, 40, 3))
+
+
+def test_the_kernels_hypot_is_pythons_bit_for_bit():
+    """fit_kernel._hypot (posDist and the motion bias in numba) equals math.hypot on pairs of
+    every magnitude the filter meets and beyond, signs, zeros, subnormals and infinities."""
+    import math
+    from mhmap.filter.fit_kernel import _hypot
+    rng = np.random.default_rng(0)
+    n = 300_000
+    a = rng.normal(size=n) * 10.0 ** rng.integers(-8, 6, n)
+    b = rng.normal(size=n) * 10.0 ** rng.integers(-8, 6, n)
+    b[::7] = a[::7] * (1 + rng.normal(0, 1e-9, b[::7].size))      # near-equal legs
+    b[::11] = 0.0
+    pairs = list(zip(a.tolist(), b.tolist())) + [(3e-310, 4e-310), (-5e-324, 0.0), (0.0, -0.0), (math.inf, 1.0),
+                                                  (1.0, -math.inf), (1e308, 1e308), (3.0, 4.0)]
+    got = [_hypot(x, y) for x, y in pairs]
+    assert got == [math.hypot(x, y) for x, y in pairs]
+    assert math.isnan(_hypot(math.nan, 1.0)) and _hypot(math.nan, math.inf) == math.inf

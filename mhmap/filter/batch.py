@@ -7,18 +7,19 @@ curves the kernel was not written for (a node curve that is not an ``ExactCurve`
 is not a ``SpliceCurve``) go through the reference."""
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
 
 from ..geometry.curves import ExactCurve
-from ..geometry.poses import inverse
+from ..geometry.poses import inverse, wrap_angle
 from ..mapping.divergence import CONTAINED, DIVERGING, EXTENDING
 from ..mapping.icp import prior_weights, reference_point, tangent_period
 from . import fit_kernel as FK
 from .packed import PackedSplices
 from .parallel import run_strided
-from .fits import Fit, FitContext, FitJob, fit_jobs, judge_fit, judge_scalars, motion_log_lik
+from .fits import Fit, FitContext, FitJob, Starts, fit_jobs, judge_fit, judged_fit
 
 _KINDS = (CONTAINED, EXTENDING, DIVERGING)
 
@@ -28,6 +29,16 @@ def _fit(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray) -> Fit:
                      float(of[FK.CONTIG]), float(of[FK.ANG]), _KINDS[int(oi[FK.KIND])])
 
 
+def _judged(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray, oj: np.ndarray) -> Fit:
+    """:func:`_fit` with the kernel's judgement ``oj`` of the candidate (only the heading
+    difference, which no choice reads, is computed here)."""
+    f, i, j = of.tolist(), oi.tolist(), oj.tolist()
+    ang = f[FK.ANG] if math.isfinite(f[FK.ANG]) else math.pi
+    hd = abs(wrap_angle(f[FK.TH] - job.predicted[2]))
+    return judged_fit(ctx.loc, job, of[:3].copy(), f[FK.ARC], f[FK.DTHETA], i[FK.MATCHES], f[FK.OVERLAP], f[FK.CONTIG],
+                      _KINDS[i[FK.KIND]], j[FK.POS], hd, ang, int(j[FK.CODE]), j[FK.UTIL], j[FK.LOGL])
+
+
 def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
             packed: PackedSplices | None = None) -> list[tuple[Fit, ...]]:
     """:func:`mhmap.filter.fits.fit_job_pair` of every job, the kernel's work shared by
@@ -35,24 +46,26 @@ def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
     context's splices as arrays (packed here when not given)."""
     if not jobs:
         return []
-    rows = fit_rows(ctx, jobs, n_jobs, packed)
+    if packed is None:
+        packed = PackedSplices.of(ctx.splices)
+    rows = fit_rows(ctx, Starts.of_jobs(jobs, [], packed), packed, n_jobs) if packed is not None else None
     if rows is None:
         return fit_jobs(ctx, jobs)
-    out_f, out_i = rows
+    out_f, out_i, _ = rows
     return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]
 
 
-def fit_rows(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
-             packed: PackedSplices | None = None) -> tuple[np.ndarray, np.ndarray] | None:
-    """The kernel's rows of every job's three candidates, (k, 3, N_FLOAT) and (k, 3, N_INT); None
-    for curves the kernel was not written for (then :func:`mhmap.filter.fits.fit_jobs`)."""
-    if packed is None:
-        packed = PackedSplices.of(ctx.splices)
-    if packed is None or not isinstance(ctx.curve, ExactCurve):
+def fit_rows(ctx: FitContext, starts: Starts, packed: PackedSplices,
+             n_jobs: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The kernel's rows of every start's three candidates (``starts.row`` indexes the ``packed``
+    splices), (k, 3, N_FLOAT) and (k, 3, N_INT), and their judgement (k, 3, N_JUDGE:
+    :func:`mhmap.filter.fits.judge_scalars` against the start); None for a node curve the
+    kernel was not written for (then :func:`mhmap.filter.fits.fit_jobs`)."""
+    if not isinstance(ctx.curve, ExactCurve):
         return None
     offsets, pts, ang, dist, unw = packed.offsets, packed.pts, packed.ang, packed.dist, packed.unw
-    job_splice = packed.rows([(j.hyp, j.splice) for j in jobs])
-    job_start = np.array([j.start for j in jobs], np.float64).reshape(-1, 3)
+    job_splice, job_start = starts.row, np.ascontiguousarray(starts.start)
+    k = len(starts)
     f, icp, div = ctx.filter, ctx.icp, ctx.div
     b = np.ascontiguousarray(ctx.curve.points, np.float64)
     ang_b = np.ascontiguousarray(ctx.curve.angles, np.float64)
@@ -62,47 +75,43 @@ def fit_rows(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
     prior_w = prior_weights((f.icp_prior_sigma_arc, f.icp_prior_sigma_theta), 2, "gn") if prior else np.zeros(2)
     icp_p = np.array([icp.match_dist, icp.angle_gate, tangent_period(icp), icp.cov_along, icp.cov_across], np.float64)
     div_p = np.array([div.contig_gate, div.div_dist, div.div_ang], np.float64)
-    out_f = np.zeros((len(jobs), 3, FK.N_FLOAT), np.float64)
-    out_i = np.zeros((len(jobs), 3, FK.N_INT), np.int64)
+    loc = ctx.loc
+    jp = np.array([loc.min_contig_frac, loc.max_pos_dist, loc.max_ang_diff, f.fit_sigma, f.fit_sigma_ang, 2.0])
+    out_f = np.zeros((k, 3, FK.N_FLOAT), np.float64)
+    out_i = np.zeros((k, 3, FK.N_INT), np.int64)
+    out_j = np.zeros((k, 3, FK.N_JUDGE), np.float64)
     order = FK.by_splice(job_splice)
 
     def share(first: int, step: int) -> None:
         FK.fit_batch(pts, ang, dist, unw, offsets, job_splice, job_start, b, ang_b, ref, inv_ref, icp_p,
-                     int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, order, first, step, out_f, out_i)
+                     int(icp.max_iter), float(icp.cost_tol), prior_w, div_p, jp, order, first, step, out_f, out_i, out_j)
 
     run_strided(share, n_jobs)
-    return out_f, out_i
+    return out_f, out_i, out_j
 
 
-def best_of_rows(ctx: FitContext, jobs: Sequence[FitJob], out_f: np.ndarray, out_i: np.ndarray, per_particle,
-                 predicted, cfg) -> list[Fit | None]:
-    """:func:`mhmap.filter.fits.best_fits` of the rows of :func:`fit_rows` (``per_particle``:
-    each particle's job indices), without a :class:`Fit` for every candidate: each candidate is
-    judged as numbers once (:func:`mhmap.filter.fits.judge_scalars`) and only the
-    chosen ones become Fits (:func:`_fit`). The same choice and the same Fits."""
-    F = out_f.tolist()
-    I = out_i.tolist()
-    f, loc = ctx.filter, ctx.loc
-    judged = [[judge_scalars(f, loc, job.predicted, F[r][c], I[r][c][FK.MATCHES], F[r][c][FK.OVERLAP],
-                             F[r][c][FK.CONTIG], F[r][c][FK.ANG], _KINDS[I[r][c][FK.KIND]] != CONTAINED)
-               for c in range(3)] for r, job in enumerate(jobs)]
+def best_of_rows(ctx: FitContext, starts: Starts, rows, predicted, cfg) -> tuple[list[Fit | None], np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`mhmap.filter.fits.best_fits` of the ``rows`` of :func:`fit_rows` (each particle's
+    candidates: those of its ``starts``) chosen in :func:`mhmap.filter.fit_kernel.choose_best`, and each
+    particle's log L (its fit's, plus the motion bias against its ``predicted`` pose when
+    accepted: what :func:`mhmap.filter.particles.apply_fits` gives), and the chosen start and
+    candidate of each (−1: none). Only the chosen candidates
+    become :class:`Fit` (:func:`_fit`), once each. The same choice and the same Fits."""
+    out_f, out_i, out_j = rows
+    n = len(starts.ptr) - 1
+    has_pred = predicted is not None
+    pred = np.ascontiguousarray(predicted, np.float64).reshape(n, 3) if has_pred else np.zeros((n, 3))
+    mp = np.array([cfg.motion_sigma_pos, cfg.motion_sigma_ang, 2.0])
+    best_j, best_c, total = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    FK.choose_best(out_f, out_j, starts.splice, starts.ptr, starts.idx, pred, has_pred, mp, best_j, best_c, total)
+    made: dict = {}
     out = []
-    for i, js in enumerate(per_particle):
-        best = best_key = None
-        for j in js:
-            for c in range(3):
-                _, _, _, code, util, ll = judged[j][c]
-                if code:
-                    continue
-                m = ll if predicted is None else ll + motion_log_lik(F[j][c], predicted[i], cfg)
-                key = (m, util, -jobs[j].splice)
-                if best_key is None or key > best_key:
-                    best, best_key = (j, c), key
-        if best is None:                       # no accepted fit: the rejected one of highest utility
-            for j in js:
-                for c in range(3):
-                    key = (judged[j][c][4], -jobs[j].splice)
-                    if best_key is None or key > best_key:
-                        best, best_key = (j, c), key
-        out.append(None if best is None else _fit(ctx, jobs[best[0]], out_f[best[0], best[1]], out_i[best[0], best[1]]))
-    return out
+    for j, c in zip(best_j.tolist(), best_c.tolist()):
+        if j < 0:
+            out.append(None)
+            continue
+        f = made.get((j, c))
+        if f is None:
+            f = made[(j, c)] = _judged(ctx, starts.job(j), out_f[j, c], out_i[j, c], out_j[j, c])
+        out.append(f)
+    return out, total, best_j, best_c

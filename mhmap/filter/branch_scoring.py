@@ -16,7 +16,7 @@ from ..mapping import kernels as K
 from ..mapping.icp import tangent_period
 from ..mapping.skeleton import polyline_length
 from ..mapping.skeleton_map import SkeletonMap
-from .branches import make_grid_from_bins, window
+from .branches import make_grid_from_bins, windows
 from .resampling import normalize_log_weights
 
 if TYPE_CHECKING:
@@ -96,7 +96,7 @@ class BranchScoring:
             return None, idx, site
         L = site.length
         max_bin = int(math.floor(L / self.fcfg.branch_bin_width + 1e-9))
-        bins = np.stack([window(self.windows[i][child], self.fcfg.n_branch_bins, max_bin) for i in idx])
+        bins = windows([self.windows[i][child] for i in idx], self.fcfg.n_branch_bins, max_bin)
         g = make_grid_from_bins(child, h.map.skeletons[child].parent, bins, self.fcfg.branch_bin_width, L)
         before = len(h.bin_scores.get(child, {}))
         g.scores = self._bin_scores(h, child, g.unique, site)

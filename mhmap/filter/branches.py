@@ -131,17 +131,6 @@ class BranchGrid:
                 "particle_bins": self.bins.tolist(), "n_evaluations": self.n_evaluations}
 
 
-def window(centre_bin: int, n_bins: int, max_bin: int) -> np.ndarray:
-    """``n_bins`` consecutive bins centred on ``centre_bin``, shifted to stay within
-    [0, max_bin] when the parent is long enough (else all bins of the parent, repeated)."""
-    half = n_bins // 2
-    lo = centre_bin - half
-    if max_bin + 1 >= n_bins:
-        lo = int(min(max(lo, 0), max_bin + 1 - n_bins))
-        return np.arange(lo, lo + n_bins)
-    return np.clip(np.arange(lo, lo + n_bins), 0, max_bin)
-
-
 def make_grid(child: int, parent: int, branch_arcs, parent_length: float, bin_width: float,
               n_bins: int = 11) -> BranchGrid:
     """Grid of ``n_bins`` locations around each particle's branch arc u′ᵢ [m] on the parent."""
@@ -156,8 +145,17 @@ def make_grid(child: int, parent: int, branch_arcs, parent_length: float, bin_wi
         raise BranchGridError(f"branch {child}: n_bins must be >= 1, got {n_bins}")
     max_bin = int(np.floor(parent_length / bin_width + 1e-9))
     centres = np.clip(np.rint(arcs / bin_width).astype(int), 0, max_bin)
-    bins = np.stack([window(int(c), n_bins, max_bin) for c in centres])
-    return make_grid_from_bins(child, parent, bins, bin_width, parent_length)
+    return make_grid_from_bins(child, parent, windows(centres, n_bins, max_bin), bin_width, parent_length)
+
+
+def windows(centres, n_bins: int, max_bin: int) -> np.ndarray:
+    """(len(centres), n_bins): for each centre bin, ``n_bins`` consecutive bins centred on it,
+    shifted to stay within [0, max_bin] when the parent is long enough (else all bins of the
+    parent, the end ones repeated)."""
+    lo = np.asarray(centres, int) - n_bins // 2
+    if max_bin + 1 >= n_bins:
+        return np.clip(lo, 0, max_bin + 1 - n_bins)[:, None] + np.arange(n_bins)
+    return np.clip(lo[:, None] + np.arange(n_bins), 0, max_bin)
 
 
 def make_grid_from_bins(child, parent, bins, bin_width, parent_length) -> BranchGrid:

@@ -21,6 +21,7 @@ from ..mapping.localize import utility  # 8.10.5 utilVal
 from ..mapping.overlap import compare
 from . import fit_kernel as FK
 from .packed import PackedSplices
+from .pose_particle import ParticleArrays
 from .splice_frames import lateral, splice_distance, splice_utheta
 
 REJECTED_LOGL = -200.0
@@ -64,18 +65,80 @@ def _q(v: float, q: float) -> float:
     return float(round(v / q) * q) if q > 0 else float(v)      # round: half to even, as np.round
 
 
+@dataclass(frozen=True)
+class Starts:
+    """The distinct ICP starts of an update as arrays: start j on splice ``splice[j]`` of
+    hypothesis ``hyp[j]`` (packed row ``row[j]``) from the quantized pose ``start[j]``; particle
+    i asked for the starts ``idx[ptr[i]:ptr[i + 1]]`` (in its splices' order)."""
+    hyp: np.ndarray          # (k,) int64
+    splice: np.ndarray       # (k,) int64
+    row: np.ndarray          # (k,) int64, −1 when the splices are not packed
+    start: np.ndarray        # (k, 3)
+    ptr: np.ndarray          # (n + 1,) int64
+    idx: np.ndarray          # (ptr[-1],) int64
+
+    def __len__(self) -> int:
+        return len(self.hyp)
+
+    def job(self, j: int) -> FitJob:
+        st = tuple(self.start[j].tolist())
+        return FitJob(int(self.hyp[j]), int(self.splice[j]), st, st)
+
+    def jobs(self) -> list[FitJob]:
+        return [self.job(j) for j in range(len(self))]
+
+    def per_particle(self) -> list[list[int]]:
+        idx, ptr = self.idx.tolist(), self.ptr.tolist()
+        return [idx[a:b] for a, b in zip(ptr[:-1], ptr[1:])]
+
+    @classmethod
+    def of_jobs(cls, jobs: Sequence[FitJob], per_particle, packed: PackedSplices | None = None) -> "Starts":
+        ptr = np.zeros(len(per_particle) + 1, np.int64)
+        ptr[1:] = np.cumsum([len(js) for js in per_particle])
+        row = packed.rows([(j.hyp, j.splice) for j in jobs]) if packed is not None else np.full(len(jobs), -1, np.int64)
+        return cls(np.array([j.hyp for j in jobs], np.int64), np.array([j.splice for j in jobs], np.int64), row,
+                   np.array([j.start for j in jobs], np.float64).reshape(-1, 3), ptr,
+                   np.fromiter((j for js in per_particle for j in js), np.int64, int(ptr[-1])))
+
+
 def icp_jobs(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig(),
              packed: PackedSplices | None = None):
-    """Distinct ICP starts over all particles and their local splices. Each particle's distance
-    to and (u, θ) on the splices of its hypothesis come from one call of
-    :func:`mhmap.filter.fit_kernel.splice_reads` on the ``packed`` splices (packed here when not
-    given; :func:`icp_jobs_ref` reads them in Python).
-
-    Returns (jobs, per_particle) where per_particle[i] lists the job indices of particle i."""
+    """Distinct ICP starts over all particles and their local splices (:func:`icp_starts` as
+    :class:`FitJob` lists). Returns (jobs, per_particle) where per_particle[i] lists the job
+    indices of particle i."""
     packed = PackedSplices.of(splices) if packed is None else packed
     if packed is None:
         return icp_jobs_ref(moved, splices, cfg)
-    return _starts(moved, splices, cfg, _reads(moved, splices, packed))
+    st = icp_starts(ParticleArrays.of(moved), splices, cfg, packed)
+    return st.jobs(), st.per_particle()
+
+
+def icp_starts(moved: ParticleArrays, splices: dict, cfg: FilterConfig, packed: PackedSplices) -> Starts:
+    """The distinct starts of :func:`icp_jobs_ref` for the particles as arrays, found by
+    :func:`mhmap.filter.fit_kernel.start_table` on the ``packed`` splices; the same starts in
+    the same order. Quanta ≤ 0 (unquantized keys) go through :func:`icp_jobs_ref`."""
+    if not (cfg.icp_arc_quantum > 0 and cfg.icp_theta_quantum > 0):
+        return Starts.of_jobs(*icp_jobs_ref(moved.particles(), splices, cfg), packed)
+    n = len(moved)
+    hyp = moved.hyp
+    counts = moved.per_hyp(lambda h: len(splices[h]))
+    first = moved.per_hyp(packed.first_row)
+    m = int(counts.sum())
+    owner = np.repeat(np.arange(n), counts)
+    ptr = np.zeros(n + 1, np.int64)
+    ptr[1:] = np.cumsum(counts)
+    sp = np.arange(m) - ptr[:-1][owner]
+    own_sp = moved.splice
+    own_ut = np.column_stack([moved.arc, moved.dtheta])[owner]
+    poses = moved.pose[owner]
+    job_of_pair, job_pair, job_key, job_start = np.empty(m, np.int64), np.empty(m, np.int64), np.empty((m, 2)), np.empty((m, 3))
+    k = FK.start_table(packed.pts, packed.dist, packed.unw, packed.offsets, first[owner] + sp, own_sp[owner] == sp,
+                       own_ut, poses, float(cfg.local_splice_dist), float(cfg.icp_arc_quantum),
+                       float(cfg.icp_theta_quantum), job_of_pair, job_pair, job_key, job_start)
+    keep = job_of_pair >= 0
+    ptr[1:] = np.cumsum(np.bincount(owner[keep], minlength=n))
+    jp = job_pair[:k]
+    return Starts(hyp[owner[jp]], sp[jp], first[owner[jp]] + sp[jp], job_start[:k], ptr, job_of_pair[keep])
 
 
 def icp_jobs_ref(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig()):
@@ -180,13 +243,19 @@ def judge_fit(ctx: FitContext, job: FitJob, pose, arc, dtheta, n_matches, overla
               kind) -> Fit:
     """The 8.10.5 filter and utility of a fit from its overlap metrics and divergence kind, and
     its log-likelihood (fit quality; the motion bias is added per particle in apply_fits)."""
-    loc = ctx.loc
-    pos_dist, hd, ang, code, util, ll = judge_scalars(ctx.filter, loc, job.predicted, pose, n_matches, overlap_mean,
-                                                      contig_frac, ang_diff, kind != CONTAINED)
+    pos_dist, hd, ang, code, util, ll = judge_scalars(ctx.filter, ctx.loc, job.predicted, pose, n_matches,
+                                                      overlap_mean, contig_frac, ang_diff, kind != CONTAINED)
+    return judged_fit(ctx.loc, job, pose, arc, dtheta, n_matches, overlap_mean, contig_frac, kind, pos_dist, hd, ang, code,
+                      util, ll)
+
+
+def judged_fit(loc: LocalizeConfig, job: FitJob, pose, arc, dtheta, n_matches, overlap_mean, contig_frac, kind,
+               pos_dist, hd, ang, code, util, ll) -> Fit:
+    """The :class:`Fit` of a candidate and its judgement (:func:`judge_scalars`)."""
     limit = (None, None, loc.min_contig_frac, loc.max_pos_dist, loc.max_ang_diff)[code]
-    reason = REASONS[code].format(contig=contig_frac, pos=pos_dist, ang=ang, limit=limit)
+    reason = REASONS[code].format(contig=contig_frac, pos=pos_dist, ang=ang, limit=limit) if code else ""
     return Fit(job.hyp, job.splice, np.asarray(pose, float), float(arc), float(dtheta), int(n_matches),
-               float(overlap_mean), float(contig_frac), float(ang), pos_dist, hd, kind,
+               float(overlap_mean), float(contig_frac), float(ang), float(pos_dist), float(hd), kind,
                not reason, reason, float(util), float(ll))
 
 

@@ -35,6 +35,10 @@ class PackedSplices:
                 curves.append(sp)
         return cls(curves, index)
 
+    def first_row(self, hyp) -> int:
+        """Row of splice 0 of ``hyp`` (its splices are consecutive rows); −1 for none."""
+        return self.index.get((hyp, 0), -1)
+
     def rows(self, keys) -> np.ndarray:
         """Row of each (hyp, splice) key, −1 for none."""
         return np.array([self.index.get(k, -1) for k in keys], np.int64)

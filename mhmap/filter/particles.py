@@ -44,23 +44,10 @@ from ..geometry.poses import compose, wrap_angle
 from ..mapping.icp import host_frame
 from . import fit_kernel as FK
 from .batch import best_of_rows, fit_rows
-from .fits import REJECTED_LOGL, Fit, FitContext, best_fits, fit_jobs, icp_jobs, motion_log_lik
+from .fits import REJECTED_LOGL, Fit, FitContext, best_fits, fit_jobs, icp_jobs, icp_starts, motion_log_lik
 from .packed import PackedSplices
+from .pose_particle import ParticleArrays, PoseParticle  # noqa: F401 (PoseParticle: this module's name for it)
 from .splice_frames import beyond, lateral, splice_utheta
-
-
-@dataclass(frozen=True)
-class PoseParticle:
-    hyp: int                 # map hypothesis the particle lives in
-    splice: int              # splice index in that hypothesis' splice list
-    arc: float               # u [m]
-    dtheta: float            # θ offset from the splice tangent [rad]
-    pose: np.ndarray         # (x, y, θ) world pose of the node frame
-    ident: int = 0           # stable id (lineage) for the population record
-
-    def to_record(self) -> dict:
-        return {"id": self.ident, "hyp": self.hyp, "splice": self.splice, "u": self.arc,
-                "theta": self.dtheta, "pose": [float(v) for v in self.pose]}
 
 
 def move(particles: Sequence[PoseParticle], motion, splices: dict, rng: np.random.Generator,
@@ -71,11 +58,11 @@ def move(particles: Sequence[PoseParticle], motion, splices: dict, rng: np.rando
     :func:`mhmap.filter.fit_kernel.move_batch`, bit for bit :func:`move_ref`'s loop; splices
     the kernel was not written for go through that loop. Returns the moved particles and the
     (N, 3) predicted (noise-free) poses."""
-    preds, noise = _predict(particles, motion, rng)
     packed = PackedSplices.of(splices) if packed is None else packed
     if packed is None:
-        return _move_loop(particles, preds, noise, splices.__getitem__, cfg), preds
-    return _move_packed(particles, preds, noise, splices.__getitem__, cfg, packed), preds
+        return move_ref(particles, motion, splices, rng, cfg)
+    moved, preds = move_arrays(ParticleArrays.of(particles), motion, rng, splices, cfg, packed)
+    return moved.particles(), preds
 
 
 def move_ref(particles: Sequence[PoseParticle], motion, splices: dict, rng: np.random.Generator,
@@ -115,56 +102,53 @@ def _move_loop(particles, preds, noise, splices_of, cfg) -> list[PoseParticle]:
     return out
 
 
-def _move_packed(particles, preds, noise, splices_of, cfg, packed) -> list[PoseParticle]:
-    keys = []
-    for p in particles:
-        n = len(splices_of(p.hyp))
-        keys.append((p.hyp, p.splice if 0 <= p.splice < n else 0) if n else None)
-    rows = packed.rows(keys)
-    u, th, pose = np.zeros(len(particles)), np.zeros(len(particles)), np.zeros((len(particles), 3))
-    FK.move_batch(packed.pts, packed.dist, packed.unw, packed.offsets, rows, preds, noise,
-                  float(cfg.move_sigma_arc), float(cfg.move_sigma_theta), u, th, pose)
-    return [replace(p, pose=preds[i].copy()) if keys[i] is None else
-            PoseParticle(p.hyp, keys[i][1], float(u[i]), float(th[i]), pose[i].copy(), p.ident)
-            for i, p in enumerate(particles)]
+def move_arrays(pa: ParticleArrays, motion, rng: np.random.Generator, splices: dict, cfg: FilterConfig,
+                packed: PackedSplices) -> tuple[ParticleArrays, np.ndarray]:
+    """:func:`move` of the particles as arrays (:func:`mhmap.filter.fit_kernel.move_batch`)."""
+    n = len(pa)
+    noise = rng.normal(size=(n, 2))
+    counts = pa.per_hyp(lambda h: len(splices[h]))
+    has = counts > 0
+    own = np.where((pa.splice >= 0) & (pa.splice < counts), pa.splice, 0)
+    rows = np.where(has, pa.per_hyp(packed.first_row) + own, -1)
+    preds, u, th, pose = np.empty((n, 3)), np.zeros(n), np.zeros(n), np.empty((n, 3))
+    FK.move_batch(packed.pts, packed.dist, packed.unw, packed.offsets, rows, np.ascontiguousarray(pa.pose),
+                  np.asarray(motion, np.float64).reshape(3), noise, float(cfg.move_sigma_arc),
+                  float(cfg.move_sigma_theta), preds, u, th, pose)
+    return ParticleArrays(pa.hyp, np.where(has, own, pa.splice), np.where(has, u, pa.arc), np.where(has, th, pa.dtheta),
+                          pose, pa.ident), preds
+
+
+def place_arrays(moved: ParticleArrays, starts, out_f: np.ndarray, best_j: np.ndarray, best_c: np.ndarray,
+                 packed: PackedSplices) -> ParticleArrays:
+    """The particles at their chosen candidates (``best_j``, ``best_c`` into the rows ``out_f`` of
+    the ``starts``; −1: none, the particle stays), (u, θ) re-read on the fit's splice: what
+    :func:`apply_fits` places."""
+    has = best_j >= 0
+    j, c = best_j[has], best_c[has]
+    poses = np.ascontiguousarray(out_f[j, c, :3])
+    m = len(j)
+    d, u, th = np.zeros(m), np.zeros(m), np.zeros(m)
+    if m:
+        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets, starts.row[j], poses, d, u, th)
+    splice, arc, dtheta, pose = moved.splice.copy(), moved.arc.copy(), moved.dtheta.copy(), moved.pose.copy()
+    splice[has], arc[has], dtheta[has], pose[has] = starts.splice[j], u, th, poses
+    return ParticleArrays(moved.hyp, splice, arc, dtheta, pose, moved.ident)
 
 
 def apply_fits(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices: dict, predicted=None,
-               cfg: FilterConfig = FilterConfig(), packed: PackedSplices | None = None) -> tuple[list[PoseParticle], np.ndarray]:
-    """Particles placed at their best fit (u, θ re-read on the fit's splice, through
-    :func:`mhmap.filter.fit_kernel.splice_reads` on the ``packed`` splices, packed here when not
-    given) and their log L (fit quality + motion bias against each particle's own ``predicted``
-    pose, if given)."""
-    packed = PackedSplices.of(splices) if packed is None else packed
-    if packed is None:
-        return apply_fits_ref(moved, fits, splices, predicted, cfg)
-    placed = [(i, p.hyp, f) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None]
-    m = len(placed)
-    d, uu, tt = np.zeros(m), np.zeros(m), np.zeros(m)
-    if m:
-        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets,
-                        packed.rows([(h, f.splice) for _, h, f in placed]),
-                        np.ascontiguousarray(np.array([f.pose for _, _, f in placed], np.float64).reshape(m, 3)),
-                        d, uu, tt)
-    ut = {i: (float(uu[k]), float(tt[k])) for k, (i, _, _) in enumerate(placed)}
-    return _landed(moved, fits, ut, predicted, cfg)
-
-
-def apply_fits_ref(moved: Sequence[PoseParticle], fits: Sequence[Fit | None], splices: dict, predicted=None,
-                   cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
-    """:func:`apply_fits` with the (u, θ) read in Python (the kernel's reference)."""
-    ut = {i: splice_utheta(splices[p.hyp][f.splice], f.pose) for i, (p, f) in enumerate(zip(moved, fits)) if f is not None}
-    return _landed(moved, fits, ut, predicted, cfg)
-
-
-def _landed(moved, fits, ut: dict, predicted, cfg) -> tuple[list[PoseParticle], np.ndarray]:
+               cfg: FilterConfig = FilterConfig()) -> tuple[list[PoseParticle], np.ndarray]:
+    """Particles placed at their best fit (u, θ re-read on the fit's splice; a particle without
+    one stays) and their log L (fit quality + motion bias against each particle's own
+    ``predicted`` pose, if given). The Python reference of :func:`place_arrays` and of the log L
+    :func:`mhmap.filter.batch.best_of_rows` gives."""
     out, ll = [], np.empty(len(moved))
     for i, (p, f) in enumerate(zip(moved, fits)):
         if f is None:
             out.append(p)
             ll[i] = REJECTED_LOGL
             continue
-        u, th = ut[i]
+        u, th = splice_utheta(splices[p.hyp][f.splice], f.pose)
         out.append(PoseParticle(p.hyp, f.splice, u, th, f.pose.copy(), p.ident))
         ll[i] = f.log_lik
         if predicted is not None and f.accepted:
@@ -177,7 +161,6 @@ class PoseUpdate:
     """Result of steps 1–5 for one node."""
     particles: list            # particles at their best fits
     log_lik: np.ndarray        # (N,) log-likelihood of each particle's best fit
-    moved: list                # particles after the move step
     predicted: np.ndarray      # (N, 3) noise-free predicted poses
     n_icp: int                 # distinct ICP starts over all particles
     best: list                 # best Fit (or None) of each particle
@@ -194,18 +177,23 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
     depends only on its start, so the result is identical for any n_jobs. Moving the particles
     and choosing their best fits stay in this thread."""
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
-    packed = PackedSplices.of(splices)
-    moved, pred = move(particles, motion, splices, rng, cfg, packed)
-    jobs, per = icp_jobs(moved, splices, cfg, packed)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
     ctx = FitContext(src, splices, cfg, icp, div, loc)
-    rows = fit_rows(ctx, jobs, cfg.n_jobs, packed) if jobs else None
-    if rows is not None:                   # the kernel's rows, judged as numbers, the best made Fits
-        best = best_of_rows(ctx, jobs, rows[0], rows[1], per, pred, cfg)
-    else:
-        fits = [f for pr in fit_jobs(ctx, jobs) for f in pr]
-        per2 = [[3 * j + e for j in js for e in (0, 1, 2)] for js in per]
-        best = best_fits(fits, per2, pred, cfg)
-    placed, ll = apply_fits(moved, best, splices, pred, cfg, packed)
-    return PoseUpdate(placed, ll, moved, pred, len(jobs), best)
+    packed = PackedSplices.of(splices)
+    if packed is not None and isinstance(src, ExactCurve):   # the particles as arrays through the kernels
+        moved, pred = move_arrays(ParticleArrays.of(particles), motion, rng, splices, cfg, packed)
+        starts = icp_starts(moved, splices, cfg, packed)
+        if len(starts):
+            rows = fit_rows(ctx, starts, packed, cfg.n_jobs)
+            best, ll, bj, bc = best_of_rows(ctx, starts, rows, pred, cfg)
+            moved = place_arrays(moved, starts, rows[0], bj, bc, packed)
+        else:
+            best, ll = [None] * len(moved), np.full(len(moved), REJECTED_LOGL)
+        return PoseUpdate(moved.particles(), ll, pred, len(starts), best)
+    moved, pred = move(particles, motion, splices, rng, cfg, packed)   # the Python reference
+    jobs, per = icp_jobs(moved, splices, cfg, packed)
+    fits = [f for pr in fit_jobs(ctx, jobs) for f in pr]
+    best = best_fits(fits, [[3 * j + e for j in js for e in (0, 1, 2)] for js in per], pred, cfg)
+    placed, ll = apply_fits(moved, best, splices, pred, cfg)
+    return PoseUpdate(placed, ll, pred, len(jobs), best)
