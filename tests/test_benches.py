@@ -26,6 +26,7 @@ def test_bench_filter_prints_the_worker_ratio(capsys):
     assert main(SimpleNamespace(quick=True)) == 0
     out = capsys.readouterr().out
     assert "2 workers vs 1 (speed-up): 10: x" in out and "40: x" in out
+    assert "the machine's 2-thread ceiling" in out and "update speed-up / ceiling: 10: " in out
     assert "profile of one 40 x 11 update" in out
 
 

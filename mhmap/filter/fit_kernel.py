@@ -451,14 +451,12 @@ def start_table(pts_all, dist_all, unw_all, offsets, pair_row, pair_own, own_ut,
 
 
 @njit(cache=True, nogil=True)
-def splice_reads(pts_all, dist_all, unw_all, offsets, rows, poses, out_d, out_u, out_th):
-    """For each (splice row, pose) pair: the pose's distance to the splice
-    (:func:`mhmap.filter.splice_frames.splice_distance`) and its (u, θ) on it
+def utheta_reads(pts_all, dist_all, unw_all, offsets, rows, poses, out_u, out_th):
+    """For each (splice row, pose) pair: the pose's (u, θ) on the splice
     (:func:`mhmap.filter.splice_frames.splice_utheta`)."""
     for m in range(rows.shape[0]):
         k = rows[m]
         o0 = offsets[k]
         o1 = offsets[k + 1]
-        pts = pts_all[o0:o1]
-        out_d[m] = min_distance(pts, poses[m, 0], poses[m, 1])
-        out_u[m], out_th[m] = _utheta(pts, dist_all[o0:o1], unw_all[o0:o1], poses[m, 0], poses[m, 1], poses[m, 2])
+        out_u[m], out_th[m] = _utheta(pts_all[o0:o1], dist_all[o0:o1], unw_all[o0:o1], poses[m, 0], poses[m, 1],
+                                      poses[m, 2])

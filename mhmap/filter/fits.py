@@ -26,16 +26,17 @@ from .splice_frames import lateral, splice_distance, splice_utheta
 
 REJECTED_LOGL = -200.0
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FitJob:
-    """One distinct ICP start: map hypothesis, splice, quantized start pose."""
+    """One distinct ICP start: map hypothesis, splice, quantized start pose. (FitJob, Fit: slots,
+    not frozen, for a 5× cheaper ``__init__``, as :class:`PoseParticle`; nothing changes them.)"""
     hyp: int
     splice: int
     start: tuple            # (x, y, θ) quantized start pose in the world frame
     predicted: tuple        # (x, y, θ) the moved pose the fit is compared with (quantized)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Fit:
     hyp: int
     splice: int
@@ -121,8 +122,7 @@ def icp_starts(moved: ParticleArrays, splices: dict, cfg: FilterConfig, packed: 
         return Starts.of_jobs(*icp_jobs_ref(moved.particles(), splices, cfg), packed)
     n = len(moved)
     hyp = moved.hyp
-    counts = moved.per_hyp(lambda h: len(splices[h]))
-    first = moved.per_hyp(packed.first_row)
+    counts, first = packed.extents(moved.hyp)
     m = int(counts.sum())
     owner = np.repeat(np.arange(n), counts)
     ptr = np.zeros(n + 1, np.int64)
@@ -168,27 +168,6 @@ def _starts(moved, splices: dict, cfg: FilterConfig, reads):
             mine.append(index[key])
         per.append(mine)
     return jobs, per
-
-
-def _reads(particles, splices: dict, packed: PackedSplices) -> list[list[tuple[float, float, float]]]:
-    """Per particle, per splice of its hypothesis: (distance, u, θ) of its pose."""
-    keys, poses, counts = [], [], []
-    for p in particles:
-        n = len(splices[p.hyp])
-        counts.append(n)
-        keys += [(p.hyp, s) for s in range(n)]
-        poses += [p.pose] * n
-    m = len(keys)
-    d, u, th = np.zeros(m), np.zeros(m), np.zeros(m)
-    if m:
-        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets, packed.rows(keys),
-                        np.ascontiguousarray(np.array(poses, np.float64).reshape(m, 3)), d, u, th)
-    rows = list(zip(d.tolist(), u.tolist(), th.tolist()))
-    out, k = [], 0
-    for n in counts:
-        out.append(rows[k:k + n])
-        k += n
-    return out
 
 
 @dataclass(frozen=True)

@@ -10,11 +10,17 @@ from .curves import SpliceCurve
 
 
 class PackedSplices:
-    """``splices``: hyp → list of :class:`SpliceCurve`. :meth:`of` returns None when a splice is
-    another kind of curve (the kernels were written for SpliceCurve's arithmetic)."""
+    """``splices``: hyp → list of :class:`SpliceCurve`, packed hypothesis by hypothesis (the
+    splices of one are consecutive rows). :meth:`of` returns None when a splice is another kind
+    of curve (the kernels were written for SpliceCurve's arithmetic)."""
 
-    def __init__(self, curves: list, index: dict):
-        self.index = index
+    def __init__(self, splices: dict):
+        curves, self.index, self.extent = [], {}, {}
+        for h, sps in splices.items():
+            self.extent[h] = (len(sps), len(curves) if sps else -1)   # (number of splices, row of splice 0)
+            for s, sp in enumerate(sps):
+                self.index[(h, s)] = len(curves)
+                curves.append(sp)
         self.offsets = np.zeros(len(curves) + 1, np.int64)
         self.offsets[1:] = np.cumsum([len(c.points) for c in curves])
         def cat(xs, shape):
@@ -26,18 +32,16 @@ class PackedSplices:
 
     @classmethod
     def of(cls, splices: dict) -> "PackedSplices | None":
-        curves, index = [], {}
-        for h, sps in splices.items():
-            for s, sp in enumerate(sps):
-                if not isinstance(sp, SpliceCurve):
-                    return None
-                index[(h, s)] = len(curves)
-                curves.append(sp)
-        return cls(curves, index)
+        if not all(isinstance(sp, SpliceCurve) for sps in splices.values() for sp in sps):
+            return None
+        return cls(splices)
 
-    def first_row(self, hyp) -> int:
-        """Row of splice 0 of ``hyp`` (its splices are consecutive rows); −1 for none."""
-        return self.index.get((hyp, 0), -1)
+    def extents(self, hyps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For each hypothesis in ``hyps``: its number of splices and the row of its splice 0
+        (−1 for none). A hypothesis the splices do not name is a KeyError, as in the dict."""
+        hs, inv = np.unique(hyps, return_inverse=True)
+        table = np.array([self.extent[h] for h in hs.tolist()], np.int64).reshape(-1, 2)[inv.reshape(-1)]
+        return table[:, 0], table[:, 1]
 
     def rows(self, keys) -> np.ndarray:
         """Row of each (hyp, splice) key, −1 for none."""

@@ -107,10 +107,10 @@ def move_arrays(pa: ParticleArrays, motion, rng: np.random.Generator, splices: d
     """:func:`move` of the particles as arrays (:func:`mhmap.filter.fit_kernel.move_batch`)."""
     n = len(pa)
     noise = rng.normal(size=(n, 2))
-    counts = pa.per_hyp(lambda h: len(splices[h]))
+    counts, first = packed.extents(pa.hyp)
     has = counts > 0
     own = np.where((pa.splice >= 0) & (pa.splice < counts), pa.splice, 0)
-    rows = np.where(has, pa.per_hyp(packed.first_row) + own, -1)
+    rows = np.where(has, first + own, -1)
     preds, u, th, pose = np.empty((n, 3)), np.zeros(n), np.zeros(n), np.empty((n, 3))
     FK.move_batch(packed.pts, packed.dist, packed.unw, packed.offsets, rows, np.ascontiguousarray(pa.pose),
                   np.asarray(motion, np.float64).reshape(3), noise, float(cfg.move_sigma_arc),
@@ -128,9 +128,9 @@ def place_arrays(moved: ParticleArrays, starts, out_f: np.ndarray, best_j: np.nd
     j, c = best_j[has], best_c[has]
     poses = np.ascontiguousarray(out_f[j, c, :3])
     m = len(j)
-    d, u, th = np.zeros(m), np.zeros(m), np.zeros(m)
+    u, th = np.zeros(m), np.zeros(m)
     if m:
-        FK.splice_reads(packed.pts, packed.dist, packed.unw, packed.offsets, starts.row[j], poses, d, u, th)
+        FK.utheta_reads(packed.pts, packed.dist, packed.unw, packed.offsets, starts.row[j], poses, u, th)
     splice, arc, dtheta, pose = moved.splice.copy(), moved.arc.copy(), moved.dtheta.copy(), moved.pose.copy()
     splice[has], arc[has], dtheta[has], pose[has] = starts.splice[j], u, th, poses
     return ParticleArrays(moved.hyp, splice, arc, dtheta, pose, moved.ident)
