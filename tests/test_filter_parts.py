@@ -92,8 +92,12 @@ def test_branch_grid_window_stays_on_parent():
     g = B.make_grid(2, 0, [0.0, 0.02, 4.99], parent_length=5.0, bin_width=0.1, n_bins=11)
     assert g.bins.min() == 0 and g.bins.max() == 50
     assert all(len(set(r)) == 11 for r in g.bins.tolist())
+    assert g.bins.tolist() == [list(range(0, 11)), list(range(0, 11)), list(range(40, 51))]   # shifted inside
+    mid = B.windows([7, 25], 11, 50)
+    assert mid.tolist() == [list(range(2, 13)), list(range(20, 31))]                      # centred
     short = B.make_grid(2, 0, [0.1], parent_length=0.3, bin_width=0.1, n_bins=11)
     assert set(short.unique.tolist()) == {0, 1, 2, 3}
+    assert short.bins.tolist() == [[0, 0, 0, 0, 0, 1, 2, 3, 3, 3, 3]]                     # every bin, ends repeated
     with pytest.raises(B.BranchGridError):
         B.make_grid(2, 0, [np.nan], 5.0, 0.1)
     with pytest.raises(B.BranchGridError):

@@ -237,7 +237,9 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.log_w = self.log_w + up.log_lik
         self.log_w -= self.log_w.max()
         rec["n_icp"] = up.n_icp
-        rec["fits"] = [b.to_record() if b is not None else None for b in up.best]
+        made: dict = {}                        # particles sharing a best fit share its record
+        rec["fits"] = [None if b is None else made[id(b)] if id(b) in made else made.setdefault(id(b), b.to_record())
+                       for b in up.best]
 
     def _add_to_hypotheses(self, record, ng, k: int, rec: dict) -> dict:
         """Steps 2–3: add the node to every hypothesis (about its particles' mean pose, refined by
