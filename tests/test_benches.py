@@ -27,6 +27,7 @@ def test_bench_filter_prints_the_worker_ratio(capsys):
     out = capsys.readouterr().out
     assert "2 workers vs 1 (speed-up): 10: x" in out and "40: x" in out
     assert "the machine's 2-thread ceiling" in out and "update speed-up / ceiling: 10: " in out
+    assert "2 workers vs 1, the fastest repetition of each (the machine at its best): 10: x" in out
     assert "profile of one 40 x 11 update" in out
 
 

@@ -4,7 +4,8 @@ and a cProfile summary of where the time goes at 40 particles × 11 branch bins.
 
 The scene is fixed and needs no simulator: a T junction map (three splices through the junction,
 8.10.2) and a posture curve that lies across the junction, every particle starting from the
-same previous pose; each size is timed over 15 repeated updates (median) with fresh seeds, 1 and 2 workers interleaved.
+same previous pose; each size is timed over 30 repeated updates (median, and the fastest) with fresh seeds, 1 and 2
+workers interleaved.
 The worker thread is started before timing, so start-up is not counted.
 
 Beside each update the bench times the machine's own two-thread ceiling: a GIL-free numba
@@ -85,7 +86,7 @@ def one_update(n, splices, curve, n_jobs, seed):
 
 def main(args) -> int:
     quick = bool(getattr(args, "quick", False))
-    reps = 1 if quick else 15
+    reps = 1 if quick else 30
     sizes = (10, 40) if quick else (10, 40, 160)
     splices, curve = t_map(), curve_across()
     one_update(4, splices, curve, 1, 0)                      # warm numba caches
@@ -93,7 +94,7 @@ def main(args) -> int:
     per_iter = ceiling(200_000, 1) / 200_000                 # (compiles _spin, then sizes the ceiling loop)
     print("filter update per pose (move + ICP on local splices + evaluation + weights + branch grid)")
     print(f"{'particles':>9} {'jobs':>4} {'median s':>9} {'ICP starts':>10} {'grid bins':>15} {'s/particle':>10}")
-    times, ceil = {}, {}
+    times, ceil, best = {}, {}, {}
     for n in sizes:
         ts = {1: [], 2: []}
         cs = {1: [], 2: []}
@@ -107,6 +108,7 @@ def main(args) -> int:
         for nj in (1, 2):
             times[(n, nj)] = statistics.median(ts[nj])
             ceil[(n, nj)] = statistics.median(cs[nj])
+            best[(n, nj)] = min(ts[nj])
             print(f"{n:>9} {nj:>4} {times[(n, nj)]:>9.3f} {jobs:>10} {f'{uniq} of {total}':>15} {times[(n, nj)] / n:>10.4f}")
     base = times[(10, 1)]
     print("scaling (1 worker, relative to 10 particles): " +
@@ -117,6 +119,8 @@ def main(args) -> int:
     print("the machine's 2-thread ceiling in the same repetitions (a GIL-free loop of the update's length): " +
           ", ".join(f"{n}: x{top[n]:.2f}" for n in sizes))
     print("update speed-up / ceiling: " + ", ".join(f"{n}: {speed[n] / top[n]:.2f}" for n in sizes))
+    print("2 workers vs 1, the fastest repetition of each (the machine at its best): " +
+          ", ".join(f"{n}: x{best[(n, 1)] / best[(n, 2)]:.2f}" for n in sizes))
     t40 = times[(40, 1)]
     print(f"40 x 11 update: {t40:.3f} s per pose with 1 worker, {times[(40, 2)]:.3f} s with 2 "
           f"({'within' if min(t40, times[(40, 2)]) <= 2.0 else 'OVER'} the 2 s budget)")
