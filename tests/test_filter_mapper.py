@@ -125,3 +125,52 @@ def test_bad_filter_settings_are_refused_by_name(field, value, says):
     cfg = MhmapConfig(filter=dataclasses.replace(FilterConfig(), **{field: value}))
     with pytest.raises(ValueError, match=says):
         ParticleFilterMapper(cfg)
+
+
+def test_pipe_axis_pools_the_middles_of_both_sweeps():
+    """Each sweep bends its own swept end; the middles of both, pooled, give the pipe axis. A
+    single curve gives start_heading_offset's answer."""
+    from mhmap.mapping.junction import pipe_axis, start_heading_offset
+    phi = 0.03
+    s = np.linspace(-1.5, 1.5, 61)
+    def sweep(bend_end):                                  # straight along phi, one end bent by 0.25 rad
+        bend = np.where(s * bend_end > 0.6, 0.25 * (np.abs(s) - 0.6), 0.0)
+        lat = 0.004 * np.sin(7 * s) + bend + 0.01 * s * bend_end        # each tilted a little its own way
+        return np.column_stack([s * np.cos(phi) - lat * np.sin(phi), s * np.sin(phi) + lat * np.cos(phi)])
+    front, back = sweep(+1), sweep(-1)
+    one = start_heading_offset(front)
+    assert one == pipe_axis([front])
+    both = pipe_axis([front, back])
+    assert abs(both - phi) < 0.2 * abs(one - phi) and abs(one - phi) > 0.005
+    assert pipe_axis([front[::-1], back]) == pytest.approx(both, abs=1e-12)   # the sign follows +x
+
+
+def test_the_start_posture_is_placed_again_from_both_sweeps():
+    """At the start posture's second sweep (in place) the root is placed again with the pooled
+    axis of both sweeps' curves: the first node at the told start turned by it, the second from
+    there (relocalized in the map like any in-place node, by centimetres)."""
+    from types import SimpleNamespace
+
+    from mhmap.geometry.poses import transform_points
+    from mhmap.mapping.junction import pipe_axis, start_heading_offset
+    from mhmap.mapping.node_geometry import node_geometry
+    exp = experience("straight", 0, 3)
+    assert [r.action for r in exp.nodes[:2]] == ["0", "0"]
+    cfg = MhmapConfig(filter=FilterConfig(n_particles=6))
+    told = np.asarray(exp.meta["start"], float)
+    s0 = body_sensed(exp.nodes[0])
+    s1 = body_sensed(exp.nodes[1])                           # the other sweep: its curve tilted 0.02 rad
+    s1 = SimpleNamespace(curves=[transform_points([0.0, 0.0, 0.02], s1.curves[0])], hull=s1.hull)
+    m = ParticleFilterMapper(cfg, np.random.default_rng(0))
+    m.set_origin(told)
+    m.add_node(exp.nodes[0], s0)
+    first = m.poses[0].copy()
+    m.add_node(exp.nodes[1], s1)
+    c0 = node_geometry(exp.nodes[0], s0, cfg.robot, cfg.gpac).curve
+    c1 = node_geometry(exp.nodes[1], s1, cfg.robot, cfg.gpac).curve
+    assert np.array_equal(first, told - np.array([0.0, 0.0, start_heading_offset(c0)]))
+    want = told - np.array([0.0, 0.0, pipe_axis([c0, c1])])
+    assert abs(want[2] - first[2]) > 0.003                     # the second sweep moved the start
+    assert np.array_equal(m.poses[0], want)
+    assert np.hypot(*(m.poses[1][:2] - want[:2])) < 0.05 and abs(m.poses[1][2] - want[2]) < 0.03
+    assert m.order == [0, 1] and list(m.hyps) == [0] and len(m.particles) == 6

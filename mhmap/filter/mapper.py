@@ -189,9 +189,16 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self._node_lp = node_params(record, self.cfg, self.loc_params)
         self._fit_gain = fit_gain(record, self.cfg)
         if not self.hyps:
+            self._told = self.origin.copy()
             self._first_node(k, ng, rec)
             self._finish(rec, resampled=False, ess=float(self.fcfg.n_particles), dropped=[], t0=t0)
             return self.ml_hyp.map.node_pose(k)
+        if self.cfg.mapping.align_start and record.action == "0" and len(self.order) == 1:
+            # the start posture's other sweep: the start heading from both sweeps' axis
+            from ..mapping.junction import pipe_axis
+            k0, ng0 = self.order[0], self._start_ng
+            self.origin, self.order = self._told.copy(), []
+            self._first_node(k0, ng0, rec, offset=pipe_axis([ng0.curve, ng.curve]))
         for h in self.hyps.values():
             self._splices(h, record.motion)
         self.particles = [self._reattach(p) for p in self.particles]
@@ -204,12 +211,13 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self._finish(rec, resampled=resampled, ess=ess, dropped=dropped, t0=t0, t_update=t2 - t1)
         return self.ml_hyp.map.node_pose(k)
 
-    def _first_node(self, k: int, ng, rec: dict) -> None:
+    def _first_node(self, k: int, ng, rec: dict, offset: float | None = None) -> None:
         """The root hypothesis at the known start pose; every particle there."""
         f = self.fcfg
+        self._start_ng = ng
         if self.cfg.mapping.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
             from ..mapping.junction import start_heading_offset
-            off = start_heading_offset(ng.curve)
+            off = start_heading_offset(ng.curve) if offset is None else offset
             self.origin = self.origin - np.array([0.0, 0.0, off])
             rec["start_offset"] = round(float(off), 4)
         m = SkeletonMap(self.cfg.mapping.divergence, self.cfg.mapping.icp, self.map_params)

@@ -42,12 +42,21 @@ def start_heading_offset(curve: np.ndarray, lo: float = 0.25, hi: float = 0.75) 
     lateral drift. The sensed curve is the medial axis of the swept pipe, so its middle stretch
     gives the pipe axis in the GPAC frame; the first node is placed so that this axis points
     along θ. The swept ends are left out (sweeping bends them)."""
-    c = np.asarray(curve, float)
-    L = np.r_[0.0, np.cumsum(np.hypot(*np.diff(c, axis=0).T))]
-    m = (L >= lo * L[-1]) & (L <= hi * L[-1])
-    if m.sum() < 3:
+    return pipe_axis([curve], lo, hi)
+
+
+def pipe_axis(curves, lo: float = 0.25, hi: float = 0.75) -> float:
+    """:func:`start_heading_offset` of several curves in one frame, their middle stretches pooled
+    (the start posture's two sweeps: each bends its own swept end, their union the least)."""
+    pts = []
+    for c in curves:
+        c = np.asarray(c, float)
+        L = np.r_[0.0, np.cumsum(np.hypot(*np.diff(c, axis=0).T))]
+        pts.append(c[(L >= lo * L[-1]) & (L <= hi * L[-1])])
+    q = np.vstack(pts) if pts else np.zeros((0, 2))
+    if len(q) < 3:
         return 0.0
-    q = c[m] - c[m].mean(0)
+    q = q - q.mean(0)
     d = np.linalg.svd(q, full_matrices=False)[2][0]
     if d[0] < 0:
         d = -d
