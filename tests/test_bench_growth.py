@@ -57,3 +57,9 @@ def test_bench_growth_refuses_negative_repeats():
     from sim.bench.growth import main
     with pytest.raises(SystemExit, match="repeats"):
         main(SimpleNamespace(quick=True, particles=8, out=None, repeats=-1))
+
+
+def test_live_hypotheses_counts_each_nodes_alive_maps():
+    from sim.bench.growth import live_hypotheses
+    recs = [{"hypotheses": [{"id": 0}]}, {"hypotheses": [{"id": 0}, {"id": 3}]}, {}]
+    assert live_hypotheses(recs).tolist() == [1.0, 2.0, 1.0]

@@ -56,6 +56,11 @@ def node_costs(records) -> tuple[np.ndarray, np.ndarray]:
     return s, u
 
 
+def live_hypotheses(records) -> np.ndarray:
+    """The number of map hypotheses alive after each node (each adds the node to its own map)."""
+    return np.array([max(1, len(r.get("hypotheses") or [])) for r in records], float)
+
+
 def growth_ratio(seconds: np.ndarray) -> float:
     """Mean cost of the last 30 nodes over the mean of nodes 30–60 (nan when too short)."""
     if len(seconds) < 90:
@@ -156,26 +161,31 @@ def main(args) -> int:
     from mhmap.filter.population import load_population
     recs = load_population(out)
     s, u = node_costs(recs)
+    h = live_hypotheses(recs)
     load = os.getloadavg()
     print(f"{world.name}: {len(recs)} nodes (experience {t_src:.1f} s), pf mapper, "
           f"{cfg.filter.n_particles} particles, 1 worker; load average {load[0]:.2f} {load[1]:.2f}")
-    print(f"{'nodes':>11}{'node [s]':>10}{'update [s]':>12}{'rest [s]':>10}")
+    print(f"{'nodes':>11}{'node [s]':>10}{'update [s]':>12}{'rest [s]':>10}{'hypotheses':>12}")
     step = 10 if quick else 30
     for a in range(0, len(s), step):
         b = min(a + step, len(s))
-        print(f"{f'{a}-{b - 1}':>11}{s[a:b].mean():>10.3f}{u[a:b].mean():>12.3f}{(s[a:b] - u[a:b]).mean():>10.3f}")
+        print(f"{f'{a}-{b - 1}':>11}{s[a:b].mean():>10.3f}{u[a:b].mean():>12.3f}{(s[a:b] - u[a:b]).mean():>10.3f}"
+              f"{h[a:b].mean():>12.2f}")
     r = growth_ratio(s)
     rr = growth_ratio(s - u)
     print(f"mapping wall {wall:.1f} s (add_node total {s.sum():.1f} s: update {u.sum():.1f} s, rest {(s - u).sum():.1f} s)")
     if np.isfinite(r):
         print(f"growth: mean node cost, last 30 / nodes 30-60: x{r:.2f} (node), x{rr:.2f} (rest of the node)")
         print(f"growth: costliest block of 30 / nodes 30-60: x{peak_ratio(s):.2f} (node), x{peak_ratio(s - u):.2f} (rest)")
+        print(f"growth per live hypothesis (each hypothesis adds every node to its own map): last 30 / nodes 30-60 "
+              f"x{growth_ratio(s / h):.2f} (node), costliest block x{peak_ratio(s / h):.2f}")
     print(f"peak resident memory: {rss_exp:.0f} MB after the experience, {peak_rss_mb():.0f} MB after the mapping")
     if len(s) >= 90 and repeats > 0:
         t0 = time.perf_counter()
         early, late = replayed_costs(cfg, exp, [(30, 60), (len(s) - 30, len(s))], repeats)
         print(f"growth, blocks replayed interleaved (min of {repeats}, {time.perf_counter() - t0:.0f} s): "
-              f"nodes 30-60 {early.mean():.3f} s, last 30 {late.mean():.3f} s: x{late.mean() / early.mean():.2f}")
+              f"nodes 30-60 {early.mean():.3f} s, last 30 {late.mean():.3f} s: x{late.mean() / early.mean():.2f}; "
+              f"per live hypothesis x{(late / h[-30:]).mean() / (early / h[30:60]).mean():.2f}")
     png = out / "growth.png"
     save_png(png, s, u, f"{world.name}: pf node cost vs node (load {load[0]:.1f})")
     print(f"picture: {png}")
