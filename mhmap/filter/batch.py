@@ -1,10 +1,11 @@
-"""Steps 2–3 of 8.14.1 for all distinct ICP starts of an update through the numba kernel
-:func:`mhmap.filter.fit_kernel.fit_batch`: the splices and starts packed into arrays, the
-kernel run in ``n_jobs`` threads (it releases the GIL), its rows read back as :class:`Fit`.
+"""Steps 2–4 of 8.14.1 for all distinct ICP starts of an update through the numba kernels of
+:mod:`mhmap.filter.fit_kernel`: :func:`fit_rows` fits and judges every start's three candidates
+in ``n_jobs`` threads (``fit_batch`` releases the GIL), :func:`best_of_rows` chooses each
+particle's best in ``choose_best`` and makes only the chosen ones :class:`Fit`.
 
-The result equals :func:`mhmap.filter.fits.fit_jobs` (the Python reference) bit for bit;
-curves the kernel was not written for (a node curve that is not an ``ExactCurve``, a splice that
-is not a ``SpliceCurve``) go through the reference."""
+The result equals :func:`mhmap.filter.fits.fit_jobs` and :func:`mhmap.filter.fits.best_fits`
+(the Python reference) bit for bit; curves the kernels were not written for (a node curve that is
+not an ``ExactCurve``, a splice that is not a ``SpliceCurve``) go through the reference."""
 from __future__ import annotations
 
 import math

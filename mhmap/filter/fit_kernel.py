@@ -7,7 +7,12 @@ with the fit's heading ("align angle only") — and the 8.10.5 evaluation of eac
 (:func:`mhmap.filter.fits.evaluate_fit`). The Python functions stay as the reference: the
 arithmetic here repeats theirs operation for operation (``SpliceCurve.point_at`` for the host
 position, numpy's ``interp`` for the host heading, ``arctan2(sin, cos)`` for wrapping), and the
-tests require the same bits.
+tests require the same bits. Each candidate is also judged there (:func:`_judge`, the arithmetic
+of :func:`mhmap.filter.fits.judge_scalars`, CPython's ``math.hypot`` and ``x ** 2`` included).
+
+The rest of the update's arithmetic is here too, run in the calling thread: the move
+(:func:`move_batch`, 8.14.1 step 1), the distinct starts (:func:`start_table`), each particle's
+best candidate (:func:`choose_best`, step 4) and the landing reads (:func:`utheta_reads`).
 
 Splices arrive concatenated (``pts``, ``ang``, ``dist``, ``unw`` with ``offsets``), each start
 as the index of its splice in that list.

@@ -170,12 +170,16 @@ def pose_update(particles: Sequence[PoseParticle], motion, curve, splices: dict,
                 *, cfg: FilterConfig = FilterConfig(), icp: ICPConfig = ICPConfig(),
                 div: DivergenceConfig = DivergenceConfig(), loc: LocalizeConfig = LocalizeConfig()) -> PoseUpdate:
     """Steps 1–5 of 8.14.1 for all particles. ``splices``: hyp → list of world-frame Curves;
-    ``curve``: the node's spatial curve, (n, 2) in the node frame. The distinct ICP starts of all
-    particles are fitted in one GIL-free numba batch shared by ``cfg.n_jobs`` threads
-    (:func:`mhmap.filter.batch.fit_rows`, the best fits chosen from its rows by
-    :func:`mhmap.filter.batch.best_of_rows`; :func:`fit_jobs` and :func:`best_fits` are the Python reference); a fit
-    depends only on its start, so the result is identical for any n_jobs. Moving the particles
-    and choosing their best fits stay in this thread."""
+    ``curve``: the node's spatial curve, (n, 2) in the node frame. The particles go through the
+    update as arrays (:class:`ParticleArrays`): moved (:func:`move_arrays`), their distinct ICP
+    starts found (:func:`mhmap.filter.fits.icp_starts`), every start's candidates fitted and
+    judged in one GIL-free numba batch shared by ``cfg.n_jobs`` threads
+    (:func:`mhmap.filter.batch.fit_rows`), each particle's best chosen
+    (:func:`mhmap.filter.batch.best_of_rows`) and the particles placed there
+    (:func:`place_arrays`). A fit depends only on its start, so the result is identical for any
+    n_jobs. Splices or a curve the kernels were not written for go through the Python reference
+    (:func:`move`, :func:`mhmap.filter.fits.icp_jobs`, :func:`fit_jobs`, :func:`best_fits`,
+    :func:`apply_fits`), which the tests hold the kernels to, bit for bit."""
     pts = np.asarray(curve.points if isinstance(curve, Curve) else curve, float)
     icp = replace(icp, max_iter=min(icp.max_iter, cfg.icp_max_iter))
     src = ExactCurve(pts) if len(pts) >= 2 and np.all(np.isfinite(pts)) else pts   # else curve_arrays refuses it
