@@ -189,3 +189,25 @@ def test_the_kernels_hypot_is_pythons_bit_for_bit():
     got = [_hypot(x, y) for x, y in pairs]
     assert got == [math.hypot(x, y) for x, y in pairs]
     assert math.isnan(_hypot(math.nan, 1.0)) and _hypot(math.nan, math.inf) == math.inf
+
+
+def test_the_local_test_from_squared_distances_is_min_distance_s():
+    """start_table's local test (_farther_than) answers min_distance(pts, x, y) > d, also for
+    points at d to the last bits, NaN points and a negative or infinite d."""
+    from mhmap.filter.fit_kernel import _farther_than
+    from mhmap.mapping.kernels import min_distance
+    rng = np.random.default_rng(3)
+    pts = np.ascontiguousarray(rng.uniform(-2, 2, (80, 2)))
+    n_near = 0
+    for _ in range(3000):
+        x, y = rng.uniform(-3, 3, 2)
+        d0 = min_distance(pts, x, y)
+        for d in (d0, np.nextafter(d0, 0), np.nextafter(d0, 9), d0 * (1 + 1e-10), rng.uniform(0, 3)):
+            n_near += abs(d - d0) < 1e-9
+            assert _farther_than(pts, x, y, d) == (min_distance(pts, x, y) > d)
+    assert n_near > 5000
+    bad = pts.copy()
+    bad[5] = np.nan
+    for d in (0.0, 1.0, -1.0, np.inf):
+        assert _farther_than(bad, 0.1, 0.2, d) == (min_distance(bad, 0.1, 0.2) > d)
+        assert _farther_than(pts, 0.1, 0.2, d) == (min_distance(pts, 0.1, 0.2) > d)
