@@ -20,8 +20,11 @@ Each run is an independent task: a ``Task`` and a task function ``fn(task, run_d
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -130,6 +133,33 @@ def _parallel(backend: str, n_jobs: int, scheduler: str | None):
     return par, joblib.parallel_config(backend="dask"), close
 
 
+class SweepTerminated(KeyboardInterrupt):
+    """SIGTERM reached the sweep: raised in the main thread so that joblib stops its workers
+    (as for Ctrl-C); the rows written so far stay in the table."""
+
+
+@contextlib.contextmanager
+def _terminate_on_sigterm():
+    """SIGTERM as :class:`SweepTerminated` while the sweep runs (the default handler kills the
+    main process at once and leaves loky's workers computing their tasks: seen in session 20,
+    two benchmarks then measured both cores busy)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    def stop(signum, frame):
+        raise SweepTerminated(f"signal {signum}")
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _kill_loky_workers() -> None:
+    from joblib.externals.loky import get_reusable_executor
+    get_reusable_executor().shutdown(wait=True, kill_workers=True)
+
+
 def run_sweep(tasks: list, fn: Callable, table, n_jobs: int = 1, backend: str = "loky",
               scheduler: str | None = None, progress: bool = True) -> list:
     """Run every task not already in ``table`` (JSONL) and return all rows in task order."""
@@ -146,13 +176,18 @@ def run_sweep(tasks: list, fn: Callable, table, n_jobs: int = 1, backend: str = 
     if todo:
         par, ctx, close = _parallel(backend, n_jobs, scheduler)
         try:
-            with ctx, open(table, "a") as fh, tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="run",
-                                                   disable=not progress, desc=table.stem) as bar:
+            with _terminate_on_sigterm(), ctx, open(table, "a") as fh, \
+                    tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="run", disable=not progress,
+                         desc=table.stem) as bar:
                 for row in par(delayed(run_task)(fn, t, table.parent) for t in todo):
                     rows[row["key"]] = row
                     fh.write(json.dumps(row, default=_json_default) + "\n")
                     fh.flush()
                     bar.update(1)
+        except SweepTerminated:
+            if backend == "loky":
+                _kill_loky_workers()
+            raise
         finally:
             if close:
                 close()

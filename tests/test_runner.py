@@ -65,3 +65,64 @@ def test_dask_local_cluster_gives_the_joblib_rows(tmp_path):
                            scheduler=cl.scheduler_address, progress=False)
     assert strip(remote) == strip(local)
     assert json.loads((tmp_path / "dask" / "t.jsonl").read_text().splitlines()[0])["world"] == "straight"
+
+
+SLOW_SWEEP = """
+import os, sys, time
+sys.path.insert(0, {root!r})
+from pathlib import Path
+from experiments.runner import Task, run_sweep
+
+def slow(task, run_dir):
+    Path({marks!r}, f"{{os.getpid()}}").write_text("started")
+    time.sleep(60)
+    return {{}}
+
+if __name__ == "__main__":
+    run_sweep([Task("w", s, "c", "m") for s in range(4)], slow, {table!r}, n_jobs=2, progress=False)
+"""
+
+
+def test_sigterm_stops_the_sweep_and_its_workers(tmp_path):
+    """A sweep killed with SIGTERM (pkill's default) takes its loky workers with it instead of
+    leaving them computing, and exits."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    script = tmp_path / "sweep.py"
+    script.write_text(SLOW_SWEEP.format(root=str(Path(__file__).resolve().parents[1]), marks=str(marks),
+                                        table=str(tmp_path / "rows.jsonl")))
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+    err = tmp_path / "stderr.txt"
+    with open(err, "wb") as fh:            # a file, not a pipe: a surviving worker would hold a pipe open
+        proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=fh)
+    workers = []
+    try:
+        t0 = time.time()
+        while len(list(marks.iterdir())) < 2 and time.time() - t0 < 60:
+            time.sleep(0.2)
+        workers = [int(p.name) for p in marks.iterdir()]
+        assert len(workers) == 2 and proc.pid not in workers
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+        t1 = time.time()
+        while any(alive(w) for w in workers) and time.time() - t1 < 15:
+            time.sleep(0.2)
+        assert not any(alive(w) for w in workers)
+        assert proc.returncode != 0 and b"SweepTerminated" in err.read_bytes()
+    finally:
+        for w in workers:
+            if alive(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
