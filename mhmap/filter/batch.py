@@ -20,19 +20,14 @@ from ..mapping.icp import prior_weights, reference_point, tangent_period
 from . import fit_kernel as FK
 from .packed import PackedSplices
 from .parallel import run_strided
-from .fits import Fit, FitContext, FitJob, Starts, fit_jobs, judge_fit, judged_fit
+from .fits import Fit, FitContext, FitJob, Starts, fit_jobs, judged_fit
 
 _KINDS = (CONTAINED, EXTENDING, DIVERGING)
 
 
-def _fit(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray) -> Fit:
-    return judge_fit(ctx, job, of[:3].copy(), of[FK.ARC], of[FK.DTHETA], int(oi[FK.MATCHES]), float(of[FK.OVERLAP]),
-                     float(of[FK.CONTIG]), float(of[FK.ANG]), _KINDS[int(oi[FK.KIND])])
-
-
 def _judged(ctx: FitContext, job: FitJob, of: np.ndarray, oi: np.ndarray, oj: np.ndarray) -> Fit:
-    """:func:`_fit` with the kernel's judgement ``oj`` of the candidate (only the heading
-    difference, which no choice reads, is computed here)."""
+    """The :class:`Fit` of one kernel row (``of``, ``oi``) and its judgement ``oj`` (only the
+    heading difference, which no choice reads, is computed here)."""
     f, i, j = of.tolist(), oi.tolist(), oj.tolist()
     ang = f[FK.ANG] if math.isfinite(f[FK.ANG]) else math.pi
     hd = abs(wrap_angle(f[FK.TH] - job.predicted[2]))
@@ -52,8 +47,8 @@ def fit_all(ctx: FitContext, jobs: Sequence[FitJob], n_jobs: int = 1,
     rows = fit_rows(ctx, Starts.of_jobs(jobs, [], packed), packed, n_jobs) if packed is not None else None
     if rows is None:
         return fit_jobs(ctx, jobs)
-    out_f, out_i, _ = rows
-    return [tuple(_fit(ctx, j, out_f[r, c], out_i[r, c]) for c in range(3)) for r, j in enumerate(jobs)]
+    out_f, out_i, out_j = rows
+    return [tuple(_judged(ctx, j, out_f[r, c], out_i[r, c], out_j[r, c]) for c in range(3)) for r, j in enumerate(jobs)]
 
 
 def fit_rows(ctx: FitContext, starts: Starts, packed: PackedSplices,
@@ -97,7 +92,7 @@ def best_of_rows(ctx: FitContext, starts: Starts, rows, predicted, cfg) -> tuple
     particle's log L (its fit's, plus the motion bias against its ``predicted`` pose when
     accepted: what :func:`mhmap.filter.particles.apply_fits` gives), and the chosen start and
     candidate of each (−1: none). Only the chosen candidates
-    become :class:`Fit` (:func:`_fit`), once each. The same choice and the same Fits."""
+    become :class:`Fit` (:func:`_judged`), once each. The same choice and the same Fits."""
     out_f, out_i, out_j = rows
     n = len(starts.ptr) - 1
     has_pred = predicted is not None

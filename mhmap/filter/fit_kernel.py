@@ -408,18 +408,19 @@ def _farther_than(pts, x, y, dist):
 
 @njit(cache=True, nogil=True)
 def start_table(pts_all, dist_all, unw_all, offsets, pair_row, pair_own, own_ut, poses, local_dist, qa, qt,
-                job_of_pair, job_pair, job_key, job_start):
+                job_of_pair, job_pair, job_start):
     """Step 2 of 8.14.1's distinct starts (:func:`mhmap.filter.fits.icp_jobs_ref`) for the
     (particle, splice) pairs in particle then splice order: a pair is local when it is the
     particle's own splice (``pair_own``; its (u, θ) is ``own_ut``) or the pose passes within
     ``local_dist`` of the splice (then (u, θ) are read on it); its start is keyed by the splice's
     packed row and (u / ``qa``, θ / ``qt``) rounded half to even. Writes each pair's start index
-    (−1 if not local) and, per distinct start in order of first appearance, its first pair, key
-    and quantized start pose (host frame at the arc quantum, heading + θ quantum). Returns the
+    (−1 if not local) and, per distinct start in order of first appearance, its first pair and
+    quantized start pose (host frame at the arc quantum, heading + θ quantum). Returns the
     number of starts. A new key is looked up among the starts of its splice so far (a splice
     has tens of distinct starts)."""
     last = np.full(offsets.shape[0], -1, np.int64)      # per splice row: its latest start
     prev = np.empty(job_of_pair.shape[0], np.int64)     # per start: the previous start of its splice
+    job_key = np.empty((job_of_pair.shape[0], 2))      # per start: its (arc, heading) quanta
     k = 0
     for m in range(pair_row.shape[0]):
         r = pair_row[m]

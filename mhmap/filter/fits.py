@@ -121,24 +121,20 @@ def icp_starts(moved: ParticleArrays, splices: dict, cfg: FilterConfig, packed: 
     if not (cfg.icp_arc_quantum > 0 and cfg.icp_theta_quantum > 0):
         return Starts.of_jobs(*icp_jobs_ref(moved.particles(), splices, cfg), packed)
     n = len(moved)
-    hyp = moved.hyp
     counts, first = packed.extents(moved.hyp)
-    m = int(counts.sum())
-    owner = np.repeat(np.arange(n), counts)
-    ptr = np.zeros(n + 1, np.int64)
-    ptr[1:] = np.cumsum(counts)
-    sp = np.arange(m) - ptr[:-1][owner]
-    own_sp = moved.splice
-    own_ut = np.column_stack([moved.arc, moved.dtheta])[owner]
-    poses = moved.pose[owner]
-    job_of_pair, job_pair, job_key, job_start = np.empty(m, np.int64), np.empty(m, np.int64), np.empty((m, 2)), np.empty((m, 3))
-    k = FK.start_table(packed.pts, packed.dist, packed.unw, packed.offsets, first[owner] + sp, own_sp[owner] == sp,
-                       own_ut, poses, float(cfg.local_splice_dist), float(cfg.icp_arc_quantum),
-                       float(cfg.icp_theta_quantum), job_of_pair, job_pair, job_key, job_start)
+    owner = np.repeat(np.arange(n), counts)                    # the (particle, splice) pairs, particle by particle
+    sp = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+    pair_row = first[owner] + sp
+    job_of_pair, job_pair, job_start = np.empty(len(owner), np.int64), np.empty(len(owner), np.int64), np.empty((len(owner), 3))
+    k = FK.start_table(packed.pts, packed.dist, packed.unw, packed.offsets, pair_row, moved.splice[owner] == sp,
+                       np.column_stack([moved.arc, moved.dtheta])[owner], moved.pose[owner],
+                       float(cfg.local_splice_dist), float(cfg.icp_arc_quantum), float(cfg.icp_theta_quantum),
+                       job_of_pair, job_pair, job_start)
     keep = job_of_pair >= 0
+    ptr = np.zeros(n + 1, np.int64)
     ptr[1:] = np.cumsum(np.bincount(owner[keep], minlength=n))
     jp = job_pair[:k]
-    return Starts(hyp[owner[jp]], sp[jp], first[owner[jp]] + sp[jp], job_start[:k], ptr, job_of_pair[keep])
+    return Starts(moved.hyp[owner[jp]], sp[jp], pair_row[jp], job_start[:k], ptr, job_of_pair[keep])
 
 
 def icp_jobs_ref(moved: Sequence, splices: dict, cfg: FilterConfig = FilterConfig()):

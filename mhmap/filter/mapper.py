@@ -74,6 +74,18 @@ class Hypothesis:
     splice_arrays: list = field(default_factory=list)    # polylines (world) they came from
 
 
+def fit_records(fits) -> list:
+    """The record of each particle's best fit (None for none); particles sharing a fit share
+    its record, made once."""
+    made: dict = {}
+    out = []
+    for b in fits:
+        if b is not None and id(b) not in made:
+            made[id(b)] = b.to_record()
+        out.append(None if b is None else made[id(b)])
+    return out
+
+
 class ParticleFilterMapper(BranchScoring, NodePlacement):
     kind = "pf"
 
@@ -189,16 +201,14 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self._node_lp = node_params(record, self.cfg, self.loc_params)
         self._fit_gain = fit_gain(record, self.cfg)
         if not self.hyps:
-            self._told = self.origin.copy()
-            self._first_node(k, ng, rec)
+            self._first_node(k, ng.curve, ng.hull, [ng.curve], rec)
+            self.order.append(k)
             self._finish(rec, resampled=False, ess=float(self.fcfg.n_particles), dropped=[], t0=t0)
             return self.ml_hyp.map.node_pose(k)
         if self.cfg.mapping.align_start and record.action == "0" and len(self.order) == 1:
-            # the start posture's other sweep: the start heading from both sweeps' axis
-            from ..mapping.junction import pipe_axis
-            k0, ng0 = self.order[0], self._start_ng
-            self.origin, self.order = self._told.copy(), []
-            self._first_node(k0, ng0, rec, offset=pipe_axis([ng0.curve, ng.curve]))
+            # the start posture's other sweep: the root placed again, its heading from both sweeps' axis
+            first = self.hyps[0].map.nodes[self.order[0]]
+            self._first_node(first.node, first.curve, first.hull, [first.curve, ng.curve], rec)
         for h in self.hyps.values():
             self._splices(h, record.motion)
         self.particles = [self._reattach(p) for p in self.particles]
@@ -211,24 +221,25 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self._finish(rec, resampled=resampled, ess=ess, dropped=dropped, t0=t0, t_update=t2 - t1)
         return self.ml_hyp.map.node_pose(k)
 
-    def _first_node(self, k: int, ng, rec: dict, offset: float | None = None) -> None:
-        """The root hypothesis at the known start pose; every particle there."""
+    def _first_node(self, k: int, curve, hull, sweeps: list, rec: dict) -> None:
+        """The root hypothesis with node ``k`` (``curve``, ``hull``) at the known start pose;
+        every particle there. With ``align_start`` the start heading is the pipe axis of the
+        start posture's ``sweeps`` (their curves, :func:`mhmap.mapping.junction.pipe_axis`)."""
         f = self.fcfg
-        self._start_ng = ng
+        x0 = self.origin.copy()
         if self.cfg.mapping.align_start:   # as the junction mapper: the start pose's heading is the pipe axis
-            from ..mapping.junction import start_heading_offset
-            off = start_heading_offset(ng.curve) if offset is None else offset
-            self.origin = self.origin - np.array([0.0, 0.0, off])
+            from ..mapping.junction import pipe_axis
+            off = pipe_axis(sweeps)
+            x0[2] -= off
             rec["start_offset"] = round(float(off), 4)
         m = SkeletonMap(self.cfg.mapping.divergence, self.cfg.mapping.icp, self.map_params)
-        m.add_pose(k, self.origin, ng.curve, ng.hull)
+        m.add_pose(k, x0, curve, hull)
         self.hyps[0] = Hypothesis(0, m, "root")
         self.next_hyp = 1
-        self.particles = [PoseParticle(0, 0, 0.0, 0.0, self.origin.copy(), i) for i in range(f.n_particles)]
+        self.particles = [PoseParticle(0, 0, 0.0, 0.0, x0.copy(), i) for i in range(f.n_particles)]
         self.windows = [dict() for _ in self.particles]
         self.branch_factor = [dict() for _ in self.particles]
         self.log_w = np.zeros(f.n_particles)
-        self.order.append(k)
 
     def _update_particles(self, record, ng, k: int, rec: dict) -> None:
         """Step 1: move, localize and weigh the particles (none for an in-place node)."""
@@ -245,9 +256,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.log_w = self.log_w + up.log_lik
         self.log_w -= self.log_w.max()
         rec["n_icp"] = up.n_icp
-        made: dict = {}                        # particles sharing a best fit share its record
-        rec["fits"] = [None if b is None else made[id(b)] if id(b) in made else made.setdefault(id(b), b.to_record())
-                       for b in up.best]
+        rec["fits"] = fit_records(up.best)
 
     def _add_to_hypotheses(self, record, ng, k: int, rec: dict) -> dict:
         """Steps 2–3: add the node to every hypothesis (about its particles' mean pose, refined by
