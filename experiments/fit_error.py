@@ -1,0 +1,111 @@
+"""The fits' own error: each node fitted onto a map of the earlier nodes placed at their TRUE poses.
+
+    python -m experiments.fit_error RUN_DIR [RUN_DIR ...] [--set SECTION.KEY=VALUE ...] [--rows OUT.jsonl]
+
+For every node of a recorded experience (``experience.npz`` with the harness truth) that moves
+(not the in-place second sweep of a rest posture), the nodes before it are added to one skeleton
+map at their true GPAC poses; the node is then fitted on that map's local splices as the pf
+mapper fits it (:func:`mhmap.mapping.localize.motion_fit` from the previous true pose ⊕ the
+recorded motion, with the node's own σ-scaled gates), and, where its curve is contained in the
+map, by the 8.10 relocalization (:func:`mhmap.mapping.localize.contained_fit`) started at the
+truth. The printed heading errors (fit − truth) are the mapper's own, free of drift: with a
+perfect map behind it, a fit that is right gives 0. The odometry's heading error of the same
+steps is printed beside them. Analysis only (it reads the truth); the brain never runs it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def fit_errors(run, cfg, radius: float = 4.0) -> list[dict]:
+    """One row per moving node of ``run`` (a run directory or an
+    :class:`~mhmap.io.experience.Experience`): odometry heading error, the motion fit's and the
+    relocalization's heading and lateral error against the truth."""
+    from mhmap.geometry.poses import compose, relative
+    from mhmap.io.experience import Experience
+    from mhmap.mapping.localize import contained_fit, motion_fit
+    from mhmap.mapping.motion_noise import node_params
+    from mhmap.mapping.node_geometry import node_geometry
+    from mhmap.mapping.skeleton import SkeletonError
+    from mhmap.mapping.skeleton_map import SkeletonMap
+    from mhmap.sensing.pipeline import SpatialSensor
+    sensor = SpatialSensor(cfg)
+    exp = run if hasattr(run, "nodes") else Experience.load(run)
+    m = SkeletonMap(cfg.mapping.divergence, cfg.mapping.icp, cfg.mapping.skeleton_map)
+    rows, prev = [], None
+    for rec in exp.nodes:
+        if rec.truth_gpac_pose is None:
+            raise SystemExit(f"{run}: node {rec.node} has no truth pose (a recorded robot run?)")
+        ng = node_geometry(rec, sensor.process(rec), cfg.robot, cfg.gpac)
+        true = np.asarray(rec.truth_gpac_pose, float)
+        if prev is not None and rec.action != "0":
+            pred = compose(prev, rec.motion)
+            lp = node_params(rec, cfg, cfg.mapping.localize)
+            try:
+                splices = m.local_splices(prev, radius, cfg.mapping.localize.dedupe_dist)
+            except SkeletonError:
+                splices = []
+            row = dict(node=int(rec.node), action=rec.action, sweep=rec.sweep, odometry=_wrap(pred[2] - true[2]))
+            for name, fn, start in (("motion", motion_fit, pred), ("contained", contained_fit, true)):
+                b = fn(ng.curve, start, splices, cfg, lp) if splices else None
+                row[name] = None if b is None else _wrap(b.pose[2] - true[2])
+                row[name + "_lateral"] = None if b is None else float(relative(true, b.pose)[1])
+                row[name + "_kind"] = None if b is None else b.kind
+            rows.append(row)
+        res = m.add_pose(rec.node, true, ng.curve, ng.hull, regenerate=False)
+        m.regenerate(res["skeletons"])
+        m.merge_skeletons()
+        prev = true
+    return rows
+
+
+def summary(rows: list[dict]) -> dict:
+    """Heading error sd and mean [rad] of the odometry, the motion fits (by the fit's kind) and
+    the relocalizations, over the rows where each exists."""
+    out = {"nodes": len(rows), "odometry": _stats([r["odometry"] for r in rows])}
+    for kind in ("extending", "contained"):
+        out[f"motion_{kind}"] = _stats([r["motion"] for r in rows if r["motion_kind"] == kind])
+    out["relocalized"] = _stats([r["contained"] for r in rows if r["contained"] is not None])
+    out["motion_refused"] = sum(r["motion"] is None for r in rows)
+    return out
+
+
+def _stats(v) -> dict:
+    v = np.asarray([x for x in v if x is not None], float)
+    if not len(v):
+        return {"n": 0}
+    return {"n": int(len(v)), "sd": round(float(v.std()), 4), "mean": round(float(v.mean()), 4)}
+
+
+def main(argv=None) -> int:
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_set
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--rows", help="append every node's row (with its run) to this JSON-lines file")
+    a = ap.parse_args(argv)
+    cfg = MhmapConfig()
+    for kv in a.set:
+        cfg = apply_set(cfg, kv)
+    for run in a.runs:
+        rows = fit_errors(run, cfg)
+        print(Path(run).name, json.dumps(summary(rows)))
+        if a.rows:
+            with open(a.rows, "a") as fh:
+                for r in rows:
+                    fh.write(json.dumps(dict(r, run=str(run))) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
