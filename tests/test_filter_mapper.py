@@ -154,13 +154,15 @@ def test_the_start_posture_is_placed_again_from_both_sweeps():
     from mhmap.geometry.poses import transform_points
     from mhmap.mapping.junction import pipe_axis, start_heading_offset
     from mhmap.mapping.node_geometry import node_geometry
+    from mhmap.mapping.skeleton import transform_polygon
     exp = experience("straight", 0, 3)
     assert [r.action for r in exp.nodes[:2]] == ["0", "0"]
     cfg = MhmapConfig(filter=FilterConfig(n_particles=6))
     told = np.asarray(exp.meta["start"], float)
     s0 = body_sensed(exp.nodes[0])
-    s1 = body_sensed(exp.nodes[1])                           # the other sweep: its curve tilted 0.02 rad
-    s1 = SimpleNamespace(curves=[transform_points([0.0, 0.0, 0.02], s1.curves[0])], hull=s1.hull)
+    s1 = body_sensed(exp.nodes[1])                           # the other sweep: its curve and hull tilted 0.02 rad
+    s1 = SimpleNamespace(curves=[transform_points([0.0, 0.0, 0.02], s1.curves[0])],
+                         hull=transform_polygon([0.0, 0.0, 0.02], s1.hull))
     m = ParticleFilterMapper(cfg, np.random.default_rng(0))
     m.set_origin(told)
     m.add_node(exp.nodes[0], s0)

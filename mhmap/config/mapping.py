@@ -87,6 +87,9 @@ class SkeletonConfig:
     tip_window: float = 0.3       # arc length over which the tip tangent is taken [m]
     tip_trim: float = 0.25        # leaf tips are cut back this far before extrapolating (the
                                   # thinning of a rounded or square end bends towards a corner) [m]
+    align_reach: float = 0.12     # member curve points this close to a skeleton point pull it onto
+                                  # their mean (skeleton.align_to_curves, session 21) [m]
+    align_taper: float = 0.3      # the pull fades to 0 over this towards a branch node [m]
 
 
 @dataclass(frozen=True)

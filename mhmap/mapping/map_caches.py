@@ -9,7 +9,9 @@ import hashlib
 import numpy as np
 from shapely.geometry import Polygon
 
-from .skeleton import SkeletonError, SkeletonGeometry, as_polygon, closed_shape, skeleton_of_shape, transform_polygon
+from ..geometry.poses import transform_points
+from .skeleton import (SkeletonError, SkeletonGeometry, align_to_curves, as_polygon, closed_shape, skeleton_of_shape,
+                       transform_polygon)
 
 HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
 GEOMETRY_CACHE = 256     # generated skeleton geometries kept
@@ -41,6 +43,8 @@ class MapCaches:
             return hit[1]
         u = self._member_union(members, rels)
         geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
+        geom = align_to_curves(geom, [transform_points(r, self.nodes[k].curve) for k, r in zip(members, rels)],
+                               self.params.skeleton)
         _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
         return geom
 

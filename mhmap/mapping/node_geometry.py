@@ -109,10 +109,50 @@ def swept_part(curve: np.ndarray, hull, open_radius: float = SWEPT_OPEN_RADIUS, 
     return c[a:b], opened
 
 
+def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: float = 0.15,
+                    smooth: float = 4.0) -> np.ndarray:
+    """``curve`` moved across its tangent to the middle of ``hull`` (session 21).
+
+    The medial axis of the rasterized sweep zigzags on its 5 cm cells, and its B-spline is pulled
+    by the anchored wave next to the swept part. Measured at the true pose in the straight pipe
+    (exact odometry), the front sweep's curve lay 9.8 mm off the pipe's middle, bowed by 2.8 mm
+    rms, the same at every rest posture; every fit of it turned by that shape
+    (experiments/fit_error.py). Centred: 1.9 mm off, 1.4 mm rms. At each curve point the hull boundary is found along
+    both normals (up to ``reach``); where the hull there is at least ``min_width`` wide (swept,
+    not the bare body) the point moves to the midpoint, the offsets smoothed over ``smooth``
+    samples; elsewhere the nearest offset holds."""
+    import shapely
+    from scipy.ndimage import gaussian_filter1d
+    c = np.asarray(curve, float)
+    if len(c) < 3 or hull is None or hull.is_empty:
+        return c
+    t = np.gradient(c, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    n = np.column_stack([-t[:, 1], t[:, 0]])
+    boundary = hull.boundary
+    origins = shapely.points(c)
+    d = []
+    for sgn in (1.0, -1.0):    # distance to the nearest boundary crossing along each normal (NaN: none)
+        rays = shapely.linestrings(np.stack([c, c + sgn * reach * n], axis=1))
+        d.append(shapely.distance(origins, shapely.intersection(rays, boundary)))
+    width = d[0] + d[1]
+    off = np.where(width >= min_width, 0.5 * (d[0] - d[1]), np.nan)
+    width = np.where(np.isfinite(off), width, np.nan)
+    ok = np.isfinite(off)
+    if ok.any():   # the end caps and the taper into the bare body: narrower than the swept pipe
+        ok &= width >= 0.85 * np.nanmedian(width)
+    if not ok.any():
+        return c
+    idx = np.arange(len(c))
+    off = gaussian_filter1d(np.interp(idx, idx[ok], off[ok]), smooth, mode="nearest")
+    return c + off[:, None] * n
+
+
 def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),
                   swept_only: bool = True) -> NodeGeometry:
     """Curve and hull of one sensed node in its GPAC frame; with ``swept_only`` (default) the
-    curve is cut to its swept stretch (:func:`swept_part`)."""
+    curve is cut to its swept stretch (:func:`swept_part`) and moved to the middle of the hull
+    there (:func:`centred_in_hull`)."""
     body = gpac(record.rest_phi, robot, gcfg)
     gib = body.frame_at_half()
     curves = list(getattr(sensed, "curves", None) or [])
@@ -126,5 +166,5 @@ def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPAC
     curve = transform_points(inv, _curve_points(curve))
     hull = transform_polygon(inv, as_polygon(hull))
     if swept_only:   # the curve's swept stretch; the hull stays whole (an opened hull made worse skeletons)
-        curve, _ = swept_part(curve, hull)
+        curve = centred_in_hull(swept_part(curve, hull)[0], hull)
     return NodeGeometry(int(record.node), record.action, record.sweep, gib, curve, hull)

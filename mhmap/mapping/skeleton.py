@@ -18,6 +18,10 @@ Steps (Algorithm 9 / 6.3.1):
    and smoothed, and every leaf polyline is extrapolated along its tip tangent to the polygon
    boundary (6.3.1).
 5. The leaf-to-leaf paths are the splices (``computeSplices``).
+6. (Not in the dissertation.) The skeleton map moves each
+   skeleton across its tangent onto the mean of its members' spatial curves
+   (:func:`align_to_curves`), so that the map the fits match curves to agrees with the curves:
+   the medial axis of the raster union lies up to half a cell off and hooks at square ends.
 
 The result, :class:`SkeletonGeometry`, is immutable and lives in whatever frame the hulls were
 given in; :meth:`SkeletonGeometry.transformed` moves it rigidly (this is how a skeleton map moves
@@ -418,6 +422,79 @@ def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> 
     splices = compute_splices(nodes, edges, leaves, p)
     return SkeletonGeometry(nodes=nodes, edges=tuple(edges), leaves=tuple(leaves), branches=tuple(branches),
                             splices=tuple(splices), polygon=poly)
+
+
+def _normals(pl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangents and left normals of a polyline (central differences)."""
+    t = np.gradient(pl, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    return t, np.column_stack([-t[:, 1], t[:, 0]])
+
+
+def curve_offsets(pl: np.ndarray, pts: np.ndarray, tan: np.ndarray, reach: float, tree=None,
+                  k: int = 64) -> np.ndarray:
+    """Mean signed offset, along ``pl``'s left normal, of the curve points ``pts`` (unit tangents
+    ``tan``) among the ``k`` nearest within ``reach`` of each polyline point that run within 30°
+    of it; NaN where none does."""
+    from scipy.spatial import cKDTree
+    t, n = _normals(pl)
+    tree = cKDTree(pts) if tree is None else tree
+    k = min(k, len(pts))
+    _, idx = tree.query(pl, k=k, distance_upper_bound=reach)
+    idx = idx.reshape(len(pl), k)
+    hit = idx < len(pts)
+    j = np.where(hit, idx, 0)
+    par = hit & (np.abs(np.einsum("ikd,id->ik", tan[j], t)) > math.cos(math.radians(30.0)))
+    lat = np.einsum("ikd,id->ik", pts[j] - pl[:, None, :], n)
+    cnt = par.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, (lat * par).sum(axis=1) / cnt, np.nan)
+
+
+def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig) -> SkeletonGeometry:
+    """The skeleton moved across its tangent onto the mean of its members' spatial curves.
+
+    The medial axis of the hulls' union sits where the union's boundary puts it: on a raster
+    row up to half a cell off (2.4 cm in a straight pipe, session 21), hooked at a square end,
+    and pushed by whichever member's hull reaches farthest. The mapper's fits match curves to
+    it, so a fit on a map of true poses turns by that disagreement (experiments/fit_error.py).
+    Each polyline point moves by the mean offset of the member curve points within
+    ``p.align_reach`` that run alongside it (smoothed over ``p.smooth`` samples); ends at branch
+    nodes keep their place, the offset tapering to 0 over ``p.align_taper`` towards them, so
+    the tree stays joined; where no curve runs alongside, the nearest offset along the polyline
+    holds. Decision documented in experiments/results/generalize.md (session 21)."""
+    if not g.edges or not curves:
+        return g
+    from scipy.spatial import cKDTree
+    pts = np.vstack([np.asarray(c, float) for c in curves if len(c) >= 2])
+    tan = np.vstack([_normals(np.asarray(c, float))[0] for c in curves if len(c) >= 2])
+    tree = cKDTree(pts)
+    leaves = set(g.leaves)
+    edges = []
+    for i, j, pl in g.edges:
+        off = curve_offsets(pl, pts, tan, p.align_reach, tree)
+        ok = np.isfinite(off)
+        if not ok.any():
+            edges.append((i, j, pl))
+            continue
+        idx = np.arange(len(pl))
+        off = np.interp(idx, idx[ok], off[ok])
+        off = gaussian_filter1d(off, p.smooth, mode="nearest") if p.smooth > 0 else off
+        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pl, axis=0), axis=1))]
+        w = np.ones(len(pl))
+        if i not in leaves:
+            w = np.minimum(w, s / p.align_taper)
+        if j not in leaves:
+            w = np.minimum(w, (s[-1] - s) / p.align_taper)
+        edges.append((i, j, pl + (np.clip(w, 0.0, 1.0) * off)[:, None] * _normals(pl)[1]))
+    nodes = g.nodes.copy()
+    for i, j, pl in edges:
+        if i in leaves:
+            nodes[i] = pl[0]
+        if j in leaves:
+            nodes[j] = pl[-1]
+    return SkeletonGeometry(nodes=nodes, edges=tuple(edges), leaves=g.leaves, branches=g.branches,
+                            splices=tuple(compute_splices(nodes, edges, list(g.leaves), p)), polygon=g.polygon)
 
 
 def compute_splices(nodes, edges, leaves, p: SkeletonConfig = SkeletonConfig()) -> list:

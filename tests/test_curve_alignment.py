@@ -1,0 +1,71 @@
+"""The node curve centred in its hull and the skeleton aligned onto its members' curves (session 21)."""
+import numpy as np
+from shapely.geometry import Polygon, box
+
+from mhmap.config import SkeletonConfig
+from mhmap.mapping.node_geometry import centred_in_hull
+from mhmap.mapping.skeleton import SkeletonGeometry, align_to_curves, skeleton_of_shape
+
+
+def _line(y0, x0=0.3, x1=3.7, n=69):
+    return np.c_[np.linspace(x0, x1, n), np.full(n, y0)]
+
+
+def test_curve_moves_to_the_middle_of_a_swept_hull():
+    hull = box(0.0, -0.15, 4.0, 0.25)                  # swept pipe, middle at y = 0.05
+    out = centred_in_hull(_line(0.0), hull)
+    assert np.allclose(out[:, 1], 0.05, atol=2e-3)
+    assert np.allclose(out[:, 0], _line(0.0)[:, 0])    # moved across the tangent only
+
+
+def test_end_caps_and_bare_body_do_not_pull_the_curve():
+    # a swept box (0..2.5 m, middle y = 0.05) joined to a bare-body strip 0.05 m wide at y = -0.1
+    hull = box(0.0, -0.15, 2.5, 0.25).union(box(2.5, -0.125, 4.0, -0.075))
+    c = np.c_[np.linspace(0.1, 3.9, 77), np.zeros(77)]
+    out = centred_in_hull(c, hull)
+    inside = c[:, 0] < 2.2
+    assert np.allclose(out[inside, 1], 0.05, atol=3e-3)
+    # over the strip (too narrow to be swept) the offset of the swept part holds; no pull to -0.1
+    assert np.all(out[c[:, 0] > 2.8, 1] > 0.04)
+    # a curve in a hull narrower than the swept width everywhere is returned as it was
+    thin = box(0.0, -0.02, 4.0, 0.03)
+    assert np.array_equal(centred_in_hull(c, thin), c)
+
+
+def test_skeleton_moves_onto_its_members_curves():
+    p = SkeletonConfig()
+    poly = box(0.0, -0.2, 4.0, 0.24)                   # middle y = 0.02, which the 5 cm raster misses
+    g = skeleton_of_shape(poly, p)
+    curves = [_line(0.02 + e) for e in (-0.006, 0.0, 0.006)]
+    a = align_to_curves(g, curves, p)
+    raw = max((s[2] for s in g.splices), key=len)
+    new = max((s[2] for s in a.splices), key=len)
+    mid = (new[:, 0] > 0.6) & (new[:, 0] < 3.4)
+    assert np.abs(new[mid, 1] - 0.02).max() < 2e-3
+    assert np.abs(raw[(raw[:, 0] > 0.6) & (raw[:, 0] < 3.4), 1] - 0.02).max() > 0.015   # the raster row it came from
+    assert np.allclose(a.nodes[list(a.leaves)], [new[0], new[-1]]) or np.allclose(a.nodes[list(a.leaves)], [new[-1], new[0]])
+
+
+def test_branch_nodes_keep_their_place():
+    # a hand-made tree: leaf 0 -> branch 1 -> leaves 2 and 3; curves 0.03 m to the left of every edge
+    e01 = _line(0.0, 0.0, 2.0, 41)
+    e12 = _line(0.0, 2.0, 4.0, 41)
+    e13 = np.c_[np.full(41, 2.0), np.linspace(0.0, 2.0, 41)]
+    g = SkeletonGeometry(nodes=np.array([[0, 0], [2, 0], [4, 0], [2, 2]], float),
+                         edges=((0, 1, e01), (1, 2, e12), (1, 3, e13)), leaves=(0, 2, 3), branches=(1,),
+                         splices=())
+    curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
+    a = align_to_curves(g, curves, SkeletonConfig())
+    for i, j, pl in a.edges:                           # every edge still starts or ends at the branch node
+        assert np.allclose(pl[0] if i == 1 else pl[-1], [2.0, 0.0])
+    far = a.edges[0][2][:10]                           # away from the branch node: on the curves
+    assert np.allclose(far[:, 1], 0.03, atol=2e-3)
+    assert len(a.splices) == 3
+
+
+def test_no_curves_leaves_the_skeleton_as_it_was():
+    g = skeleton_of_shape(box(0.0, -0.2, 3.0, 0.2), SkeletonConfig())
+    assert align_to_curves(g, [], SkeletonConfig()) is g
+    far = [_line(5.0)]                                  # no member curve runs alongside
+    a = align_to_curves(g, far, SkeletonConfig())
+    assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.edges, g.edges))
