@@ -16,14 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+from mhmap.geometry.poses import wrap_angle
 
 
 def fit_errors(run, cfg, radius: float = 4.0) -> list[dict]:
@@ -54,10 +51,10 @@ def fit_errors(run, cfg, radius: float = 4.0) -> list[dict]:
                 splices = m.local_splices(prev, radius, cfg.mapping.localize.dedupe_dist)
             except SkeletonError:
                 splices = []
-            row = dict(node=int(rec.node), action=rec.action, sweep=rec.sweep, odometry=_wrap(pred[2] - true[2]))
+            row = dict(node=int(rec.node), action=rec.action, sweep=rec.sweep, odometry=wrap_angle(float(pred[2] - true[2])))
             for name, fn, start in (("motion", motion_fit, pred), ("contained", contained_fit, true)):
                 b = fn(ng.curve, start, splices, cfg, lp) if splices else None
-                row[name] = None if b is None else _wrap(b.pose[2] - true[2])
+                row[name] = None if b is None else wrap_angle(float(b.pose[2] - true[2]))
                 row[name + "_lateral"] = None if b is None else float(relative(true, b.pose)[1])
                 row[name + "_kind"] = None if b is None else b.kind
             rows.append(row)

@@ -48,6 +48,14 @@ def tangent_angles(pts) -> np.ndarray:
     return np.arctan2(g[:, 1], g[:, 0])
 
 
+def unit_tangents_normals(pts) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangents (central differences, ``np.gradient``) and left unit normals of an ordered
+    polyline."""
+    t = np.gradient(np.asarray(pts, float), axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    return t, np.column_stack([-t[:, 1], t[:, 0]])
+
+
 class Curve:
     """A smoothed, arc-length-sampled planar curve."""
 

@@ -10,6 +10,7 @@ from shapely.geometry import Polygon
 
 from ..config import GPACConfig, RobotConfig
 from ..errors import MhmapError
+from ..geometry.curves import unit_tangents_normals
 from ..geometry.gpac import gpac
 from ..geometry.poses import inverse, transform_points
 from .skeleton import as_polygon, polyline_length, transform_polygon
@@ -126,25 +127,21 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
     c = np.asarray(curve, float)
     if len(c) < 3 or hull is None or hull.is_empty:
         return c
-    t = np.gradient(c, axis=0)
-    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
-    n = np.column_stack([-t[:, 1], t[:, 0]])
+    n = unit_tangents_normals(c)[1]
     boundary = hull.boundary
     origins = shapely.points(c)
     d = []
     for sgn in (1.0, -1.0):    # distance to the nearest boundary crossing along each normal (NaN: none)
         rays = shapely.linestrings(np.stack([c, c + sgn * reach * n], axis=1))
         d.append(shapely.distance(origins, shapely.intersection(rays, boundary)))
-    width = d[0] + d[1]
-    off = np.where(width >= min_width, 0.5 * (d[0] - d[1]), np.nan)
-    width = np.where(np.isfinite(off), width, np.nan)
-    ok = np.isfinite(off)
+    width = d[0] + d[1]                       # NaN where a ray found no boundary
+    ok = width >= min_width
     if ok.any():   # the end caps and the taper into the bare body: narrower than the swept pipe
-        ok &= width >= 0.85 * np.nanmedian(width)
+        ok &= width >= 0.85 * np.median(width[ok])
     if not ok.any():
         return c
     idx = np.arange(len(c))
-    off = gaussian_filter1d(np.interp(idx, idx[ok], off[ok]), smooth, mode="nearest")
+    off = gaussian_filter1d(np.interp(idx, idx[ok], 0.5 * (d[0] - d[1])[ok]), smooth, mode="nearest")
     return c + off[:, None] * n
 
 

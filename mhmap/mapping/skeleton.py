@@ -45,7 +45,7 @@ from shapely.ops import unary_union
 from skimage.morphology import skeletonize
 
 from ..config import SkeletonConfig
-from ..geometry.curves import resample_polyline
+from ..geometry.curves import resample_polyline, unit_tangents_normals
 from ..geometry.poses import transform_points
 from ..errors import MhmapError
 from . import kernels as K
@@ -413,6 +413,11 @@ def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> 
         if poly is not None and i_leaf:
             pl = _extrapolate(pl[::-1], poly, p)[::-1]
         edges.append((i, j, pl))
+    return _assembled(nodes, edges, leaves, branches, poly, p)
+
+
+def _assembled(nodes, edges, leaves, branches, poly, p: SkeletonConfig) -> SkeletonGeometry:
+    """The geometry of shaped ``edges``: leaf nodes moved to their edges' tips, then the splices."""
     nodes = nodes.copy()
     for i, j, pl in edges:
         if i in leaves:
@@ -424,21 +429,11 @@ def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> 
                             splices=tuple(splices), polygon=poly)
 
 
-def _normals(pl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit tangents and left normals of a polyline (central differences)."""
-    t = np.gradient(pl, axis=0)
-    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
-    return t, np.column_stack([-t[:, 1], t[:, 0]])
-
-
-def curve_offsets(pl: np.ndarray, pts: np.ndarray, tan: np.ndarray, reach: float, tree=None,
-                  k: int = 64) -> np.ndarray:
-    """Mean signed offset, along ``pl``'s left normal, of the curve points ``pts`` (unit tangents
-    ``tan``) among the ``k`` nearest within ``reach`` of each polyline point that run within 30°
-    of it; NaN where none does."""
-    from scipy.spatial import cKDTree
-    t, n = _normals(pl)
-    tree = cKDTree(pts) if tree is None else tree
+def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray, tan: np.ndarray, tree,
+                  reach: float, k: int = 64) -> np.ndarray:
+    """Mean signed offset, along ``pl``'s left normals ``n`` (unit tangents ``t``), of the curve
+    points ``pts`` (unit tangents ``tan``, in the KD-tree ``tree``) among the ``k`` nearest within
+    ``reach`` of each polyline point that run within 30° of it; NaN where none does."""
     k = min(k, len(pts))
     _, idx = tree.query(pl, k=k, distance_upper_bound=reach)
     idx = idx.reshape(len(pl), k)
@@ -466,13 +461,17 @@ def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig) ->
     if not g.edges or not curves:
         return g
     from scipy.spatial import cKDTree
-    pts = np.vstack([np.asarray(c, float) for c in curves if len(c) >= 2])
-    tan = np.vstack([_normals(np.asarray(c, float))[0] for c in curves if len(c) >= 2])
+    curves = [np.asarray(c, float) for c in curves if len(c) >= 2]
+    if not curves:
+        return g
+    pts = np.vstack(curves)
+    tan = np.vstack([unit_tangents_normals(c)[0] for c in curves])
     tree = cKDTree(pts)
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
-        off = curve_offsets(pl, pts, tan, p.align_reach, tree)
+        t, n = unit_tangents_normals(pl)
+        off = curve_offsets(pl, t, n, pts, tan, tree, p.align_reach)
         ok = np.isfinite(off)
         if not ok.any():
             edges.append((i, j, pl))
@@ -486,15 +485,8 @@ def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig) ->
             w = np.minimum(w, s / p.align_taper)
         if j not in leaves:
             w = np.minimum(w, (s[-1] - s) / p.align_taper)
-        edges.append((i, j, pl + (np.clip(w, 0.0, 1.0) * off)[:, None] * _normals(pl)[1]))
-    nodes = g.nodes.copy()
-    for i, j, pl in edges:
-        if i in leaves:
-            nodes[i] = pl[0]
-        if j in leaves:
-            nodes[j] = pl[-1]
-    return SkeletonGeometry(nodes=nodes, edges=tuple(edges), leaves=g.leaves, branches=g.branches,
-                            splices=tuple(compute_splices(nodes, edges, list(g.leaves), p)), polygon=g.polygon)
+        edges.append((i, j, pl + (np.clip(w, 0.0, 1.0) * off)[:, None] * n))
+    return _assembled(g.nodes, edges, list(g.leaves), g.branches, g.polygon, p)
 
 
 def compute_splices(nodes, edges, leaves, p: SkeletonConfig = SkeletonConfig()) -> list:
