@@ -9,6 +9,7 @@ import hashlib
 import numpy as np
 from shapely.geometry import Polygon
 
+from ..geometry.curves import unit_tangents_normals
 from ..geometry.poses import transform_points
 from .skeleton import (SkeletonError, SkeletonGeometry, align_to_curves, as_polygon, closed_shape, skeleton_of_shape,
                        transform_polygon)
@@ -27,7 +28,7 @@ def _put(cache: dict, key, value, limit: int) -> None:
 
 def new_shared() -> dict:
     """The empty shared caches of a family of map copies."""
-    return {"hulls": {}, "geometry": {}, "unions": {}, "world": {}}
+    return {"hulls": {}, "curves": {}, "geometry": {}, "unions": {}, "world": {}}
 
 
 class MapCaches:
@@ -43,8 +44,8 @@ class MapCaches:
             return hit[1]
         u = self._member_union(members, rels)
         geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
-        geom = align_to_curves(geom, [transform_points(r, self.nodes[k].curve) for k, r in zip(members, rels)],
-                               self.params.skeleton)
+        placed = [self._placed_curve(k, r) for k, r in zip(members, rels)]
+        geom = align_to_curves(geom, [c for c, _ in placed], self.params.skeleton, [t for _, t in placed])
         _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
         return geom
 
@@ -87,6 +88,20 @@ class MapCaches:
         if u is None:
             raise SkeletonError("no non-empty hulls to build a skeleton from")
         return u
+
+    def _placed_curve(self, k: int, rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Node ``k``'s spatial curve placed at ``rel`` and its unit tangents, cached by the exact
+        pose like :meth:`_placed_hull` (the alignment reads every member's on each regeneration)."""
+        key = (k, rel.tobytes())
+        cache = self._shared.setdefault("curves", {})
+        curve = self.nodes[k].curve
+        hit = cache.get(key)
+        if hit is not None and hit[0] is curve:
+            return hit[1]
+        pts = transform_points(rel, curve)
+        placed = (pts, unit_tangents_normals(pts)[0] if len(pts) >= 2 else None)
+        _put(cache, key, (curve, placed), HULL_CACHE)
+        return placed
 
     def _placed_hull(self, k: int, rel: np.ndarray) -> Polygon:
         """Node ``k``'s hull placed at ``rel`` (its pose in a skeleton's frame), cached by the

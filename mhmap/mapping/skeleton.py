@@ -446,7 +446,8 @@ def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray,
         return np.where(cnt > 0, (lat * par).sum(axis=1) / cnt, np.nan)
 
 
-def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig) -> SkeletonGeometry:
+def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig,
+                    tangents: Sequence | None = None) -> SkeletonGeometry:
     """The skeleton moved across its tangent onto the mean of its members' spatial curves.
 
     The medial axis of the hulls' union sits where the union's boundary puts it: on a raster
@@ -457,15 +458,19 @@ def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig) ->
     ``p.align_reach`` that run alongside it (smoothed over ``p.smooth`` samples); ends at branch
     nodes keep their place, the offset tapering to 0 over ``p.align_taper`` towards them, so
     the tree stays joined; where no curve runs alongside, the nearest offset along the polyline
-    holds. Decision documented in experiments/results/generalize.md (session 21)."""
+    holds. ``tangents``: the curves' unit tangents (:func:`unit_tangents_normals`) when the caller
+    keeps them (the skeleton map caches each placed member's). Decision documented in
+    experiments/results/generalize.md (session 21)."""
     if not g.edges or not curves:
         return g
     from scipy.spatial import cKDTree
-    curves = [np.asarray(c, float) for c in curves if len(c) >= 2]
-    if not curves:
+    if tangents is None:
+        tangents = [unit_tangents_normals(c)[0] if len(c) >= 2 else None for c in curves]
+    pairs = [(np.asarray(c, float), t) for c, t in zip(curves, tangents) if len(c) >= 2]
+    if not pairs:
         return g
-    pts = np.vstack(curves)
-    tan = np.vstack([unit_tangents_normals(c)[0] for c in curves])
+    pts = np.vstack([c for c, _ in pairs])
+    tan = np.vstack([t for _, t in pairs])
     tree = cKDTree(pts)
     leaves = set(g.leaves)
     edges = []
