@@ -69,3 +69,33 @@ def test_no_curves_leaves_the_skeleton_as_it_was():
     far = [_line(5.0)]                                  # no member curve runs alongside
     a = align_to_curves(g, far, SkeletonConfig())
     assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.edges, g.edges))
+
+
+def test_an_edge_is_reused_only_while_its_polyline_and_support_stay():
+    # the tree of test_branch_nodes_keep_their_place; one curve beside each edge
+    e01 = _line(0.0, 0.0, 2.0, 41)
+    e12 = _line(0.0, 2.0, 4.0, 41)
+    e13 = np.c_[np.full(41, 2.0), np.linspace(0.0, 2.0, 41)]
+    g = SkeletonGeometry(nodes=np.array([[0, 0], [2, 0], [4, 0], [2, 2]], float),
+                         edges=((0, 1, e01), (1, 2, e12), (1, 3, e13)), leaves=(0, 2, 3), branches=(1,),
+                         splices=())
+    p = SkeletonConfig()
+    curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
+    cache: dict = {}
+    fresh = align_to_curves(g, curves, p)
+    first = align_to_curves(g, curves, p, keys=["a", "b", "c"], cache=cache)
+    again = align_to_curves(g, curves, p, keys=["a", "b", "c"], cache=cache)
+    for x, y, z in zip(fresh.edges, first.edges, again.edges):
+        assert np.array_equal(x[2], y[2]) and z[2] is y[2]        # the same result, the second time from the cache
+    # a new curve beside the far half of edge 1→3 only: that edge is recomputed and pulled, the
+    # others reused
+    added = curves + [e13[20:] + [-0.09, 0]]
+    third = align_to_curves(g, added, p, keys=["a", "b", "c", "d"], cache=cache)
+    assert third.edges[0][2] is first.edges[0][2] and third.edges[1][2] is first.edges[1][2]
+    assert third.edges[2][2] is not first.edges[2][2]
+    assert np.array_equal(third.edges[2][2], align_to_curves(g, added, p).edges[2][2])
+    assert third.edges[2][2][-10:, 0].mean() < first.edges[2][2][-10:, 0].mean() - 0.01
+    # the same key for other points (a curve object not the cached one) is not trusted
+    moved = [curves[0] + [0, 0.02]] + curves[1:]
+    fourth = align_to_curves(g, moved, p, keys=["a", "b", "c"], cache=cache)
+    assert np.array_equal(fourth.edges[0][2], align_to_curves(g, moved, p).edges[0][2])

@@ -28,7 +28,7 @@ def _put(cache: dict, key, value, limit: int) -> None:
 
 def new_shared() -> dict:
     """The empty shared caches of a family of map copies."""
-    return {"hulls": {}, "curves": {}, "geometry": {}, "unions": {}, "world": {}}
+    return {"hulls": {}, "curves": {}, "aligned": {}, "geometry": {}, "unions": {}, "world": {}}
 
 
 class MapCaches:
@@ -45,7 +45,9 @@ class MapCaches:
         u = self._member_union(members, rels)
         geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
         placed = [self._placed_curve(k, r) for k, r in zip(members, rels)]
-        geom = align_to_curves(geom, [c for c, _ in placed], self.params.skeleton, [t for _, t in placed])
+        geom = align_to_curves(geom, [c for c, _ in placed], self.params.skeleton, [t for _, t in placed],
+                               keys=[(k, r.tobytes()) for k, r in zip(members, rels)],
+                               cache=self._shared.setdefault("aligned", {}))
         _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
         return geom
 

@@ -447,7 +447,8 @@ def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray,
 
 
 def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig,
-                    tangents: Sequence | None = None) -> SkeletonGeometry:
+                    tangents: Sequence | None = None, keys: Sequence | None = None,
+                    cache: dict | None = None) -> SkeletonGeometry:
     """The skeleton moved across its tangent onto the mean of its members' spatial curves.
 
     The medial axis of the hulls' union sits where the union's boundary puts it: on a raster
@@ -458,40 +459,72 @@ def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig,
     ``p.align_reach`` that run alongside it (smoothed over ``p.smooth`` samples); ends at branch
     nodes keep their place, the offset tapering to 0 over ``p.align_taper`` towards them, so
     the tree stays joined; where no curve runs alongside, the nearest offset along the polyline
-    holds. ``tangents``: the curves' unit tangents (:func:`unit_tangents_normals`) when the caller
-    keeps them (the skeleton map caches each placed member's). Decision documented in
-    experiments/results/generalize.md (session 21)."""
+    holds. Decision documented in experiments/results/generalize.md (session 21).
+
+    Each edge reads only its *support*: the curves whose bounding box comes within
+    ``p.align_reach`` of the edge's (every point that can pull it is in one of them). With
+    ``keys`` (one hashable per curve, fixed for its exact points) and a ``cache`` dict, an edge
+    whose polyline, leaf ends and support are those of an earlier call is taken from it (issue
+    17: a skeleton regenerated as the robot extends one end re-aligns that end only).
+    ``tangents``: the curves' unit tangents (:func:`unit_tangents_normals`) when the caller keeps
+    them."""
     if not g.edges or not curves:
         return g
-    from scipy.spatial import cKDTree
     if tangents is None:
         tangents = [unit_tangents_normals(c)[0] if len(c) >= 2 else None for c in curves]
-    pairs = [(np.asarray(c, float), t) for c, t in zip(curves, tangents) if len(c) >= 2]
-    if not pairs:
+    if keys is None:
+        keys, cache = [None] * len(curves), None
+    use = [i for i, c in enumerate(curves) if len(c) >= 2]
+    if not use:
         return g
-    pts = np.vstack([c for c, _ in pairs])
-    tan = np.vstack([t for _, t in pairs])
-    tree = cKDTree(pts)
+    curves = [np.asarray(curves[i], float) for i in use]
+    tangents = [tangents[i] for i in use]
+    keys = [keys[i] for i in use]
+    boxes = np.array([[c[:, 0].min(), c[:, 1].min(), c[:, 0].max(), c[:, 1].max()] for c in curves])
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
-        t, n = unit_tangents_normals(pl)
-        off = curve_offsets(pl, t, n, pts, tan, tree, p.align_reach)
-        ok = np.isfinite(off)
-        if not ok.any():
-            edges.append((i, j, pl))
-            continue
-        idx = np.arange(len(pl))
-        off = np.interp(idx, idx[ok], off[ok])
-        off = gaussian_filter1d(off, p.smooth, mode="nearest") if p.smooth > 0 else off
-        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pl, axis=0), axis=1))]
-        w = np.ones(len(pl))
-        if i not in leaves:
-            w = np.minimum(w, s / p.align_taper)
-        if j not in leaves:
-            w = np.minimum(w, (s[-1] - s) / p.align_taper)
-        edges.append((i, j, pl + (np.clip(w, 0.0, 1.0) * off)[:, None] * n))
+        lo, hi = pl.min(axis=0) - p.align_reach, pl.max(axis=0) + p.align_reach
+        sup = np.flatnonzero((boxes[:, 0] <= hi[0]) & (boxes[:, 2] >= lo[0]) & (boxes[:, 1] <= hi[1]) & (boxes[:, 3] >= lo[1]))
+        key = None if cache is None else (pl.tobytes(), i in leaves, j in leaves, p.align_reach, p.align_taper, p.smooth,
+                                          tuple(keys[k] for k in sup))
+        src = [curves[k] for k in sup]
+        hit = None if key is None else cache.get(key)
+        if hit is not None and len(hit[0]) == len(src) and all(a is b for a, b in zip(hit[0], src)):
+            out = hit[1]
+        else:
+            out = _aligned_edge(pl, i in leaves, j in leaves, src, [tangents[k] for k in sup], p)
+            if key is not None:
+                if len(cache) >= 4096:
+                    del cache[next(iter(cache))]
+                cache[key] = (src, out)
+        edges.append((i, j, out))
     return _assembled(g.nodes, edges, list(g.leaves), g.branches, g.polygon, p)
+
+
+def _aligned_edge(pl: np.ndarray, i_leaf: bool, j_leaf: bool, curves: list, tangents: list,
+                  p: SkeletonConfig) -> np.ndarray:
+    """One edge of :func:`align_to_curves`, read from its support ``curves``."""
+    if not curves:
+        return pl
+    from scipy.spatial import cKDTree
+    pts = np.vstack(curves)
+    tan = np.vstack(tangents)
+    t, n = unit_tangents_normals(pl)
+    off = curve_offsets(pl, t, n, pts, tan, cKDTree(pts), p.align_reach)
+    ok = np.isfinite(off)
+    if not ok.any():
+        return pl
+    idx = np.arange(len(pl))
+    off = np.interp(idx, idx[ok], off[ok])
+    off = gaussian_filter1d(off, p.smooth, mode="nearest") if p.smooth > 0 else off
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pl, axis=0), axis=1))]
+    w = np.ones(len(pl))
+    if not i_leaf:
+        w = np.minimum(w, s / p.align_taper)
+    if not j_leaf:
+        w = np.minimum(w, (s[-1] - s) / p.align_taper)
+    return pl + (np.clip(w, 0.0, 1.0) * off)[:, None] * n
 
 
 def compute_splices(nodes, edges, leaves, p: SkeletonConfig = SkeletonConfig()) -> list:
