@@ -46,14 +46,20 @@ def test_skeleton_moves_onto_its_members_curves():
     assert np.allclose(a.nodes[list(a.leaves)], [new[0], new[-1]]) or np.allclose(a.nodes[list(a.leaves)], [new[-1], new[0]])
 
 
-def test_branch_nodes_keep_their_place():
-    # a hand-made tree: leaf 0 -> branch 1 -> leaves 2 and 3; curves 0.03 m to the left of every edge
+def _tree():
+    """A hand-made tree: leaf 0 -> branch 1 -> leaves 2 and 3, and its three edges."""
     e01 = _line(0.0, 0.0, 2.0, 41)
     e12 = _line(0.0, 2.0, 4.0, 41)
     e13 = np.c_[np.full(41, 2.0), np.linspace(0.0, 2.0, 41)]
     g = SkeletonGeometry(nodes=np.array([[0, 0], [2, 0], [4, 0], [2, 2]], float),
                          edges=((0, 1, e01), (1, 2, e12), (1, 3, e13)), leaves=(0, 2, 3), branches=(1,),
                          splices=())
+    return g, (e01, e12, e13)
+
+
+def test_branch_nodes_keep_their_place():
+    # a hand-made tree: leaf 0 -> branch 1 -> leaves 2 and 3; curves 0.03 m to the left of every edge
+    g, (e01, e12, e13) = _tree()
     curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
     a = align_to_curves(g, curves, SkeletonConfig())
     for i, j, pl in a.edges:                           # every edge still starts or ends at the branch node
@@ -73,12 +79,7 @@ def test_no_curves_leaves_the_skeleton_as_it_was():
 
 def test_an_edge_is_reused_only_while_its_polyline_and_support_stay():
     # the tree of test_branch_nodes_keep_their_place; one curve beside each edge
-    e01 = _line(0.0, 0.0, 2.0, 41)
-    e12 = _line(0.0, 2.0, 4.0, 41)
-    e13 = np.c_[np.full(41, 2.0), np.linspace(0.0, 2.0, 41)]
-    g = SkeletonGeometry(nodes=np.array([[0, 0], [2, 0], [4, 0], [2, 2]], float),
-                         edges=((0, 1, e01), (1, 2, e12), (1, 3, e13)), leaves=(0, 2, 3), branches=(1,),
-                         splices=())
+    g, (e01, e12, e13) = _tree()
     p = SkeletonConfig()
     curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
     cache: dict = {}
