@@ -4,7 +4,12 @@ from shapely.geometry import Polygon, box
 
 from mhmap.config import SkeletonConfig
 from mhmap.mapping.node_geometry import centred_in_hull
-from mhmap.mapping.skeleton import SkeletonGeometry, align_to_curves, skeleton_of_shape
+from mhmap.mapping.skeleton import MemberCurve, SkeletonGeometry, align_to_curves, skeleton_of_shape
+
+
+def _aligned(g, curves, p, cache=None):
+    """``align_to_curves`` on plain curves (keyed by their index), with a fresh cache unless given."""
+    return align_to_curves(g, [MemberCurve.of(i, c) for i, c in enumerate(curves)], p, {} if cache is None else cache)
 
 
 def _line(y0, x0=0.3, x1=3.7, n=69):
@@ -37,7 +42,7 @@ def test_skeleton_moves_onto_its_members_curves():
     poly = box(0.0, -0.2, 4.0, 0.24)                   # middle y = 0.02, which the 5 cm raster misses
     g = skeleton_of_shape(poly, p)
     curves = [_line(0.02 + e) for e in (-0.006, 0.0, 0.006)]
-    a = align_to_curves(g, curves, p)
+    a = _aligned(g, curves, p)
     raw = max((s[2] for s in g.splices), key=len)
     new = max((s[2] for s in a.splices), key=len)
     mid = (new[:, 0] > 0.6) & (new[:, 0] < 3.4)
@@ -61,7 +66,7 @@ def test_branch_nodes_keep_their_place():
     # a hand-made tree: leaf 0 -> branch 1 -> leaves 2 and 3; curves 0.03 m to the left of every edge
     g, (e01, e12, e13) = _tree()
     curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
-    a = align_to_curves(g, curves, SkeletonConfig())
+    a = _aligned(g, curves, SkeletonConfig())
     for i, j, pl in a.edges:                           # every edge still starts or ends at the branch node
         assert np.allclose(pl[0] if i == 1 else pl[-1], [2.0, 0.0])
     far = a.edges[0][2][:10]                           # away from the branch node: on the curves
@@ -71,9 +76,9 @@ def test_branch_nodes_keep_their_place():
 
 def test_no_curves_leaves_the_skeleton_as_it_was():
     g = skeleton_of_shape(box(0.0, -0.2, 3.0, 0.2), SkeletonConfig())
-    assert align_to_curves(g, [], SkeletonConfig()) is g
+    assert _aligned(g, [], SkeletonConfig()) is g
     far = [_line(5.0)]                                  # no member curve runs alongside
-    a = align_to_curves(g, far, SkeletonConfig())
+    a = _aligned(g, far, SkeletonConfig())
     assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.edges, g.edges))
 
 
@@ -83,20 +88,20 @@ def test_an_edge_is_reused_only_while_its_polyline_and_support_stay():
     p = SkeletonConfig()
     curves = [e01 + [0, 0.03], e12 + [0, 0.03], e13 + [-0.03, 0]]
     cache: dict = {}
-    fresh = align_to_curves(g, curves, p)
-    first = align_to_curves(g, curves, p, keys=["a", "b", "c"], cache=cache)
-    again = align_to_curves(g, curves, p, keys=["a", "b", "c"], cache=cache)
+    fresh = _aligned(g, curves, p)
+    first = _aligned(g, curves, p, cache)
+    again = _aligned(g, curves, p, cache)
     for x, y, z in zip(fresh.edges, first.edges, again.edges):
         assert np.array_equal(x[2], y[2]) and z[2] is y[2]        # the same result, the second time from the cache
     # a new curve beside the far half of edge 1→3 only: that edge is recomputed and pulled, the
     # others reused
     added = curves + [e13[20:] + [-0.09, 0]]
-    third = align_to_curves(g, added, p, keys=["a", "b", "c", "d"], cache=cache)
+    third = _aligned(g, added, p, cache)
     assert third.edges[0][2] is first.edges[0][2] and third.edges[1][2] is first.edges[1][2]
     assert third.edges[2][2] is not first.edges[2][2]
-    assert np.array_equal(third.edges[2][2], align_to_curves(g, added, p).edges[2][2])
+    assert np.array_equal(third.edges[2][2], _aligned(g, added, p).edges[2][2])
     assert third.edges[2][2][-10:, 0].mean() < first.edges[2][2][-10:, 0].mean() - 0.01
     # the same key for other points (a curve object not the cached one) is not trusted
     moved = [curves[0] + [0, 0.02]] + curves[1:]
-    fourth = align_to_curves(g, moved, p, keys=["a", "b", "c"], cache=cache)
-    assert np.array_equal(fourth.edges[0][2], align_to_curves(g, moved, p).edges[0][2])
+    fourth = _aligned(g, moved, p, cache)
+    assert np.array_equal(fourth.edges[0][2], _aligned(g, moved, p).edges[0][2])

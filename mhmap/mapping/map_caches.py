@@ -9,21 +9,14 @@ import hashlib
 import numpy as np
 from shapely.geometry import Polygon
 
-from ..geometry.curves import unit_tangents_normals
 from ..geometry.poses import transform_points
-from .skeleton import (SkeletonError, SkeletonGeometry, align_to_curves, as_polygon, closed_shape, skeleton_of_shape,
-                       transform_polygon)
+from .bounded_cache import bounded_put
+from .skeleton import (MemberCurve, SkeletonError, SkeletonGeometry, align_to_curves, as_polygon, closed_shape,
+                       skeleton_of_shape, transform_polygon)
 
 HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
 GEOMETRY_CACHE = 256     # generated skeleton geometries kept
 UNION_CACHE = 1024       # member-hull union prefixes kept
-
-
-def _put(cache: dict, key, value, limit: int) -> None:
-    """``cache[key] = value``, dropping the oldest entry beyond ``limit``."""
-    if len(cache) >= limit:
-        del cache[next(iter(cache))]
-    cache[key] = value
 
 
 def new_shared() -> dict:
@@ -44,11 +37,9 @@ class MapCaches:
             return hit[1]
         u = self._member_union(members, rels)
         geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
-        placed = [self._placed_curve(k, r) for k, r in zip(members, rels)]
-        geom = align_to_curves(geom, [c for c, _ in placed], self.params.skeleton, [t for _, t in placed],
-                               keys=[(k, r.tobytes()) for k, r in zip(members, rels)],
-                               cache=self._shared.setdefault("aligned", {}))
-        _put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
+        geom = align_to_curves(geom, [self._placed_curve(k, r) for k, r in zip(members, rels)], self.params.skeleton,
+                               self._shared["aligned"])
+        bounded_put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)
         return geom
 
     def _transformed(self, g: SkeletonGeometry, frame: np.ndarray) -> SkeletonGeometry:
@@ -60,7 +51,7 @@ class MapCaches:
         if hit is not None and hit[0] is g:
             return hit[1]
         w = g.transformed(frame)
-        _put(cache, key, (g, w), GEOMETRY_CACHE)
+        bounded_put(cache, key, (g, w), GEOMETRY_CACHE)
         return w
 
     def _member_union(self, members, rels):
@@ -86,34 +77,30 @@ class MapCaches:
             if not h.is_empty and h.area > 0:
                 u = h if u is None else u.union(h)
             if u is not None:
-                _put(cache, digests[i], u, UNION_CACHE)
+                bounded_put(cache, digests[i], u, UNION_CACHE)
         if u is None:
             raise SkeletonError("no non-empty hulls to build a skeleton from")
         return u
 
-    def _placed_curve(self, k: int, rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Node ``k``'s spatial curve placed at ``rel`` and its unit tangents, cached by the exact
-        pose like :meth:`_placed_hull` (the alignment reads every member's on each regeneration)."""
-        key = (k, rel.tobytes())
-        cache = self._shared.setdefault("curves", {})
-        curve = self.nodes[k].curve
-        hit = cache.get(key)
-        if hit is not None and hit[0] is curve:
-            return hit[1]
-        pts = transform_points(rel, curve)
-        placed = (pts, unit_tangents_normals(pts)[0] if len(pts) >= 2 else None)
-        _put(cache, key, (curve, placed), HULL_CACHE)
-        return placed
+    def _placed_curve(self, k: int, rel: np.ndarray) -> MemberCurve:
+        """Node ``k``'s spatial curve placed at ``rel``, with its tangents (the alignment reads
+        every member's on each regeneration)."""
+        return self._placed("curves", k, rel, self.nodes[k].curve,
+                            lambda key, curve: MemberCurve.of(key, transform_points(rel, curve)))
 
     def _placed_hull(self, k: int, rel: np.ndarray) -> Polygon:
-        """Node ``k``'s hull placed at ``rel`` (its pose in a skeleton's frame), cached by the
-        exact pose: a skeleton regenerates from all its members every time one joins."""
+        """Node ``k``'s hull placed at ``rel`` (a skeleton regenerates from all its members every
+        time one joins)."""
+        return self._placed("hulls", k, rel, self.nodes[k].hull, lambda key, hull: transform_polygon(rel, hull))
+
+    def _placed(self, cache: str, k: int, rel: np.ndarray, source, place):
+        """``place((k, rel bytes), source)``: node ``k``'s ``source`` placed at ``rel`` (its pose in
+        a skeleton's frame), kept in the shared ``cache`` by the exact pose and checked against
+        the node's own object."""
         key = (k, rel.tobytes())
-        cache = self._shared["hulls"]
-        hull = self.nodes[k].hull
-        hit = cache.get(key)
-        if hit is not None and hit[0] is hull:
+        hit = self._shared[cache].get(key)
+        if hit is not None and hit[0] is source:
             return hit[1]
-        poly = transform_polygon(rel, hull)
-        _put(cache, key, (hull, poly), HULL_CACHE)
-        return poly
+        placed = place(key, source)
+        bounded_put(self._shared[cache], key, (source, placed), HULL_CACHE)
+        return placed

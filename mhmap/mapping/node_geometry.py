@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
@@ -122,8 +124,6 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
     both normals (up to ``reach``); where the hull there is at least ``min_width`` wide (swept,
     not the bare body) the point moves to the midpoint, the offsets smoothed over ``smooth``
     samples; elsewhere the nearest offset holds."""
-    import shapely
-    from scipy.ndimage import gaussian_filter1d
     c = np.asarray(curve, float)
     if len(c) < 3 or hull is None or hull.is_empty:
         return c

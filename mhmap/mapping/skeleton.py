@@ -34,12 +34,13 @@ import itertools
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Hashable, NamedTuple, Sequence
 
 import cv2
 import networkx as nx
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+from scipy.spatial import cKDTree
 from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.ops import unary_union
 from skimage.morphology import skeletonize
@@ -49,6 +50,7 @@ from ..geometry.curves import resample_polyline, unit_tangents_normals
 from ..geometry.poses import transform_points
 from ..errors import MhmapError
 from . import kernels as K
+from .bounded_cache import bounded_put
 
 log = logging.getLogger(__name__)
 
@@ -446,9 +448,25 @@ def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray,
         return np.where(cnt > 0, (lat * par).sum(axis=1) / cnt, np.nan)
 
 
-def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig,
-                    tangents: Sequence | None = None, keys: Sequence | None = None,
-                    cache: dict | None = None) -> SkeletonGeometry:
+class MemberCurve(NamedTuple):
+    """A member's spatial curve as :func:`align_to_curves` reads it: ``key`` names these exact
+    points (the skeleton map's (node, pose bytes)), ``tangents`` are theirs
+    (:func:`unit_tangents_normals`; none for fewer than two points)."""
+    key: Hashable
+    points: np.ndarray
+    tangents: np.ndarray
+
+    @classmethod
+    def of(cls, key: Hashable, points) -> "MemberCurve":
+        pts = np.asarray(points, float)
+        return cls(key, pts, unit_tangents_normals(pts)[0] if len(pts) >= 2 else np.empty((0, 2)))
+
+
+ALIGNED_CACHE = 4096     # aligned edges kept
+
+
+def align_to_curves(g: SkeletonGeometry, members: Sequence[MemberCurve], p: SkeletonConfig,
+                    cache: dict) -> SkeletonGeometry:
     """The skeleton moved across its tangent onto the mean of its members' spatial curves.
 
     The medial axis of the hulls' union sits where the union's boundary puts it: on a raster
@@ -462,54 +480,37 @@ def align_to_curves(g: SkeletonGeometry, curves: Sequence, p: SkeletonConfig,
     holds. Decision documented in experiments/results/generalize.md (session 21).
 
     Each edge reads only its *support*: the curves whose bounding box comes within
-    ``p.align_reach`` of the edge's (every point that can pull it is in one of them). With
-    ``keys`` (one hashable per curve, fixed for its exact points) and a ``cache`` dict, an edge
-    whose polyline, leaf ends and support are those of an earlier call is taken from it (issue
-    17: a skeleton regenerated as the robot extends one end re-aligns that end only).
-    ``tangents``: the curves' unit tangents (:func:`unit_tangents_normals`) when the caller keeps
-    them."""
-    if not g.edges or not curves:
+    ``p.align_reach`` of the edge's (every point that can pull it is in one of them). An edge
+    whose polyline, leaf ends and support (by key, the same point arrays) are those of an
+    earlier call is taken from ``cache`` (issue 17: a skeleton regenerated as the robot extends
+    one end re-aligns that end only)."""
+    members = [m for m in members if len(m.points) >= 2]
+    if not g.edges or not members:
         return g
-    if tangents is None:
-        tangents = [unit_tangents_normals(c)[0] if len(c) >= 2 else None for c in curves]
-    if keys is None:
-        keys, cache = [None] * len(curves), None
-    use = [i for i, c in enumerate(curves) if len(c) >= 2]
-    if not use:
-        return g
-    curves = [np.asarray(curves[i], float) for i in use]
-    tangents = [tangents[i] for i in use]
-    keys = [keys[i] for i in use]
-    boxes = np.array([[c[:, 0].min(), c[:, 1].min(), c[:, 0].max(), c[:, 1].max()] for c in curves])
+    boxes = np.array([np.r_[m.points.min(axis=0), m.points.max(axis=0)] for m in members])
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
         lo, hi = pl.min(axis=0) - p.align_reach, pl.max(axis=0) + p.align_reach
-        sup = np.flatnonzero((boxes[:, 0] <= hi[0]) & (boxes[:, 2] >= lo[0]) & (boxes[:, 1] <= hi[1]) & (boxes[:, 3] >= lo[1]))
-        key = None if cache is None else (pl.tobytes(), i in leaves, j in leaves, p.align_reach, p.align_taper, p.smooth,
-                                          tuple(keys[k] for k in sup))
-        src = [curves[k] for k in sup]
-        hit = None if key is None else cache.get(key)
-        if hit is not None and len(hit[0]) == len(src) and all(a is b for a, b in zip(hit[0], src)):
+        sup = [members[k] for k in np.flatnonzero((boxes[:, 0] <= hi[0]) & (boxes[:, 2] >= lo[0])
+                                                  & (boxes[:, 1] <= hi[1]) & (boxes[:, 3] >= lo[1]))]
+        key = (pl.tobytes(), i in leaves, j in leaves, p.align_reach, p.align_taper, p.smooth, tuple(m.key for m in sup))
+        hit = cache.get(key)
+        if hit is not None and all(a is m.points for a, m in zip(hit[0], sup)):
             out = hit[1]
         else:
-            out = _aligned_edge(pl, i in leaves, j in leaves, src, [tangents[k] for k in sup], p)
-            if key is not None:
-                if len(cache) >= 4096:
-                    del cache[next(iter(cache))]
-                cache[key] = (src, out)
+            out = _aligned_edge(pl, i in leaves, j in leaves, sup, p)
+            bounded_put(cache, key, ([m.points for m in sup], out), ALIGNED_CACHE)
         edges.append((i, j, out))
     return _assembled(g.nodes, edges, list(g.leaves), g.branches, g.polygon, p)
 
 
-def _aligned_edge(pl: np.ndarray, i_leaf: bool, j_leaf: bool, curves: list, tangents: list,
-                  p: SkeletonConfig) -> np.ndarray:
-    """One edge of :func:`align_to_curves`, read from its support ``curves``."""
-    if not curves:
+def _aligned_edge(pl: np.ndarray, i_leaf: bool, j_leaf: bool, support: list, p: SkeletonConfig) -> np.ndarray:
+    """One edge of :func:`align_to_curves`, read from its ``support`` curves."""
+    if not support:
         return pl
-    from scipy.spatial import cKDTree
-    pts = np.vstack(curves)
-    tan = np.vstack(tangents)
+    pts = np.vstack([m.points for m in support])
+    tan = np.vstack([m.tangents for m in support])
     t, n = unit_tangents_normals(pl)
     off = curve_offsets(pl, t, n, pts, tan, cKDTree(pts), p.align_reach)
     ok = np.isfinite(off)
