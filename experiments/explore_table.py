@@ -2,7 +2,7 @@
 route-planned synthetic experiences of ``mhmap synth``, on the built-in worlds × seeds.
 
     python -m experiments.explore_table --out runs/xt [--worlds ...] [--seeds 0 1 2 3 4] [--n-jobs 1]
-        [--navigate]  [--table experiments/results/explore_table.md]
+        [--navigate]  [--table experiments/results/explore_table.md] [--set SECTION.KEY=VALUE ...]
 
 Per run: exit reason, moves (concertina steps), nodes, the fraction of the true centreline a
 leading tip passed within 0.2 m of (``visited``), ``sim.evaluate`` (topology, coverage,
@@ -26,22 +26,22 @@ WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cro
           "60_left_junction"]
 
 
-def run_explore(world: str, seed: int, out: Path) -> dict:
+def run_explore(world: str, seed: int, out: Path, cfg=None) -> dict:
     from sim.evaluate import evaluate
     from sim.exploration import explore_world
     t0 = time.perf_counter()
-    s = explore_world(world, seed, out, body="kinematic", mapper="pf", progress=False, max_steps=400)
+    s = explore_world(world, seed, out, body="kinematic", mapper="pf", cfg=cfg, progress=False, max_steps=400)
     ev = evaluate(out, world)
     return {"kind": "explore", "world": world, "seed": seed, "exit_reason": s["exit_reason"], "moves": s["moves"],
             "nodes": s["nodes"], "visited": s["visited"], "wall_s": round(time.perf_counter() - t0, 1),
             **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")}, "pass": passed(ev)}
 
 
-def run_synth(world: str, seed: int, out: Path) -> dict:
+def run_synth(world: str, seed: int, out: Path, cfg=None) -> dict:
     from sim.synth_job import synth
     from sim.evaluate import evaluate
     t0 = time.perf_counter()
-    synth(world, seed, out, mapper="pf", progress=False)
+    synth(world, seed, out, mapper="pf", cfg=cfg, progress=False)
     from mhmap.io.experience import Experience
     exp = Experience.load(out)
     moves = sum(1 for n in exp.nodes if n.action in ("f", "b"))
@@ -116,7 +116,14 @@ def main(argv=None) -> int:
     ap.add_argument("--navigate", action="store_true")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--table", default=None, help="write the markdown table here")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one configuration key for every run (as `mhmap explore --set`)")
     a = ap.parse_args(argv)
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_set
+    cfg = MhmapConfig()
+    for kv in a.set:
+        cfg = apply_set(cfg, kv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "rows.jsonl"
@@ -126,7 +133,7 @@ def main(argv=None) -> int:
 
     def one(k, w, s):
         fn = run_explore if k == "explore" else run_synth
-        return fn(w, s, out / f"{k}_{w}_s{s}")
+        return fn(w, s, out / f"{k}_{w}_s{s}", cfg)
 
     from joblib import Parallel, delayed
     from tqdm import tqdm
