@@ -14,7 +14,7 @@ from .bounded_cache import bounded_put
 from .skeleton import (MemberCurve, SkeletonError, SkeletonGeometry, align_to_curves, as_polygon, closed_shape,
                        skeleton_of_shape, transform_polygon)
 
-HULL_CACHE = 8192        # placed hulls kept (per family of map copies)
+PLACED_CACHE = 8192      # placed hulls and placed curves kept, each (per family of map copies)
 GEOMETRY_CACHE = 256     # generated skeleton geometries kept
 UNION_CACHE = 1024       # member-hull union prefixes kept
 
@@ -102,5 +102,5 @@ class MapCaches:
         if hit is not None and hit[0] is source:
             return hit[1]
         placed = place(key, source)
-        bounded_put(self._shared[cache], key, (source, placed), HULL_CACHE)
+        bounded_put(self._shared[cache], key, (source, placed), PLACED_CACHE)
         return placed

@@ -451,15 +451,19 @@ def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray,
 class MemberCurve(NamedTuple):
     """A member's spatial curve as :func:`align_to_curves` reads it: ``key`` names these exact
     points (the skeleton map's (node, pose bytes)), ``tangents`` are theirs
-    (:func:`unit_tangents_normals`; none for fewer than two points)."""
+    (:func:`unit_tangents_normals`; none for fewer than two points) and ``box`` their bounding
+    box (x_min, y_min, x_max, y_max), made once with the placed curve, not at every regeneration."""
     key: Hashable
     points: np.ndarray
     tangents: np.ndarray
+    box: np.ndarray
 
     @classmethod
     def of(cls, key: Hashable, points) -> "MemberCurve":
         pts = np.asarray(points, float)
-        return cls(key, pts, unit_tangents_normals(pts)[0] if len(pts) >= 2 else np.empty((0, 2)))
+        if len(pts) < 2:
+            return cls(key, pts, np.empty((0, 2)), np.full(4, np.nan))
+        return cls(key, pts, unit_tangents_normals(pts)[0], np.r_[pts.min(axis=0), pts.max(axis=0)])
 
 
 ALIGNED_CACHE = 4096     # aligned edges kept
@@ -487,7 +491,7 @@ def align_to_curves(g: SkeletonGeometry, members: Sequence[MemberCurve], p: Skel
     members = [m for m in members if len(m.points) >= 2]
     if not g.edges or not members:
         return g
-    boxes = np.array([np.r_[m.points.min(axis=0), m.points.max(axis=0)] for m in members])
+    boxes = np.array([m.box for m in members])
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
