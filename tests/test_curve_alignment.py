@@ -76,10 +76,22 @@ def test_branch_nodes_keep_their_place():
 
 def test_no_curves_leaves_the_skeleton_as_it_was():
     g = skeleton_of_shape(box(0.0, -0.2, 3.0, 0.2), SkeletonConfig())
-    assert _aligned(g, [], SkeletonConfig()) is g
     far = [_line(5.0)]                                  # no member curve runs alongside
-    a = _aligned(g, far, SkeletonConfig())
-    assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.edges, g.edges))
+    for curves in ([], far):
+        a = _aligned(g, curves, SkeletonConfig())
+        assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.edges, g.edges))
+        assert len(a.splices) == len(g.splices) and all(np.array_equal(x[2], y[2]) for x, y in zip(a.splices, g.splices))
+
+
+def test_splices_are_made_once_by_the_alignment():
+    # the map's generation builds the tree without splices; the alignment assembles them
+    shape = box(0.0, -0.2, 3.0, 0.2)
+    bare = skeleton_of_shape(shape, SkeletonConfig(), splices=False)
+    assert bare.splices == () and bare.edges
+    whole = skeleton_of_shape(shape, SkeletonConfig())
+    a, b = _aligned(bare, [], SkeletonConfig()), _aligned(whole, [], SkeletonConfig())
+    assert len(a.splices) == len(whole.splices) >= 1
+    assert all(np.array_equal(x[2], y[2]) for x, y in zip(a.splices, b.splices))
 
 
 def test_an_edge_is_reused_only_while_its_polyline_and_support_stay():

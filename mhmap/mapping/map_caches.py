@@ -36,7 +36,7 @@ class MapCaches:
         if hit is not None and all(a is b for a, b in zip(hit[0], src)):
             return hit[1]
         u = self._member_union(members, rels)
-        geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton)
+        geom = skeleton_of_shape(closed_shape(u, self.params.skeleton.closing), self.params.skeleton, splices=False)
         geom = align_to_curves(geom, [self._placed_curve(k, r) for k, r in zip(members, rels)], self.params.skeleton,
                                self._shared["aligned"])
         bounded_put(self._shared["geometry"], key, (src, geom), GEOMETRY_CACHE)

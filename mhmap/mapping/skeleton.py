@@ -379,9 +379,11 @@ def _extrapolate(tip_line: np.ndarray, poly: Polygon, p: SkeletonConfig) -> np.n
     return K.extend_tip(tip_line, np.ascontiguousarray(end, float), n).view(np.float64)
 
 
-def skeleton_from_arrays(t: PixelTree, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
+def skeleton_from_arrays(t: PixelTree, poly: Polygon | None, p: SkeletonConfig = SkeletonConfig(), *,
+                         splices: bool = True) -> SkeletonGeometry:
     """:func:`mhmap.mapping.skeleton_nx.skeleton_from_tree` of a tree on arrays (chains by
-    :func:`mhmap.mapping.kernels.tree_chains`): the same geometry."""
+    :func:`mhmap.mapping.kernels.tree_chains`): the same geometry (``splices``: see
+    :func:`skeleton_of_shape`)."""
     alive = np.flatnonzero(t.alive)
     if len(alive) == 1 or not t.deg[alive].any():
         xy = np.asarray(t.xy[alive[0]], float)
@@ -399,10 +401,10 @@ def skeleton_from_arrays(t: PixelTree, poly: Polygon | None, p: SkeletonConfig =
         path = flat[off[c]:off[c + 1]]
         a, b = int(path[0]), int(path[-1])
         chains.append((int(kid[a]), int(kid[b]), t.xy[path], bool(t.deg[a] == 1), bool(t.deg[b] == 1)))
-    return _tree_geometry(nodes, chains, leaves, branches, poly, p)
+    return _tree_geometry(nodes, chains, leaves, branches, poly, p, splices=splices)
 
 
-def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> SkeletonGeometry:
+def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig, *, splices: bool = True) -> SkeletonGeometry:
     """The geometry of a cut tree: ``chains`` (i, j, the pixel positions from key node i to key
     node j, whether i is a leaf, whether j is) smoothed, leaf ends extrapolated to ``poly``, leaf
     nodes moved to the tips, then the splices."""
@@ -415,20 +417,20 @@ def _tree_geometry(nodes, chains, leaves, branches, poly, p: SkeletonConfig) -> 
         if poly is not None and i_leaf:
             pl = _extrapolate(pl[::-1], poly, p)[::-1]
         edges.append((i, j, pl))
-    return _assembled(nodes, edges, leaves, branches, poly, p)
+    return _assembled(nodes, edges, leaves, branches, poly, p, splices=splices)
 
 
-def _assembled(nodes, edges, leaves, branches, poly, p: SkeletonConfig) -> SkeletonGeometry:
-    """The geometry of shaped ``edges``: leaf nodes moved to their edges' tips, then the splices."""
+def _assembled(nodes, edges, leaves, branches, poly, p: SkeletonConfig, *, splices: bool = True) -> SkeletonGeometry:
+    """The geometry of shaped ``edges``: leaf nodes moved to their edges' tips, then the splices
+    (none when ``splices`` is false)."""
     nodes = nodes.copy()
     for i, j, pl in edges:
         if i in leaves:
             nodes[i] = pl[0]
         if j in leaves:
             nodes[j] = pl[-1]
-    splices = compute_splices(nodes, edges, leaves, p)
     return SkeletonGeometry(nodes=nodes, edges=tuple(edges), leaves=tuple(leaves), branches=tuple(branches),
-                            splices=tuple(splices), polygon=poly)
+                            splices=tuple(compute_splices(nodes, edges, leaves, p)) if splices else (), polygon=poly)
 
 
 def curve_offsets(pl: np.ndarray, t: np.ndarray, n: np.ndarray, pts: np.ndarray, tan: np.ndarray, tree,
@@ -471,7 +473,9 @@ ALIGNED_CACHE = 4096     # aligned edges kept
 
 def align_to_curves(g: SkeletonGeometry, members: Sequence[MemberCurve], p: SkeletonConfig,
                     cache: dict) -> SkeletonGeometry:
-    """The skeleton moved across its tangent onto the mean of its members' spatial curves.
+    """The skeleton moved across its tangent onto the mean of its members' spatial curves, its
+    splices made from the moved edges (``g`` may come without them: ``skeleton_of_shape(...,
+    splices=False)``).
 
     The medial axis of the hulls' union sits where the union's boundary puts it: on a raster
     row up to half a cell off (2.4 cm in a straight pipe, session 21), hooked at a square end,
@@ -489,9 +493,9 @@ def align_to_curves(g: SkeletonGeometry, members: Sequence[MemberCurve], p: Skel
     earlier call is taken from ``cache`` (issue 17: a skeleton regenerated as the robot extends
     one end re-aligns that end only)."""
     members = [m for m in members if len(m.points) >= 2]
-    if not g.edges or not members:
+    if not g.edges:
         return g
-    boxes = np.array([m.box for m in members])
+    boxes = np.array([m.box for m in members]).reshape(-1, 4)
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
@@ -558,12 +562,15 @@ def generate_skeleton(hulls: Sequence, params: SkeletonConfig = SkeletonConfig()
     return skeleton_of_shape(union_shape(hulls, params.closing), params)
 
 
-def skeleton_of_shape(poly: Polygon, params: SkeletonConfig = SkeletonConfig()) -> SkeletonGeometry:
-    """Algorithm 9 after the union: raster, medial axis, pixel tree, pruned, splices."""
+def skeleton_of_shape(poly: Polygon, params: SkeletonConfig = SkeletonConfig(), *,
+                      splices: bool = True) -> SkeletonGeometry:
+    """Algorithm 9 after the union: raster, medial axis, pixel tree, pruned, splices. Without
+    ``splices`` the geometry has none, for a caller that reshapes the edges and assembles it
+    again (:func:`align_to_curves` does: the splices were made twice, issue 17)."""
     img, origin = rasterize(poly, params.cell)
     t = pixel_tree_arrays(img, origin, params.cell)
     t = prune_spurs_arrays(t, params.min_branch)
-    return skeleton_from_arrays(t, poly, params)
+    return skeleton_from_arrays(t, poly, params, splices=splices)
 
 
 def longest_splice(skel: SkeletonGeometry) -> np.ndarray:
