@@ -28,10 +28,11 @@ def test_end_caps_and_bare_body_do_not_pull_the_curve():
     hull = box(0.0, -0.15, 2.5, 0.25).union(box(2.5, -0.125, 4.0, -0.075))
     c = np.c_[np.linspace(0.1, 3.9, 77), np.zeros(77)]
     out = centred_in_hull(c, hull)
-    inside = c[:, 0] < 2.2
-    assert np.allclose(out[inside, 1], 0.05, atol=3e-3)
-    # over the strip (too narrow to be swept) the offset of the swept part holds; no pull to -0.1
-    assert np.all(out[c[:, 0] > 2.8, 1] > 0.04)
+    # the curve is cut where the hull is narrower than the swept pipe: over the strip it says
+    # nothing about the pipe's middle, and its hook there turned every fit (session 23)
+    assert out[:, 0].max() < 2.55 and out[:, 0].min() == c[0, 0]
+    assert np.allclose(out[out[:, 0] < 2.2, 1], 0.05, atol=3e-3)
+    assert np.all(out[:, 1] > 0.04)                    # no pull towards the strip at y = -0.1
     # a curve in a hull narrower than the swept width everywhere is returned as it was
     thin = box(0.0, -0.02, 4.0, 0.03)
     assert np.array_equal(centred_in_hull(c, thin), c)

@@ -32,12 +32,24 @@ def test_factory_builds_pf():
     assert isinstance(m, ParticleFilterMapper) and m.kind == "pf"
 
 
-def test_straight_follows_truth_and_records_population(tmp_path):
-    exp = experience("straight", 0, 16)
-    m = run(exp, n_particles=10)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_straight_follows_truth(seed):
+    """Sensed by the real pipeline (mhmap.sensing): the node geometry cuts each curve to its swept
+    stretch, which the stand-in's curve (the whole body, its anchored concertina wave included)
+    is not. Measured on this code: 0.05 / 0.07 / 0.09 m at most over the 16 nodes of seeds 0 / 1 / 2.
+    On the stand-in the contained fits slide back ~0.09 m a move (0.55 m after 16 nodes), a
+    property of the stand-in, not of the filter (session 24)."""
+    from mhmap.sensing.pipeline import SpatialSensor
+    exp = experience("straight", seed, 16)
+    m = run(exp, n_particles=10, sensed=SpatialSensor(MhmapConfig()).process)
     truth = np.array([r.truth_gpac_pose for r in exp.nodes[:16]])
     err = np.hypot(*(m.poses[:, :2] - truth[:, :2]).T)
-    assert err.max() < 0.5
+    assert err.max() < 0.2, f"largest node error {err.max():.3f} m"
+
+
+def test_straight_records_population(tmp_path):
+    exp = experience("straight", 0, 16)
+    m = run(exp, n_particles=10)
     d = m.to_map_dict()
     assert d["frame"] == "world" and d["junctions"] == []
     m.write_artifacts(tmp_path)

@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry.poses import compose, inverse
-from ..mapping.divergence import CONTAINED
 from ..mapping.localize import contained_fit, motion_fit
 from ..mapping.skeleton import SkeletonError
 
@@ -37,10 +36,13 @@ class NodePlacement:
         ICP of the node's curve on every splice of ``h`` from ``pred`` (the hypothesis' previous
         node pose ⊕ the motion estimate) with the 8.6 motion prior, extensions allowed, gated by
         the motion gate; the accepted fit (else ``pred``) — weighed against ``pred`` by the node's
-        fit gain when it extends the map (:func:`blend_pose`,
-        :func:`mhmap.mapping.motion_noise.fit_gain`) — becomes the node pose and the
+        fit gain (:func:`blend_pose`, :func:`mhmap.mapping.motion_noise.fit_gain`), whether it
+        extends the map or lies inside it — becomes the node pose and the
         hypothesis' particles move rigidly with it from their best pose ``x`` (their spread is
-        kept). An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
+        kept). Contained fits taken whole were measured worse (explore_table.md, session 24):
+        the curve cut of :func:`~mhmap.mapping.node_geometry.centred_in_hull` makes a front
+        node's curve stop short of the map's tip, so its fit counts as contained, and a whole
+        fit there carries its along-pipe slip into the map. An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
         junction mapper — so resampling between the two sweeps does not move the rest posture."""
         b = None
         if fit:
@@ -49,7 +51,7 @@ class NodePlacement:
             except SkeletonError:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
-        if b is not None and b.kind != CONTAINED:     # a fit that extends the map: weighed (fit_gain)
+        if b is not None:
             new = blend_pose(pred, new, getattr(self, "_fit_gain", 1.0))
         self._move_particles(idx, x, new)
         rec.setdefault("refined", []).append({"hyp": h.id, "fit": b is not None,

@@ -114,7 +114,7 @@ def swept_part(curve: np.ndarray, hull, open_radius: float = SWEPT_OPEN_RADIUS, 
 
 def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: float = 0.15,
                     smooth: float = 4.0) -> np.ndarray:
-    """``curve`` moved across its tangent to the middle of ``hull`` (session 21).
+    """``curve`` moved across its tangent to the middle of ``hull`` (session 21), cut to its swept-wide stretch.
 
     The medial axis of the rasterized sweep zigzags on its 5 cm cells, and its B-spline is pulled
     by the anchored wave next to the swept part. Measured at the true pose in the straight pipe
@@ -123,7 +123,21 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
     (experiments/fit_error.py). Centred: 1.9 mm off, 1.4 mm rms. At each curve point the hull boundary is found along
     both normals (up to ``reach``); where the hull there is at least ``min_width`` wide (swept,
     not the bare body) the point moves to the midpoint, the offsets smoothed over ``smooth``
-    samples; elsewhere the nearest offset holds."""
+    samples; inside the curve, elsewhere, the nearest offset holds.
+
+    The curve is cut to the stretch between its first and last such point (session 23): beyond
+    them lie the hull's end cap and its taper into the bare body, where the midpoint says
+    nothing of the pipe and the uncut curve hooked by ~2 cm, the same at every rest posture
+    (straight pipe, seed 101: front-sweep curvature 0.014 /m at the true pose). Every motion fit
+    of a front node chains onto the previous node's curve, so the hook turned the map by a few
+    mrad per step (exact odometry, straight seed 4, fits alone: 0.028 -> 0.021 rad over 7 moves).
+    A front curve cut so no longer reaches the map's tip, and its fit counts as contained: the
+    mapper weighs contained fits by the fit gain as it does extending ones
+    (:meth:`mhmap.filter.placement.NodePlacement._refine`). Measured with that, against the uncut
+    curve (experiments/results/explore_table.md and generalize.md, session 24): explored built-in
+    maps pass 21 -> 24 of 35 (seeds 0-4) and 24 -> 31 of 35 (seeds 5-9); generated,
+    route-planned: tuning set 62 -> 67 of 120, report set 58 -> 58; generated and explored,
+    report set: 22 -> 27 of 60."""
     c = np.asarray(curve, float)
     if len(c) < 3 or hull is None or hull.is_empty:
         return c
@@ -142,7 +156,10 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
         return c
     idx = np.arange(len(c))
     off = gaussian_filter1d(np.interp(idx, idx[ok], 0.5 * (d[0] - d[1])[ok]), smooth, mode="nearest")
-    return c + off[:, None] * n
+    a, b = int(idx[ok][0]), int(idx[ok][-1])
+    if b - a < 2:
+        return c + off[:, None] * n
+    return (c + off[:, None] * n)[a:b + 1]
 
 
 def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),
