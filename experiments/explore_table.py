@@ -120,10 +120,8 @@ def main(argv=None) -> int:
                     help="override one configuration key for every run (as `mhmap explore --set`)")
     a = ap.parse_args(argv)
     from mhmap.config import MhmapConfig
-    from mhmap.config_io import apply_set
-    cfg = MhmapConfig()
-    for kv in a.set:
-        cfg = apply_set(cfg, kv)
+    from mhmap.config_io import apply_sets
+    cfg = apply_sets(MhmapConfig(), a.set)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "rows.jsonl"

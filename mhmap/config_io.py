@@ -113,12 +113,17 @@ def add_config_arguments(p) -> None:
                    help="override one configuration key (TOML value), e.g. filter.n_particles=80; repeatable")
 
 
+def apply_sets(cfg: MhmapConfig, items) -> MhmapConfig:
+    """``cfg`` with each ``SECTION.KEY=VALUE`` of ``items`` applied in order (:func:`apply_set`)."""
+    for item in items or []:
+        cfg = apply_set(cfg, item)
+    return cfg
+
+
 def config_from_args(args) -> MhmapConfig:
     """The configuration a command runs with: defaults ← ``--config`` ← ``--set`` ← ``--particles``/``--n-jobs``."""
     path = getattr(args, "config", None)
-    cfg = load_toml(path) if path else MhmapConfig()
-    for item in getattr(args, "set", None) or []:
-        cfg = apply_set(cfg, item)
+    cfg = apply_sets(load_toml(path) if path else MhmapConfig(), getattr(args, "set", None))
     return apply_overrides(cfg, getattr(args, "particles", None), getattr(args, "n_jobs", None))
 
 

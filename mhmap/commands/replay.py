@@ -13,7 +13,7 @@ import logging
 from pathlib import Path
 
 from ..config import MhmapConfig, from_dict
-from ..config_io import apply_overrides, apply_set, load_toml
+from ..config_io import apply_overrides, apply_sets, load_toml
 from ..errors import UserError
 from ..io.experience import Experience
 from ..pipeline import MappingPipeline
@@ -56,9 +56,7 @@ def run(args) -> int:
             cfg = from_dict(MhmapConfig, job.get("mhmap")) if job.get("mhmap") else MhmapConfig()
         except ValueError as exc:
             raise UserError(f"{src}: recorded configuration not usable ({exc}); replay it with --config FILE") from None
-    for item in getattr(args, "set", None) or []:
-        cfg = apply_set(cfg, item)
-    cfg = apply_overrides(cfg, getattr(args, "particles", None), getattr(args, "n_jobs", None))
+    cfg = apply_overrides(apply_sets(cfg, getattr(args, "set", None)), getattr(args, "particles", None), getattr(args, "n_jobs", None))
     out = Path(args.out)
     m = MappingPipeline(cfg, mapper, int(seed or 0), command="replay").run(exp, out, progress=True)
     print(f"replayed {len(exp)} nodes of {src} with the {mapper} mapper: {len(m['skeletons'])} skeletons, "

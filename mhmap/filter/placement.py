@@ -42,8 +42,9 @@ class NodePlacement:
         kept). Contained fits taken whole were measured worse (explore_table.md, session 24):
         the curve cut of :func:`~mhmap.mapping.node_geometry.centred_in_hull` makes a front
         node's curve stop short of the map's tip, so its fit counts as contained, and a whole
-        fit there carries its along-pipe slip into the map. An in-place node (``fit`` False) takes ``pred`` — the previous node's pose, as the
-        junction mapper — so resampling between the two sweeps does not move the rest posture."""
+        fit there carries its along-pipe slip into the map. An in-place node (``fit`` False)
+        takes ``pred`` — the previous node's pose, as the junction mapper — so resampling
+        between the two sweeps does not move the rest posture."""
         b = None
         if fit:
             try:

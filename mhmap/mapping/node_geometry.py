@@ -123,7 +123,7 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
     (experiments/fit_error.py). Centred: 1.9 mm off, 1.4 mm rms. At each curve point the hull boundary is found along
     both normals (up to ``reach``); where the hull there is at least ``min_width`` wide (swept,
     not the bare body) the point moves to the midpoint, the offsets smoothed over ``smooth``
-    samples; inside the curve, elsewhere, the nearest offset holds.
+    samples; between such points the nearest offset holds.
 
     The curve is cut to the stretch between its first and last such point (session 23): beyond
     them lie the hull's end cap and its taper into the bare body, where the midpoint says
@@ -156,10 +156,9 @@ def centred_in_hull(curve: np.ndarray, hull, reach: float = 0.4, min_width: floa
         return c
     idx = np.arange(len(c))
     off = gaussian_filter1d(np.interp(idx, idx[ok], 0.5 * (d[0] - d[1])[ok]), smooth, mode="nearest")
+    out = c + off[:, None] * n
     a, b = int(idx[ok][0]), int(idx[ok][-1])
-    if b - a < 2:
-        return c + off[:, None] * n
-    return (c + off[:, None] * n)[a:b + 1]
+    return out if b - a < 2 else out[a:b + 1]
 
 
 def node_geometry(record, sensed, robot: RobotConfig = RobotConfig(), gcfg: GPACConfig = GPACConfig(),

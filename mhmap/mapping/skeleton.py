@@ -495,7 +495,9 @@ def align_to_curves(g: SkeletonGeometry, members: Sequence[MemberCurve], p: Skel
     members = [m for m in members if len(m.points) >= 2]
     if not g.edges:
         return g
-    boxes = np.array([m.box for m in members]).reshape(-1, 4)
+    if not members:       # nothing to move the edges onto: only the splices to make
+        return _assembled(g.nodes, list(g.edges), list(g.leaves), g.branches, g.polygon, p)
+    boxes = np.array([m.box for m in members])
     leaves = set(g.leaves)
     edges = []
     for i, j, pl in g.edges:
