@@ -238,3 +238,38 @@ def test_a_given_up_phantom_closes_only_its_own_place():
     ex3 = explorer_at(FakeMapper([(gone, 1.0)]))
     ex3.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), given]
     assert ex3.step() is None and ex3.exit_reason == "complete"
+
+
+def _chase(ex, far_end, n: int) -> list:
+    """``n`` moves of ``ex`` that all go (status ok, the body not moved), towards the far end
+    of a straight pipe that ``far_end(i)`` puts at move ``i``; the events the explorer judged."""
+    from mhmap.body import Felt
+    events = []
+    for i in range(n):
+        x = far_end(i)
+        ex.mapper.hyps[0].map = FakeMap([[(-5.0, 0.0), (x, 0.0)]], [(-5.0, 0.0), (x, 0.0)])
+        views = hypotheses(ex.mapper)
+        c = ex.choose(views)
+        if c is None:       # nothing left to explore
+            break
+        ev = ex.judge(c.plan.move, Felt("ok"), c, views)
+        ex._record(c, c.plan.move, Felt("ok"), ev, views)
+        events.append(ev)
+    return events
+
+
+def test_a_target_that_recedes_as_the_map_grows_is_not_given_up():
+    # the far terminal moves on 0.45 m a move (the map growing ahead of the head) for more than
+    # target_moves moves: that is progress, and the target is kept
+    cfg = MhmapConfig()
+    ex = explorer_at(FakeMapper([(FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)]), 1.0)]), cfg)
+    ex.landmarks.append(dead(-5.0, 0.0))
+    n = cfg.explore.target_moves + 10
+    events = _chase(ex, lambda i: 6.0 + 0.45 * i, n)
+    assert len(events) == n and "gave_up" not in events
+    # a target that stays where it is, chased as long without being reached, is given up at
+    # the budget (the rule the receding target must not trip)
+    ex = explorer_at(FakeMapper([(FakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)]), 1.0)]), cfg)
+    ex.landmarks.append(dead(-5.0, 0.0))
+    events = _chase(ex, lambda i: 6.0, n)
+    assert events.index("gave_up") == cfg.explore.target_moves - 1 and len(events) == cfg.explore.target_moves

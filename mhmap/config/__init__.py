@@ -211,7 +211,9 @@ class ExploreConfig:
     switch_margin: float = 1.0     # [m] keep the current target unless another is this much nearer
     same_target: float = 2.0       # [m] the frontier nearest the last target, this close, is its successor
     give_up_moves: int = 6         # this many moves for one target turning back >= give_up_moves - 2 times
-    target_moves: int = 40         # a target not reached in this many moves is given up
+    target_moves: int = 40         # a target not reached in this many moves is given up ...
+    target_progress: float = 0.3   # [m] ... counted from where it last stood this far away (a terminal
+                                   # receding as the map grows ahead of the head is progress)
     reclears: int = 1              # oscillating: this many times it clears reclear_moves further, then gives up
     reclear_moves: int = 2
     keep_turns: int = 1            # a steered move is repeated this often before a clearing back is believed

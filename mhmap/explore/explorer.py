@@ -72,6 +72,8 @@ class Explorer:
         self.features: list[Landmark] = []       # confident swellings felt (probes, mhmap.explore.probes)
         self.target: tuple | None = None
         self.target_since: int = 0
+        self.budget_since: int = 0               # the step the target budget (target_moves) counts from ...
+        self.budget_xy: np.ndarray | None = None  # ... and where the target stood then
         self.clearing: str | None = None         # the clearing move chosen for the current target
         self.reclears = 0                        # extra clearings made for the current target
         self.turns_kept = 0                      # steered moves repeated for the current target
@@ -92,6 +94,8 @@ class Explorer:
 
     def __setstate__(self, st):
         st.setdefault("features", [])            # checkpoints from before the probes
+        st.setdefault("budget_since", st.get("target_since", 0))   # ... and before the target budget's restart
+        st.setdefault("budget_xy", None)
         self.__dict__.update(st)
 
     def _new_backoff(self) -> StallBackoff:
@@ -283,6 +287,11 @@ class Explorer:
 
     def _retarget(self, f: Frontier) -> None:
         xy = np.asarray(f.xy, float)
+        if self.budget_xy is None or np.hypot(*(xy - self.budget_xy)) > self.ecfg.target_progress:
+            # a new target, or the same one moved on (a terminal receding as the map grows, not
+            # a chase that goes nowhere): its budget of target_moves starts again
+            self.budget_since = len(self.steps)
+            self.budget_xy = xy
         if self.target is None or np.hypot(*(xy - self.target)) > self.ecfg.same_target:
             self.target_since = len(self.steps)
             self.clearing = None
@@ -373,7 +382,7 @@ class Explorer:
             event = self._landmark_at_tip(move.direction, views[0])
             self.backoff = self._new_backoff()
         e = self.ecfg
-        kept = len(self.steps) + 1 - self.target_since
+        kept = len(self.steps) + 1 - max(self.target_since, self.budget_since)
         # the directions of this target's own moves that went (back-offs and stalls left out)
         went = [r["action"] for r in self.steps[self.target_since:] if r["status"] != "stalled" and not r.get("backoff")]
         if felt.status != "stalled" and move.direction == planned:
