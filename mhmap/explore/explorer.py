@@ -395,8 +395,9 @@ class Explorer:
             self._give_up(choice.frontier, views)
             event = "probed"
         if event is None and kept >= e.target_moves:
-            # a target chased this long is not reached by this map (the moves keep undoing each
-            # other over longer legs than the oscillation test sees)
+            # a target chased this long, since it last moved on (see _retarget), is not reached
+            # by this map (the moves keep undoing each other over longer legs than the
+            # oscillation test sees)
             self._give_up(choice.frontier, views)
             event = "gave_up"
         if event is None and not self.forced and len(went) >= e.give_up_moves:
