@@ -273,3 +273,21 @@ def test_a_target_that_recedes_as_the_map_grows_is_not_given_up():
     ex.landmarks.append(dead(-5.0, 0.0))
     events = _chase(ex, lambda i: 6.0, n)
     assert events.index("gave_up") == cfg.explore.target_moves - 1 and len(events) == cfg.explore.target_moves
+
+
+def test_a_target_just_beyond_the_head_round_a_corner_is_steered_into():
+    # a fresh arm's skeleton reaches only 0.45 m past the head, turning left: the turn is read
+    # from the target's own direction (the route is shorter than look_to), not taken as straight
+    spur = [(3.0, 0.0), (3.2, 0.4)]
+    m = FakeMap([[(-5.0, 0.0), (3.0, 0.0)], spur], [(-5.0, 0.0), (3.2, 0.4)])
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks.append(dead(-5.0, 0.0))
+    c = ex.choose(hypotheses(ex.mapper))
+    assert np.allclose(c.frontier.xy, (3.2, 0.4))
+    assert (c.plan.kind, c.plan.move.direction, c.plan.move.steer) == ("ahead", "f", "left")
+    # mirrored: right
+    m = FakeMap([[(-5.0, 0.0), (3.0, 0.0)], [(3.0, 0.0), (3.2, -0.4)]], [(-5.0, 0.0), (3.2, -0.4)])
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks.append(dead(-5.0, 0.0))
+    c = ex.choose(hypotheses(ex.mapper))
+    assert (c.plan.kind, c.plan.move.direction, c.plan.move.steer) == ("ahead", "f", "right")

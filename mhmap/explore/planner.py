@@ -251,9 +251,17 @@ def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray, np.ndarray
     """The route's turn at the leading tip: the signed angle from its direction over the
     ``look_back`` metres before the tip to its direction between ``look_from`` and ``look_to``
     beyond it (positive = left); and the arc at which the route first leaves the incoming
-    direction by more than half ``steer_angle``."""
+    direction by more than half ``steer_angle``. A route that ends less than ``look_to`` beyond
+    the tip (a fresh arm whose skeleton reaches just past the head) gives its outgoing direction
+    from ``min(look_from, half the rest)`` to its end: taken over the fixed window, both ends
+    clamp to the target and the turn read as straight, so the head went on past the mouth
+    (generated junction1 2006: head and route flipping for 15 moves until the arm was given up)."""
     inc = _at(q, s, s_tip) - _at(q, s, s_tip - cfg.look_back)
-    out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + cfg.look_from)
+    rem = s[-1] - s_tip
+    if rem < cfg.look_to:       # a target close beyond the tip: its own direction from there
+        out = _at(q, s, s[-1]) - _at(q, s, s_tip + min(cfg.look_from, 0.5 * rem))
+    else:
+        out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + cfg.look_from)
     if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
         return 0.0, float("inf"), inc, out
     turn = _angle(inc, out)
