@@ -85,15 +85,13 @@ def _stats(v) -> dict:
 
 def main(argv=None) -> int:
     from mhmap.config import MhmapConfig
-    from mhmap.config_io import apply_set
+    from mhmap.config_io import apply_sets
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     ap.add_argument("--rows", help="append every node's row (with its run) to this JSON-lines file")
     a = ap.parse_args(argv)
-    cfg = MhmapConfig()
-    for kv in a.set:
-        cfg = apply_set(cfg, kv)
+    cfg = apply_sets(MhmapConfig(), a.set)
     for run in a.runs:
         rows = fit_errors(run, cfg)
         print(Path(run).name, json.dumps(summary(rows)))

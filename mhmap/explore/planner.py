@@ -258,10 +258,8 @@ def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray, np.ndarray
     (generated junction1 2006: head and route flipping for 15 moves until the arm was given up)."""
     inc = _at(q, s, s_tip) - _at(q, s, s_tip - cfg.look_back)
     rem = s[-1] - s_tip
-    if rem < cfg.look_to:       # a target close beyond the tip: its own direction from there
-        out = _at(q, s, s[-1]) - _at(q, s, s_tip + min(cfg.look_from, 0.5 * rem))
-    else:
-        out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + cfg.look_from)
+    start = cfg.look_from if rem >= cfg.look_to else min(cfg.look_from, 0.5 * rem)
+    out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + start)     # _at clamps to the route's end
     if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
         return 0.0, float("inf"), inc, out
     turn = _angle(inc, out)
