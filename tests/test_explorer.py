@@ -291,3 +291,34 @@ def test_a_target_just_beyond_the_head_round_a_corner_is_steered_into():
     ex.landmarks.append(dead(-5.0, 0.0))
     c = ex.choose(hypotheses(ex.mapper))
     assert (c.plan.kind, c.plan.move.direction, c.plan.move.steer) == ("ahead", "f", "right")
+
+
+def test_a_head_just_inside_the_side_arm_keeps_steering_into_it():
+    # a Y at J = (3, 0): the stem and arm A run on along +x (the straightest), arm B leaves at
+    # +40 degrees. The head has turned into B, one joint past J, and points along B, so the
+    # route ahead of the tip is straight; but a tip still in the junction's mouth keeps the
+    # arm only when it is steered into it (a straight move takes the straightest arm), so the
+    # move is steered left, the side B lies on, seen from the stem
+    from dataclasses import replace as dc_replace
+    from mhmap.explore.frontier import body_points
+    cfg = MhmapConfig()
+    cfg = dc_replace(cfg, explore=dc_replace(cfg.explore, junction_near=0.5))   # J 0.45 m behind the tip
+    phi = np.zeros(cfg.robot.n_joints)
+    phi[-3] = -np.radians(40.0)              # the bend (to the left) three joints (0.45 m) behind the head
+    pts = body_points(phi, cfg.robot, cfg.gpac)
+    b = len(pts) - 4                         # the bend's joint
+    trunk = pts[b] - pts[b - 6]
+    th = -np.arctan2(trunk[1], trunk[0])
+    c, s_ = np.cos(th), np.sin(th)
+    J = np.array([3.0, 0.0])
+    xy = J - np.array([c * pts[b][0] - s_ * pts[b][1], s_ * pts[b][0] + c * pts[b][1]])
+    pose = (float(xy[0]), float(xy[1]), float(th))
+    end_b = tuple(J + 3.0 * np.array([np.cos(np.radians(40)), np.sin(np.radians(40))]))
+    m = FakeMap([[(-5.0, 0.0), (3.0, 0.0)], [(3.0, 0.0), (6.0, 0.0)], [(3.0, 0.0), end_b]],
+                [(-5.0, 0.0), (6.0, 0.0), end_b], node_pose=pose)
+    ex = Explorer(body=None, mapper=FakeMapper([(m, 1.0)]), sensor=None, cfg=cfg)
+    ex.nodes.append(NodeRecord(0, "front", "0", phi, phi[None, :], np.zeros((1, 3)), np.zeros(3)))
+    ex.landmarks += [dead(-5.0, 0.0, pose), dead(6.0, 0.0, pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert np.allclose(c.frontier.xy, end_b)
+    assert (c.plan.kind, c.plan.move.direction, c.plan.move.steer) == ("ahead", "f", "left")

@@ -14,6 +14,13 @@ networkx shortest path). Where the route leaves the body decides the move:
 A turn that starts closer than ``turn_clearance`` beyond the leading tip still counts as under
 the body: the head must be behind the mouth of the arm to be able to turn into it.
 
+**In the mouth.** A tip that has just turned into a side arm points along it, so the route ahead
+of it is straight. But while the junction (a graph node with three arms or more) lies within
+``junction_near`` behind the tip, the tip still stands in the mouth, and a straight move lets the
+body take the straightest arm there, back out of the side arm. So the move stays steered to the
+side the route turns to at that junction until the tip is past it (explored report set,
+session 26: junction3 2050 went in and out of its side arm until it gave the arm up).
+
 **Room behind a junction.** A tip that turns into an arm at junction J can come back to J only if
 the other end of the body can then lie a whole body length beyond J on the side it trails from.
 If that side (the arms behind J the route comes from, as far as the map knows them: a frontier
@@ -147,6 +154,12 @@ class RoutePlanner:
                 break
             turn, turn_at, inc, out = _turn(q, s, s[k], cfg)
             rem = float(s[-1] - s[k])
+            mouth = self._mouth_turn(rt, q, s, s[k])
+            if mouth is not None and abs(mouth) > cfg.steer_angle:
+                # the tip stands in the mouth of the arm the route turns into: a straight move
+                # would let it slip back into the straightest arm, so it is steered on
+                steer = "left" if mouth > 0 else "right"
+                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), q, s, s[k], L)
             if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:
                 # the tip already points where the route goes (in the arm, or round the corner)
                 return self._with_room(Plan(Move(direction, "straight"), kind, rt, rem, rem), q, s, s[k], L)
@@ -165,6 +178,29 @@ class RoutePlanner:
         travel = b_exit + rt.length - (0.5 * L - b_exit)
         return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"), travel=float(travel))
 
+
+    def _mouth_turn(self, rt: Route, q: np.ndarray, s: np.ndarray, s_tip: float) -> float | None:
+        """The route's turn [rad] at a junction (a graph node with ≥ 3 arms, :meth:`_arms`) that
+        the leading tip has passed by at most ``junction_near``: from the route's direction over
+        ``look_back`` before the junction to its direction from ``look_from`` to ``look_to``
+        beyond it (both shortened to a route that ends sooner, as :func:`_turn`). None when the
+        tip is at no such junction."""
+        cfg = self.cfg
+        nodes = [n for n in rt.nodes if self.graph.degree(n) >= 3]
+        if not nodes:
+            return None
+        at = cKDTree(q).query(self.P[nodes])[1]
+        passed = [float(s[i]) for n, i in zip(nodes, at)
+                  if s_tip - cfg.junction_near <= s[i] <= s_tip and len(self._arms(n)) >= 3]
+        if not passed:
+            return None
+        j = max(passed)
+        rem = float(s[-1] - j)
+        inc = _at(q, s, j) - _at(q, s, j - cfg.look_back)
+        out = _at(q, s, j + min(cfg.look_to, rem)) - _at(q, s, j + min(cfg.look_from, 0.5 * rem))
+        if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
+            return None
+        return _angle(inc, out)
 
     # ------------------------------------------------------------------ room behind a junction
     def _with_room(self, plan: Plan, q: np.ndarray, s: np.ndarray, s_tip: float, L: float) -> Plan:
