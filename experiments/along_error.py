@@ -15,20 +15,19 @@ session 26). Analysis only (it reads the truth); the brain never runs it.
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
+from mhmap.io.run_dir import read_trajectory
 
 
 def along_rows(run) -> list[dict]:
     """One row per moving node of run directory ``run`` (see the module docstring)."""
     run = Path(run)
-    with open(run / "trajectory.csv", newline="") as fh:
-        traj = list(csv.DictReader(fh))
+    traj = read_trajectory(run / "trajectory.csv")
     est = np.array([[float(r[k]) for k in ("est_x", "est_y", "est_theta")] for r in traj])
     true = np.array([[float(r[k]) for k in ("true_x", "true_y", "true_theta")] for r in traj])
     exp = Experience.load(run)

@@ -25,34 +25,18 @@ import numpy as np
 
 
 def fit_call(n_particles: int):
-    """``call(first, step)``: one share of the fit batch of a ``mhmap bench filter`` update."""
+    """``call(first, step)``: one share of the fit batch of a ``mhmap bench filter`` update (the
+    share :func:`mhmap.filter.batch.fit_rows` hands to ``run_strided``)."""
     import mhmap.filter.batch as batch
     from mhmap.bench.filter import curve_across, one_update, t_map
-    captured = []
-    fk = batch.FK
-    kernel = fk.fit_batch
-
-    class Recorder:                                # the fit kernels' module, recording fit_batch's inputs
-        def __getattr__(self, name):
-            return getattr(fk, name)
-
-        def fit_batch(self, *args):
-            captured.append(args)
-            return kernel(*args)
-
-    batch.FK = Recorder()
+    shares = []
+    split = batch.run_strided
+    batch.run_strided = lambda share, n_jobs: (shares.append(share), split(share, n_jobs))
     try:
         one_update(n_particles, t_map(), curve_across(), 1, 5)
     finally:
-        batch.FK = fk
-    args = list(captured[-1])
-    first_at = len(args) - 5                       # … order, first, step, out_f, out_i, out_j
-
-    def call(first: int, step: int) -> None:
-        a = list(args)
-        a[first_at], a[first_at + 1] = first, step
-        kernel(*a)
-
+        batch.run_strided = split
+    call = shares[-1]
     call(0, 1)                                     # compiled and warm
     return call
 

@@ -183,8 +183,8 @@ class RoutePlanner:
         """The route's turn [rad] at a junction (a graph node with ≥ 3 arms, :meth:`_arms`) that
         the leading tip has passed by at most ``junction_near``: from the route's direction over
         ``look_back`` before the junction to its direction from ``look_from`` to ``look_to``
-        beyond it (both shortened to a route that ends sooner, as :func:`_turn`). None when the
-        tip is at no such junction."""
+        beyond it: :func:`_turn` read at the junction instead of the tip. None when the tip is
+        at no such junction."""
         cfg = self.cfg
         nodes = [n for n in rt.nodes if self.graph.degree(n) >= 3]
         if not nodes:
@@ -194,13 +194,7 @@ class RoutePlanner:
                   if s_tip - cfg.junction_near <= s[i] <= s_tip and len(self._arms(n)) >= 3]
         if not passed:
             return None
-        j = max(passed)
-        rem = float(s[-1] - j)
-        inc = _at(q, s, j) - _at(q, s, j - cfg.look_back)
-        out = _at(q, s, j + min(cfg.look_to, rem)) - _at(q, s, j + min(cfg.look_from, 0.5 * rem))
-        if np.hypot(*inc) < 1e-6 or np.hypot(*out) < 1e-6:
-            return None
-        return _angle(inc, out)
+        return _turn(q, s, max(passed), cfg)[0]
 
     # ------------------------------------------------------------------ room behind a junction
     def _with_room(self, plan: Plan, q: np.ndarray, s: np.ndarray, s_tip: float, L: float) -> Plan:
