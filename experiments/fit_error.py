@@ -1,6 +1,11 @@
 """The fits' own error: each node fitted onto a map of the earlier nodes placed at their TRUE poses.
 
     python -m experiments.fit_error RUN_DIR [RUN_DIR ...] [--set SECTION.KEY=VALUE ...] [--rows OUT.jsonl]
+    python -m experiments.fit_error RUN_DIR --plot NODE --out PNG
+
+``--plot`` draws one node's fit: the true-pose map's splices near it, the last member curves,
+and the node's curve at its true pose, at the motion fit and at the prediction (the picture that
+showed the hooked skeleton tip, generalize.md session 27).
 
 For every node of a recorded experience (``experience.npz`` with the harness truth) that moves
 (not the in-place second sweep of a rest posture), the nodes before it are added to one skeleton
@@ -23,10 +28,11 @@ import numpy as np
 from mhmap.geometry.poses import wrap_angle
 
 
-def fit_errors(run, cfg, radius: float = 4.0) -> list[dict]:
+def fit_errors(run, cfg, radius: float = 4.0, plot: tuple | None = None) -> list[dict]:
     """One row per moving node of ``run`` (a run directory or an
     :class:`~mhmap.io.experience.Experience`): odometry heading error, the motion fit's and the
-    relocalization's heading and lateral error against the truth."""
+    relocalization's heading and lateral error against the truth. ``plot`` (node, png path):
+    stop at that node and draw its fit (:func:`_plot_fit`)."""
     from mhmap.geometry.poses import compose, relative
     from mhmap.io.experience import Experience
     from mhmap.mapping.localize import contained_fit, motion_fit
@@ -58,11 +64,37 @@ def fit_errors(run, cfg, radius: float = 4.0) -> list[dict]:
                 row[name + "_lateral"] = None if b is None else float(relative(true, b.pose)[1])
                 row[name + "_kind"] = None if b is None else b.kind
             rows.append(row)
+            if plot is not None and int(rec.node) == plot[0]:
+                _plot_fit(plot[1], m, splices, ng.curve, true, pred, motion_fit(ng.curve, pred, splices, cfg, lp) if splices else None)
+                return rows
         res = m.add_pose(rec.node, true, ng.curve, ng.hull, regenerate=False)
         m.regenerate(res["skeletons"])
         m.merge_skeletons()
         prev = true
     return rows
+
+
+def _plot_fit(out, m, splices, curve, true, pred, fit) -> None:
+    """The picture of one node's fit on the true-pose map ``m`` (see the module doc)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mhmap.geometry.poses import transform_points
+    fig, ax = plt.subplots(figsize=(12, 6))
+    for s in splices:
+        ax.plot(*np.asarray(s).T, "-", color="0.6", lw=3)
+    for k in m.node_ids[-6:]:
+        ax.plot(*m.world_curve(k).T, "-", color="y", lw=0.7)
+    ax.plot(*transform_points(true, curve).T, "g-", label="curve at the true pose")
+    ax.plot(*transform_points(pred, curve).T, "b:", label="at the prediction")
+    if fit is not None:
+        ax.plot(*transform_points(fit.pose, curve).T, "r-",
+                label=f"at the motion fit ({fit.kind}, heading error {wrap_angle(float(fit.pose[2] - true[2])):+.4f} rad)")
+    ax.plot([], [], "-", color="0.6", lw=3, label="the map's splices near the node")
+    ax.legend(fontsize=8)
+    ax.grid(True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
 
 
 def summary(rows: list[dict]) -> dict:
@@ -90,10 +122,14 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     ap.add_argument("--rows", help="append every node's row (with its run) to this JSON-lines file")
+    ap.add_argument("--plot", type=int, metavar="NODE", help="draw this node's fit (one run) into --out")
+    ap.add_argument("--out", help="the PNG of --plot")
     a = ap.parse_args(argv)
+    if a.plot is not None and (len(a.runs) != 1 or not a.out):
+        ap.error("--plot NODE takes one RUN_DIR and --out PNG")
     cfg = apply_sets(MhmapConfig(), a.set)
     for run in a.runs:
-        rows = fit_errors(run, cfg)
+        rows = fit_errors(run, cfg, plot=None if a.plot is None else (a.plot, a.out))
         print(Path(run).name, json.dumps(summary(rows)))
         if a.rows:
             with open(a.rows, "a") as fh:

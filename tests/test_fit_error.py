@@ -18,3 +18,13 @@ def test_fit_error_rows_on_exact_straight_pipe():
     s = summary(rows)
     assert s["nodes"] == len(rows) and s["odometry"]["sd"] == 0.0
     assert s["motion_extending"]["n"] + s["motion_contained"]["n"] == len(rows)
+
+
+def test_fit_error_plots_one_nodes_fit(tmp_path):
+    import sim.synthetic as synthetic
+    exp = synthetic.SyntheticSource("straight", seed=0, motion_noise=np.zeros(3)).run(max_nodes=10)
+    node = [int(r.node) for r in exp.nodes[1:] if r.action != "0"][2]
+    out = tmp_path / "fit.png"
+    rows = fit_errors(exp, MhmapConfig(), plot=(node, out))
+    assert rows[-1]["node"] == node                      # stopped at the plotted node
+    assert out.stat().st_size > 10_000
