@@ -58,14 +58,15 @@ def fit_errors(run, cfg, radius: float = 4.0, plot: tuple | None = None) -> list
             except SkeletonError:
                 splices = []
             row = dict(node=int(rec.node), action=rec.action, sweep=rec.sweep, odometry=wrap_angle(float(pred[2] - true[2])))
+            fits = {}
             for name, fn, start in (("motion", motion_fit, pred), ("contained", contained_fit, true)):
-                b = fn(ng.curve, start, splices, cfg, lp) if splices else None
+                b = fits[name] = fn(ng.curve, start, splices, cfg, lp) if splices else None
                 row[name] = None if b is None else wrap_angle(float(b.pose[2] - true[2]))
                 row[name + "_lateral"] = None if b is None else float(relative(true, b.pose)[1])
                 row[name + "_kind"] = None if b is None else b.kind
             rows.append(row)
             if plot is not None and int(rec.node) == plot[0]:
-                _plot_fit(plot[1], m, splices, ng.curve, true, pred, motion_fit(ng.curve, pred, splices, cfg, lp) if splices else None)
+                _plot_fit(plot[1], m, splices, ng.curve, true, pred, fits["motion"])
                 return rows
         res = m.add_pose(rec.node, true, ng.curve, ng.hull, regenerate=False)
         m.regenerate(res["skeletons"])
@@ -81,8 +82,8 @@ def _plot_fit(out, m, splices, curve, true, pred, fit) -> None:
     import matplotlib.pyplot as plt
     from mhmap.geometry.poses import transform_points
     fig, ax = plt.subplots(figsize=(12, 6))
-    for s in splices:
-        ax.plot(*np.asarray(s).T, "-", color="0.6", lw=3)
+    for i, s in enumerate(splices):
+        ax.plot(*np.asarray(s).T, "-", color="0.6", lw=3, label="the map's splices near the node" if i == 0 else None)
     for k in m.node_ids[-6:]:
         ax.plot(*m.world_curve(k).T, "-", color="y", lw=0.7)
     ax.plot(*transform_points(true, curve).T, "g-", label="curve at the true pose")
@@ -90,7 +91,6 @@ def _plot_fit(out, m, splices, curve, true, pred, fit) -> None:
     if fit is not None:
         ax.plot(*transform_points(fit.pose, curve).T, "r-",
                 label=f"at the motion fit ({fit.kind}, heading error {wrap_angle(float(fit.pose[2] - true[2])):+.4f} rad)")
-    ax.plot([], [], "-", color="0.6", lw=3, label="the map's splices near the node")
     ax.legend(fontsize=8)
     ax.grid(True)
     fig.savefig(out, dpi=90)

@@ -140,6 +140,8 @@ class RoutePlanner:
             elif b_exit <= cfg.tip_zone:
                 b_exit = 0.0
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+        # each route node's arc on q, read once for the mouth and the room tests
+        node_s = s[cKDTree(q).query(self.P[list(rt.nodes)])[1]] if rt.nodes else np.zeros(0)
         for end, kind, direction in (("head", "ahead", "f"), ("tail", "behind", "b")):
             at_end = b_exit >= L - cfg.tip_exit if end == "head" else b_exit <= cfg.tip_exit
             if not at_end:
@@ -154,21 +156,21 @@ class RoutePlanner:
                 break
             turn, turn_at, inc, out = _turn(q, s, s[k], cfg)
             rem = float(s[-1] - s[k])
-            mouth = self._mouth_turn(rt, q, s, s[k])
+            mouth = self._mouth_turn(rt, node_s, q, s, s[k])
             if mouth is not None and abs(mouth) > cfg.steer_angle:
                 # the tip stands in the mouth of the arm the route turns into: a straight move
                 # would let it slip back into the straightest arm, so it is steered on
                 steer = "left" if mouth > 0 else "right"
-                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), q, s, s[k], L)
+                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), node_s, s[k], L)
             if np.hypot(*out) > 1e-6 and abs(_angle(chord, out)) <= cfg.steer_angle:
                 # the tip already points where the route goes (in the arm, or round the corner)
-                return self._with_room(Plan(Move(direction, "straight"), kind, rt, rem, rem), q, s, s[k], L)
+                return self._with_room(Plan(Move(direction, "straight"), kind, rt, rem, rem), node_s, s[k], L)
             steer = "left" if turn > cfg.steer_angle else "right" if turn < -cfg.steer_angle else "straight"
             # the tip must point along the route (a head that backed down a side arm to the
             # junction points up that arm, not along the pipe the route follows)
             aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
             if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
-                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), q, s, s[k], L)
+                return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), node_s, s[k], L)
             b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
         # clearing: the tip nearer the branch backs over it, then leads from there; the route
         # from the midpoint already runs (b_exit − L/2) along the body to the branch
@@ -179,36 +181,33 @@ class RoutePlanner:
         return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"), travel=float(travel))
 
 
-    def _mouth_turn(self, rt: Route, q: np.ndarray, s: np.ndarray, s_tip: float) -> float | None:
+    def _mouth_turn(self, rt: Route, node_s: np.ndarray, q: np.ndarray, s: np.ndarray, s_tip: float) -> float | None:
         """The route's turn [rad] at a junction (a graph node with ≥ 3 arms, :meth:`_arms`) that
         the leading tip has passed by at most ``junction_near``: from the route's direction over
         ``look_back`` before the junction to its direction from ``look_from`` to ``look_to``
-        beyond it: :func:`_turn` read at the junction instead of the tip. None when the tip is
-        at no such junction."""
+        beyond it: :func:`_turn` read at the junction instead of the tip. ``node_s``: each route
+        node's arc on ``q``. None when the tip is at no such junction."""
         cfg = self.cfg
-        nodes = [n for n in rt.nodes if self.graph.degree(n) >= 3]
-        if not nodes:
-            return None
-        at = cKDTree(q).query(self.P[nodes])[1]
-        passed = [float(s[i]) for n, i in zip(nodes, at)
-                  if s_tip - cfg.junction_near <= s[i] <= s_tip and len(self._arms(n)) >= 3]
+        passed = [float(sn) for n, sn in zip(rt.nodes, node_s)
+                  if self.graph.degree(n) >= 3 and s_tip - cfg.junction_near <= sn <= s_tip
+                  and len(self._arms(n)) >= 3]
         if not passed:
             return None
         return _turn(q, s, max(passed), cfg)[0]
 
     # ------------------------------------------------------------------ room behind a junction
-    def _with_room(self, plan: Plan, q: np.ndarray, s: np.ndarray, s_tip: float, L: float) -> Plan:
+    def _with_room(self, plan: Plan, node_s: np.ndarray, s_tip: float, L: float) -> Plan:
         """``plan``, or a straight clearing move the same way when its leading tip would turn at a
         junction whose trailing side has less than a body length ``L`` of room while another of
-        its arms has it (see the module docstring)."""
+        its arms has it (see the module docstring). ``node_s``: each route node's arc on the
+        resampled route."""
         nodes = plan.route.nodes
         if len(nodes) < 3:
             return plan
-        at = cKDTree(q).query(self.P[list(nodes)])[1]            # each route node's place on q
         tgt = nodes[-1]
         for k in range(len(nodes) - 2, 0, -1):                  # the last junction before the target
             n = nodes[k]
-            if s[at[k]] < s_tip - self.cfg.junction_near:
+            if node_s[k] < s_tip - self.cfg.junction_near:
                 return plan                                     # behind the leading tip: no turn ahead
             if self.graph.degree(n) < 3:
                 continue
