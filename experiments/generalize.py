@@ -53,18 +53,21 @@ def explore_and_score(task: Task, run_dir: Path) -> dict:
     """The runner task: regenerate the world from its seed, explore it (``params['source']``),
     map it with the task's mapper and score the run directory."""
     from sim.evaluate import evaluate
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_sets
     p = task.params
+    cfg = apply_sets(MhmapConfig(), p.get("sets", ()))
     world = generate_world(p["gen_seed"], task.cls)
     noise = dict(joint_noise=p["joint_noise"], motion_noise_scale=p["motion_scale"])
     seed = run_seed(p["gen_seed"], task.seed)
     if p["source"] == "synth":
         from sim.synth_job import synth
-        synth(world, seed, run_dir, task.mapper, progress=False, **noise)
+        synth(world, seed, run_dir, task.mapper, cfg=cfg, progress=False, **noise)
         exit_reason = "complete"
     else:
         from sim import exploration
         summary = exploration.explore_world(world, seed, run_dir, body="kinematic", mapper=task.mapper,
-                                            progress=False, max_steps=600, **noise)
+                                            cfg=cfg, progress=False, max_steps=600, **noise)
         exit_reason = summary["exit_reason"]
     r = evaluate(run_dir, world)
     r.pop("run", None)
@@ -73,7 +76,9 @@ def explore_and_score(task: Task, run_dir: Path) -> dict:
     return r
 
 
-def tasks_for(n: int, seed0: int, seeds, conditions, mapper: str, source: str, classes=None) -> list:
+def tasks_for(n: int, seed0: int, seeds, conditions, mapper: str, source: str, classes=None, sets=()) -> list:
+    """The runs of a table; ``sets`` (``SECTION.KEY=VALUE`` strings) override the configuration of
+    every run, as ``mhmap explore --set`` does."""
     out = []
     for gs in range(seed0, seed0 + n):
         cls = CLASSES[gs % len(CLASSES)]
@@ -82,7 +87,7 @@ def tasks_for(n: int, seed0: int, seeds, conditions, mapper: str, source: str, c
         for c in conditions:
             for s in seeds:
                 out.append(Task(f"gen_{cls}_{gs}", s, c, mapper, cls=cls,
-                                params={"gen_seed": gs, "source": source, **CONDITIONS[c]}))
+                                params={"gen_seed": gs, "source": source, "sets": list(sets), **CONDITIONS[c]}))
     return out
 
 
@@ -110,8 +115,17 @@ def main(argv=None) -> int:
     ap.add_argument("--classes", default=None, help=f"comma-separated subset of {','.join(CLASSES)}")
     ap.add_argument("--md", default=None, help="also write the report to this markdown file")
     ap.add_argument("--pictures", default=None, help="copy the failed runs' map_over_walls.png here")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one configuration key for every run (as `mhmap explore --set`)")
     add_backend_args(ap)
     a = ap.parse_args(argv)
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_sets
+    from mhmap.errors import UserError
+    try:
+        apply_sets(MhmapConfig(), a.set)      # a bad key or value fails here, before any run
+    except UserError as e:
+        ap.error(str(e))
     logging.basicConfig(level=logging.WARNING)
     conds = a.conditions.split(",")
     for c in conds:
@@ -122,7 +136,7 @@ def main(argv=None) -> int:
         if c not in CLASSES:
             ap.error(f"unknown class {c!r}; expected {', '.join(CLASSES)}")
     out = Path(a.out)
-    tasks = tasks_for(a.n, a.seed0, range(a.seeds), conds, a.mapper, a.source, classes)
+    tasks = tasks_for(a.n, a.seed0, range(a.seeds), conds, a.mapper, a.source, classes, a.set)
     rows = run_sweep(tasks, explore_and_score, out / "results.jsonl", a.n_jobs, a.backend, a.scheduler)
     header = (f"Generated worlds {a.seed0}–{a.seed0 + a.n - 1}{' (' + a.classes + ')' if a.classes else ''}, "
               f"{a.seeds} seed(s), {a.source} source, {a.mapper} mapper, conditions {', '.join(conds)}: {len(rows)} runs.")

@@ -18,20 +18,21 @@ def test_tasks_cover_classes_conditions_and_seeds():
 def test_explore_source_calls_the_exploration_job(monkeypatch, tmp_path):
     calls = []
 
-    def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale, progress, max_steps):
+    def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale, progress, max_steps, cfg):
         from mhmap.config import MhmapConfig
         from mhmap.pipeline import MappingPipeline
         from sim.synthetic import SyntheticSource
-        calls.append((world.name, seed, body, mapper, joint_noise, motion_noise_scale))
+        calls.append((world.name, seed, body, mapper, joint_noise, motion_noise_scale, cfg.filter.n_particles))
         exp = SyntheticSource(world, seed=seed).run("explore", max_nodes=3)
         m = MappingPipeline(MhmapConfig(), mapper, seed, command="test").run(exp, out, progress=False)
         return {**m, "exit_reason": "budget"}
 
     monkeypatch.setattr(sim.exploration, "explore_world", fake_explore_world)
-    task = tasks_for(1, 2004, [0], ["noisy"], "junction", "explore")[0]
+    task = tasks_for(1, 2004, [0], ["noisy"], "junction", "explore", sets=["filter.n_particles=12"])[0]
     row = run_task(explore_and_score, task, tmp_path)
     assert row["status"] == "done", row.get("traceback")
-    assert calls == [("gen_curved_2004", 2004000, "kinematic", "junction", 0.01, 2.0)]   # run_seed(2004, 0)
+    # run_seed(2004, 0); the --set reaches the run's configuration
+    assert calls == [("gen_curved_2004", 2004000, "kinematic", "junction", 0.01, 2.0, 12)]
     assert row["exit_reason"] == "budget" and row["class"] == "curved" and row["nodes"] == 3
     assert 0 < row["coverage"] < 0.9 and np.isfinite(row["centreline_error"])
 
