@@ -4,8 +4,10 @@ Not a physics simulation: a fast, seeded stand-in for the Bullet harness that pr
 records (``mhmap.io.experience``). From a world and its ground truth (``sim.truth``):
 
 * **rest postures** — the body lies along its track (``sim.route``) in a concertina-like wave
-  (lateral offset A·sin(2π(s − m)/λ + ψ) about the smoothed centreline, amplitude limited by
-  the local clearance so the anchors press the walls but stay inside), cut into 40 rigid
+  (lateral offset A·sin(2π(s − m)/λ + ψ) about the smoothed centreline, amplitude the local
+  clearance so the anchors press the walls but stay inside, as the amplitude search of
+  Algorithm 5 (5.4) presses them in any width; ``amplitude`` only caps it in the open space of a
+  junction), cut into 40 rigid
   segments of length l by chord marching, from which the joint angles φ and the true body-frame
   pose (segment N/2) follow;
 * **sweeps** — from each rest posture a front sweep and a back sweep (two nodes, action '0'
@@ -56,7 +58,7 @@ class SyntheticSource:
     """Seeded synthetic experience along a route of a world (see the module docstring)."""
 
     def __init__(self, world, seed: int = 0, joint_noise: float = 0.0, motion_noise=(0.0, 0.0, 0.0),
-                 step: float = 0.45, robot: RobotConfig = RobotConfig(), amplitude: float = 0.16,
+                 step: float = 0.45, robot: RobotConfig = RobotConfig(), amplitude: float = 0.25,
                  wavelength: float = 1.5, sweep_joints=SWEEP_JOINTS, curl_deg=CURL_DEG, slither: int = 12, reach: float = 0.6,
                  rng: np.random.Generator | None = None):
         self.world = world if isinstance(world, World) else load_world(world)
@@ -118,7 +120,12 @@ class SyntheticSource:
         if base is None:
             return None, 0
         s, c, nrm, room = base
-        amp = uniform_filter1d(np.minimum(self.amplitude * scale, room), size=41, mode="nearest")
+        # Session 28: the wave presses the walls in every width. The cap was 0.16 m (a body
+        # 0.065 m off each wall of a 0.49 m pipe, its sweeps' hull 0.1 m narrower than the pipe and
+        # lopsided, the front curves bowed: extending fits at the true poses of generated curved
+        # 2004 biased by -8 mrad, -1.8 with the cap at 0.25) and a posture that did not fit
+        # shrank ``scale`` × the cap, not × the wave that fits (experiments/results/generalize.md).
+        amp = uniform_filter1d(np.minimum(self.amplitude, room) * scale, size=41, mode="nearest")
         ph = phase
         if dphase:
             r = np.clip(((s - m) if side == "front" else (m - s)) / ramp, 0.0, 1.0)

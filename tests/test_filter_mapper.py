@@ -186,5 +186,7 @@ def test_the_start_posture_is_placed_again_from_both_sweeps():
     want = told - np.array([0.0, 0.0, pipe_axis([c0, c1])])
     assert abs(want[2] - first[2]) > 0.003                     # the second sweep moved the start
     assert np.array_equal(m.poses[0], want)
-    assert np.hypot(*(m.poses[1][:2] - want[:2])) < 0.05 and abs(m.poses[1][2] - want[2]) < 0.03
+    # by centimetres: the relocalization's along-pipe slide on the straight pipe, times the fit
+    # gain (0.8 at the nominal σ since session 28: 7.4 cm; 0.5 before: under 5 cm)
+    assert np.hypot(*(m.poses[1][:2] - want[:2])) < 0.08 and abs(m.poses[1][2] - want[2]) < 0.03
     assert m.order == [0, 1] and list(m.hyps) == [0] and len(m.particles) == 6

@@ -188,17 +188,17 @@ def test_mappers_use_each_nodes_scaled_gate(kind, monkeypatch):
 
 
 def test_fit_gain_follows_the_nodes_heading_sigma():
-    """K = σθ² / (σθ² + σ_fit²): 1/2 at the nominal σ (σ_fit = 0.02 rad), 0 with exact odometry,
-    4/5 at twice the nominal σ; σ_fit 0 gives the fit alone; a bad σ_fit is refused by name."""
+    """K = σθ² / (σθ² + σ_fit²): 4/5 at the nominal σ (σ_fit = 0.01 rad), 0 with exact odometry,
+    16/17 at twice the nominal σ; σ_fit 0 gives the fit alone; a bad σ_fit is refused by name."""
     from mhmap.mapping.motion_noise import fit_gain
     cfg = MhmapConfig()
     rec = NodeRecord(node=5, sweep="front", action="f", rest_phi=np.zeros(39), snapshots=np.zeros((1, 39)),
                      snapshot_poses=np.zeros((1, 3)), motion=np.zeros(3), extra={})
-    assert fit_gain(rec, cfg) == 0.5                      # no σ recorded: the nominal one
+    assert fit_gain(rec, cfg) == pytest.approx(0.8)       # no σ recorded: the nominal one
     rec.extra["motion_sigma"] = [0.0, 0.0, 0.0]
     assert fit_gain(rec, cfg) == 0.0                      # not clamped: exact odometry is kept
     rec.extra["motion_sigma"] = [0.06, 0.02, 0.04]
-    assert fit_gain(rec, cfg) == pytest.approx(0.8)
+    assert fit_gain(rec, cfg) == pytest.approx(16 / 17)
     alone = dataclasses.replace(cfg, mapping=dataclasses.replace(
         cfg.mapping, localize=dataclasses.replace(cfg.mapping.localize, fit_sigma_theta=0.0)))
     assert fit_gain(rec, alone) == 1.0

@@ -49,12 +49,17 @@ class LocalizeConfig:
     # frontier, by the last front hull alone, so a fit follows the previous node's error (with
     # exact odometry the fitted maps were worse than dead reckoning). A node whose fit extends
     # the map takes pred + K (fit − pred), K = σθ² / (σθ² + fit_sigma_theta²) of the node's own
-    # motion σθ (1/2 at the nominal σ; 0 with exact odometry); a fit contained in the map (mapped
+    # motion σθ (4/5 at the nominal σ; 0 with exact odometry); a fit contained in the map (mapped
     # pipe behind the frontier: backtracking, navigation) is taken whole. A node relocalized in
     # the map (8.10) takes x + K (fit − x) about its particles' pose x (session 13: generated
     # report set 26/60 -> 33/60 maps pass, built-in 70 + 70 runs 92 -> 91). 0 here: every fit
-    # whole (K = 1). Used by the particle filter's node placement.
-    fit_sigma_theta: float = 0.02     # [rad]
+    # whole (K = 1). Used by the particle filter's node placement. Session 28: 0.02 -> 0.01
+    # (K = 0.8 at the nominal σ). With the kinematic body's wave pressing the walls in wide pipes
+    # the extending fits at the true poses have a heading sd of 4-11 mrad and a mean within
+    # ±5 mrad (generated curved and bend worlds), against the odometry's 20 mrad; explored
+    # built-in maps pass 24 -> 30 of 35 (seeds 0-4) with both changes
+    # (experiments/results/explore_table.md, session 28).
+    fit_sigma_theta: float = 0.01     # [rad]
     # MAP motion prior inside ICP (8.6; see icp_utheta): σ of the arc and heading offset about
     # the prediction. The synthetic odometry has σ (0.03, 0.01, 0.02) per gait step; the arc σ
     # covers the along-pipe error plus the host's arc-length distortion, the heading σ the

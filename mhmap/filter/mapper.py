@@ -15,7 +15,7 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
    The 8.6 terms of steps 1–2 (the particles' motion bias and ICP prior, the motion and 8.10
    fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`), and
    a motion fit that extends the map is weighed against the prediction by the gain
-   K = σθ² / (σθ² + σ_fit²) of that σ (``LocalizeConfig.fit_sigma_theta``; 1/2 at the nominal σ,
+   K = σθ² / (σθ² + σ_fit²) of that σ (``LocalizeConfig.fit_sigma_theta``; 4/5 at the nominal σ,
    0 with exact odometry).
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
