@@ -55,8 +55,8 @@ class LocalizeConfig:
     # report set 26/60 -> 33/60 maps pass, built-in 70 + 70 runs 92 -> 91). 0 here: every fit
     # whole (K = 1). Used by the particle filter's node placement. Session 28: 0.02 -> 0.01
     # (K = 0.8 at the nominal σ). With the kinematic body's wave pressing the walls in wide pipes
-    # the extending fits at the true poses have a heading sd of 4-11 mrad and a mean within
-    # ±5 mrad (generated curved and bend worlds), against the odometry's 20 mrad; explored
+    # the extending fits at the true poses have a heading sd of 4-16 mrad and a mean within
+    # ±5.5 mrad (generated curved and bend worlds), against the odometry's 20 mrad; explored
     # built-in maps pass 24 -> 30 of 35 (seeds 0-4) with both changes
     # (experiments/results/explore_table.md, session 28).
     fit_sigma_theta: float = 0.01     # [rad]
