@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.runner import passed
+from experiments.runner import add_set_args, config_of_sets, passed
 
 WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cross_junction", "L_left_junction",
           "60_left_junction"]
@@ -116,12 +116,9 @@ def main(argv=None) -> int:
     ap.add_argument("--navigate", action="store_true")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--table", default=None, help="write the markdown table here")
-    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="override one configuration key for every run (as `mhmap explore --set`)")
+    add_set_args(ap)
     a = ap.parse_args(argv)
-    from mhmap.config import MhmapConfig
-    from mhmap.config_io import apply_sets
-    cfg = apply_sets(MhmapConfig(), a.set)
+    cfg = config_of_sets(ap, a.set)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "rows.jsonl"

@@ -30,7 +30,7 @@ import logging
 import shutil
 from pathlib import Path
 
-from experiments.runner import Task, add_backend_args, passed, run_sweep, save_summary_figure, summary_markdown
+from experiments.runner import Task, add_backend_args, add_set_args, config_of_sets, passed, run_sweep, save_summary_figure, summary_markdown
 from sim.generator import CLASSES, generate_world
 
 CONDITIONS = {"nominal": dict(joint_noise=0.0, motion_scale=1.0),
@@ -115,17 +115,10 @@ def main(argv=None) -> int:
     ap.add_argument("--classes", default=None, help=f"comma-separated subset of {','.join(CLASSES)}")
     ap.add_argument("--md", default=None, help="also write the report to this markdown file")
     ap.add_argument("--pictures", default=None, help="copy the failed runs' map_over_walls.png here")
-    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="override one configuration key for every run (as `mhmap explore --set`)")
+    add_set_args(ap)
     add_backend_args(ap)
     a = ap.parse_args(argv)
-    from mhmap.config import MhmapConfig
-    from mhmap.config_io import apply_sets
-    from mhmap.errors import UserError
-    try:
-        apply_sets(MhmapConfig(), a.set)      # a bad key or value fails here, before any run
-    except UserError as e:
-        ap.error(str(e))
+    config_of_sets(ap, a.set)          # a bad key or value fails here; each run applies them itself
     logging.basicConfig(level=logging.WARNING)
     conds = a.conditions.split(",")
     for c in conds:

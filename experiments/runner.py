@@ -276,6 +276,25 @@ def add_backend_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://10.0.0.5:8786 (with --backend dask)")
 
 
+def add_set_args(ap: argparse.ArgumentParser) -> None:
+    """``--set SECTION.KEY=VALUE`` (repeatable) of an experiment: one configuration override for
+    every run, as ``mhmap explore --set``."""
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one configuration key for every run (as `mhmap explore --set`)")
+
+
+def config_of_sets(ap: argparse.ArgumentParser, sets):
+    """The default configuration with ``sets`` applied; a bad key or value is a usage error of
+    ``ap``, raised before any run."""
+    from mhmap.config import MhmapConfig
+    from mhmap.config_io import apply_sets
+    from mhmap.errors import UserError
+    try:
+        return apply_sets(MhmapConfig(), sets)
+    except UserError as e:
+        ap.error(str(e))
+
+
 # --------------------------------------------------------------------------- small synthetic task
 def synth_task(task: Task, run_dir: Path) -> dict:
     """A route-planned synthetic experience of ``task.world`` mapped by ``task.mapper`` and scored

@@ -19,12 +19,11 @@ def test_explore_source_calls_the_exploration_job(monkeypatch, tmp_path):
     calls = []
 
     def fake_explore_world(world, seed, out, body, mapper, joint_noise, motion_noise_scale, progress, max_steps, cfg):
-        from mhmap.config import MhmapConfig
         from mhmap.pipeline import MappingPipeline
         from sim.synthetic import SyntheticSource
         calls.append((world.name, seed, body, mapper, joint_noise, motion_noise_scale, cfg.filter.n_particles))
         exp = SyntheticSource(world, seed=seed).run("explore", max_nodes=3)
-        m = MappingPipeline(MhmapConfig(), mapper, seed, command="test").run(exp, out, progress=False)
+        m = MappingPipeline(cfg, mapper, seed, command="test").run(exp, out, progress=False)
         return {**m, "exit_reason": "budget"}
 
     monkeypatch.setattr(sim.exploration, "explore_world", fake_explore_world)
