@@ -190,3 +190,38 @@ def test_the_start_posture_is_placed_again_from_both_sweeps():
     # gain (0.8 at the nominal σ since session 28: 7.4 cm; 0.5 before: under 5 cm)
     assert np.hypot(*(m.poses[1][:2] - want[:2])) < 0.08 and abs(m.poses[1][2] - want[2]) < 0.03
     assert m.order == [0, 1] and list(m.hyps) == [0] and len(m.particles) == 6
+
+
+
+def test_a_refused_fit_is_mended_by_its_partner_sweep(monkeypatch):
+    """A moving node whose motion fit is refused keeps the odometry's pose; the other sweep of the
+    same rest posture, relocalized in the map (8.10), moves it along (6.2.3), so its hull does not
+    turn the map's frontier for every later node (explored straight s3 node 24: a 3.4 σ odometry
+    heading error, the fit refused by the gate, coverage 0.55; session 29). Here the refusal is
+    forced and the odometry carries a 0.05 rad heading error."""
+    from dataclasses import replace
+    import mhmap.filter.placement as placement
+    from mhmap.geometry.poses import relative
+    from mhmap.sensing.pipeline import SpatialSensor
+    exp = experience("straight", 0, 24)
+    k = next(i for i, r in enumerate(exp.nodes) if i >= 8 and r.action == "f")
+    front, back = exp.nodes[k].node, exp.nodes[k + 1].node
+    true_step = relative(exp.nodes[k - 1].truth_gpac_pose, exp.nodes[k].truth_gpac_pose)
+    bad = [replace(r, motion=true_step + [0.0, 0.0, 0.05]) if i == k else r for i, r in enumerate(exp.nodes)]
+    fit, refuse, seen = placement.motion_fit, [False], {}
+    monkeypatch.setattr(placement, "motion_fit",
+                        lambda curve, pred, *a, **kw: None if refuse[0] else fit(curve, pred, *a, **kw))
+
+    def hook(m, i):
+        refuse[0] = i + 1 == k                                          # the next node's fit is refused
+        if i in (k, k + 1):
+            seen[i] = m.ml_hyp.map.node_pose(front).copy()
+    m = run(type(exp)(bad, exp.meta), sensed=SpatialSensor(MhmapConfig()).process, hook=hook)
+    h = m.ml_hyp
+    assert h.unfitted == {front}
+    np.testing.assert_allclose(h.map.node_pose(front), h.map.node_pose(back))
+    truth = np.array([r.truth_gpac_pose for r in exp.nodes])
+    assert seen[k][2] - truth[k][2] > 0.04                             # the odometry's pose
+    assert abs(seen[k + 1][2] - truth[k][2]) < 0.02                    # turned back by the back sweep
+    dth = np.abs(np.angle(np.exp(1j * (m.poses[:, 2] - truth[:, 2]))))
+    assert dth[k] < 0.03 and dth[k:].max() < 0.03, dth[k:].round(3)

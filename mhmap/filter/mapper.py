@@ -16,7 +16,9 @@ for every branch of that map, its window of branch-location bins (8.15). Per nod
    fit gates) are scaled by the node's own motion σ (:mod:`mhmap.mapping.motion_noise`), and
    a motion fit that extends the map is weighed against the prediction by the gain
    K = σθ² / (σθ² + σ_fit²) of that σ (``LocalizeConfig.fit_sigma_theta``; 4/5 at the nominal σ,
-   0 with exact odometry).
+   0 with exact odometry). A moving node whose motion fit was refused keeps the prediction; when
+   the other sweep of its rest posture is then relocalized in the map (8.10), it moves with that
+   sweep (the in-place constraint of 6.2.3), so its hull does not turn the frontier.
 3. A diverging node forks the hypothesis (8.16): *branch* (a new child skeleton, with a
    branch-location grid of ``n_branch_bins`` bins around each particle's branch point, scored
    once per distinct bin by the child-on-parent overlap, 8.15) and *no-branch* (the node
@@ -72,6 +74,7 @@ class Hypothesis:
     members_seen: dict = field(default_factory=dict)  # child sid -> member count at last scoring
     splices: list = field(default_factory=list)          # this node's splices: Curves, and the
     splice_arrays: list = field(default_factory=list)    # polylines (world) they came from
+    unfitted: set = field(default_factory=set)           # moving nodes whose motion fit was refused
 
 
 def fit_records(fits) -> list:
@@ -289,14 +292,20 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
     def _join(self, h: Hypothesis, res, k: int, x, ng, idx, rec: dict) -> str | None:
         """A node that did not diverge: relocalized when contained (8.10), the touched skeletons
         regenerated and merged (8.12), grown children's branch grids rescored (8.15)."""
+        sids = list(res["skeletons"] or [])
         if self.cfg.mapping.relocalize and res["kind"] == "contained":
-            self._relocalize(h, k, x, ng, idx, rec)
-        h.map.regenerate(res["skeletons"])
+            # the in-place node's partner (the other sweep of the same rest posture, 6.2.3) whose
+            # motion fit was refused: its pose is the odometry's alone and moves with this one
+            partner = self.order[-1] if rec.get("in_place") and self.order and self.order[-1] in h.unfitted else None
+            moved = self._relocalize(h, k, x, ng, idx, rec, partner)
+            if moved is not None:
+                sids.append(moved)
+        h.map.regenerate(sids)
         h.map.merge_skeletons()
         for c in [c for c in h.members_seen if c not in h.map.skeletons]:   # merged away (8.12)
             h.members_seen.pop(c)
             h.bin_scores.pop(c, None)
-        grown = [c for c in (res["skeletons"] or []) if c in h.members_seen
+        grown = [c for c in sids if c in h.members_seen
                  and len(h.map.skeletons[c].members) > h.members_seen[c]]
         return self._score_branches(h, grown, rec) if grown else None
 
@@ -386,7 +395,8 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.next_hyp += 1
         self.hyps[nid] = Hypothesis(nid, alt, "no-branch", parent=h.id, born=k,
                                     bin_scores={c: {} for c in h.bin_scores if c != child},
-                                    members_seen={c: v for c, v in h.members_seen.items() if c != child})
+                                    members_seen={c: v for c, v in h.members_seen.items() if c != child},
+                                    unfitted=set(h.unfitted))
         shift = relative(x, b.pose)
         # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
         # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)

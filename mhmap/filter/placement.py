@@ -52,6 +52,8 @@ class NodePlacement:
             except SkeletonError:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
+        if b is None and fit:
+            h.unfitted.add(ng.node)
         if b is not None:
             new = blend_pose(pred, new, getattr(self, "_fit_gain", 1.0))
         self._move_particles(idx, x, new)
@@ -66,7 +68,7 @@ class NodePlacement:
         for i in idx:
             self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
 
-    def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec) -> None:
+    def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec, partner: int | None = None) -> int | None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
         spaced initial poses on the neighbourhood's splices with the 8.6 motion prior about the
         node pose ``x``; the best accepted fit, weighed against ``x`` by the node's fit gain
@@ -74,18 +76,27 @@ class NodePlacement:
         node stays where it is), becomes the node pose and the hypothesis' particles move
         rigidly with it (their spread is kept). Along a straight pipe the pose
         particles and the motion estimate drift together; the spaced starts find the fit the
-        local ICP cannot reach."""
+        local ICP cannot reach. ``partner`` (the moving node of the same rest posture, whose own
+        motion fit was refused) is moved by the same correction; returns its skeleton id, to be
+        regenerated, or None. Moving the partner whatever its fit was measured worse (generated
+        tuning set 29 -> 25 of 60; session 29, experiments/results/generalize.md), as in
+        sessions 8 and 9 (map_accuracy.md)."""
         try:
             b = contained_fit(ng.curve, x, h.splice_arrays, self.cfg, self._node_lp)
         except SkeletonError:
-            return
+            return None
         if b is None:
-            return
+            return None
         new = blend_pose(x, b.pose, getattr(self, "_fit_gain", 1.0))   # weighed as a fit that extends
         h.map.set_node_pose(k, new)
         self._move_particles(idx, x, new)
+        moved = None
+        if partner is not None and partner in h.map.owner:
+            h.map.set_node_pose(partner, compose(compose(new, inverse(x)), h.map.node_pose(partner)))
+            moved = h.map.owner[partner][0]
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
+        return moved
 
     def _node_pose(self, idx, w) -> np.ndarray:
         """The weighted mean of a hypothesis' particles (circular mean of θ): where it adds the
