@@ -7,8 +7,7 @@ records (``mhmap.io.experience``). From a world and its ground truth (``sim.trut
   (lateral offset A·sin(2π(s − m)/λ + ψ) about the smoothed centreline, amplitude the local
   clearance so the anchors press the walls but stay inside, as the amplitude search of
   Algorithm 5 (5.4) presses them in any width; ``amplitude`` only caps it in the open space of a
-  junction; past a track's end — a dead end — the wave goes on straight and the walls clip it),
-  cut into 40 rigid
+  junction), cut into 40 rigid
   segments of length l by chord marching, from which the joint angles φ and the true body-frame
   pose (segment N/2) follow;
 * **sweeps** — from each rest posture a front sweep and a back sweep (two nodes, action '0'
@@ -98,18 +97,12 @@ class SyntheticSource:
     def _wave_base(self, track: Track, m: float):
         key = (id(track), len(track.nodes), round(track.length, 6), round(m, 6))
         if getattr(self, "_base_key", None) != key:
-            # Session 29: the wave goes on straight past a track's end (a dead end), where the
-            # clearance is nil: cut at the end, a back sweep's phase shifts at a dead end failed to
-            # march (7 of 12), its hull was lumpy and its curve an S (generated curved 1032)
-            s = np.arange(m - self.half_span, m + self.half_span + 1e-9, 0.01)
+            lo, hi = max(m - self.half_span, 0.0), min(m + self.half_span, track.length)
+            s = np.arange(lo, hi + 1e-9, 0.01)
             if len(s) < 10:
                 self._base = None
             else:
-                c = track.point(s)
-                for end, out in ((0.0, s < 0.0), (track.length, s > track.length)):
-                    if np.any(out):
-                        c[out] = track.point(end) + (s[out] - end)[:, None] * track.tangent(end)
-                c = uniform_filter1d(c, size=31, axis=0, mode="nearest")
+                c = uniform_filter1d(track.point(s), size=31, axis=0, mode="nearest")
                 g = np.gradient(c, axis=0)
                 g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
                 nrm = np.column_stack([-g[:, 1], g[:, 0]])

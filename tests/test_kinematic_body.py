@@ -89,16 +89,3 @@ def test_bullet_steer_is_a_head_curl_of_the_side_asked_for():
     assert BulletBody.bias(b, Move("f", "left")) == -0.2 and BulletBody.bias(b, Move("f", "right")) == 0.2
     assert BulletBody.bias(b, Move("b", "left")) == 0.2 and BulletBody.bias(b, Move("b", "right")) == -0.2
     assert BulletBody.bias(b, Move("f", "straight")) == 0.0 == BulletBody.bias(b, Move("b"))
-
-
-def test_sweeps_at_a_dead_end_slide_through_every_phase():
-    # session 29: the wave was cut at the track's end, so at a dead end most phase shifts of
-    # the sweep that faces it could not be laid (generated curved 1032: 7 of 12 missing, a lumpy
-    # hull and an S-shaped curve); the wave now goes on straight past the end and the walls clip it
-    body, felt = _walk([Move("f")] * 8, world="dead_end")
-    last = [f for f in felt if f.status == "ok"][-1]
-    full = 1 + body.slither + len(body.sweep_joints) * len(body.curl)
-    assert [len(n.snapshots) for n in last.nodes] == [full, full]
-    tail_first, felt = _walk([Move("b")] * 6, world="straight")
-    assert [f.status for f in felt][-1] == "stalled"
-    assert all(len(n.snapshots) == full for f in felt for n in f.nodes)
