@@ -298,7 +298,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             # motion fit was refused: its pose is the odometry's alone and moves with this one
             partner = self.order[-1] if rec.get("in_place") and self.order and self.order[-1] in h.unfitted else None
             moved = self._relocalize(h, k, x, ng, idx, rec, partner)
-            if moved is not None:
+            if moved is not None and moved not in sids:   # else its grid would be scored twice
                 sids.append(moved)
         h.map.regenerate(sids)
         h.map.merge_skeletons()
