@@ -50,9 +50,20 @@ def test_a_swelling_beside_a_straight_pipe_is_a_probe_on_its_side():
     assert probe_of(m, (2.0, 0.01)) is None
 
 
-def test_no_probe_at_a_bend_or_a_known_junction():
-    bend = SkeletonFakeMap([[(-5.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (2.0, 4.0)]], [(-5.0, 0.0), (2.0, 4.0)])
-    assert probe_of(bend, (2.15, -0.15)) is None            # an L corner's swelling: the turn explains it
+def test_at_a_bend_a_swelling_outside_the_turn_is_a_probe_and_inside_it_is_not():
+    # the body took the left arm of a Y: the right arm's mouth swells outside the turn
+    th = np.radians(60.0)
+    arm = [(2.0, 0.0), (2.0 + 4.0 * np.cos(th), 4.0 * np.sin(th))]
+    bend = SkeletonFakeMap([[(-5.0, 0.0), (2.0, 0.0)], arm], [(-5.0, 0.0), arm[1]])
+    p = probe_of(bend, (2.15, -0.15))
+    assert p is not None
+    c = bend.P[int(np.argmin(np.hypot(*(bend.P - (2.15, -0.15)).T)))]
+    assert np.hypot(*(p - c)) == pytest.approx(CFG.probe_reach)
+    assert (p - c) @ np.array([1.0, -1.0]) > 0.9 * CFG.probe_reach      # towards the swelling: down and on
+    assert probe_of(bend, (1.85, 0.2)) is None              # inside the turn: the turn explains it
+
+
+def test_no_probe_at_a_known_junction():
     t = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], junctions=[(2.3, 0.0)])
     assert probe_of(t, (2.0, 0.18)) is None                 # the arm is known: its terminal is the frontier
 
@@ -71,6 +82,20 @@ def test_the_explorer_steers_into_a_probe_and_closes_it_when_the_arm_is_mapped()
     ex.mapper = FakeMapper([(mapped, 1.0)])
     ex.landmarks.append(dead(2.0, 3.0, POSE))
     assert ex.open_frontiers() == []
+
+
+def test_a_probe_is_turned_into_from_before_its_mouth():
+    # the head 0.05 m before the probe's turn: a mapped arm's turn may start there (turn_clearance
+    # -0.3 m), a probe's needs the head probe_clearance before it, so the head backs off first
+    pose = (2.0 - 0.05 - (1.425 - POSE[0]), 0.0, 0.0)
+    m = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=pose)
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0, pose), dead(6.0, 0.0, pose)]
+    ex.features.append(feature_at(2.0, 0.18, pose))
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.frontier.kind == "probe"
+    assert (c.plan.kind, c.plan.move.direction) == ("clear-head", "b")
+    assert CFG.turn_clearance < 0.0 < CFG.probe_clearance
 
 
 def test_a_probe_given_up_is_probed_and_the_exploration_still_completes():

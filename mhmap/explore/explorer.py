@@ -263,7 +263,7 @@ class Explorer:
                 if f.owner not in planners:
                     view = next(v for v in views if v.id == f.owner)
                     planners[f.owner] = RoutePlanner(view, self.last.node, body, self.ecfg, opens)
-                plan = planners[f.owner].plan(f.xy)
+                plan = planners[f.owner].plan(f.xy, self.ecfg.probe_clearance if f.kind == "probe" else None)
                 cost = plan.travel - (self.ecfg.dispute_bonus if f.disputed else 0.0)
                 if plan.kind == "behind" and plan.travel <= self.ecfg.tip_zone:
                     # the tail already stands at this frontier (the start region behind the body):

@@ -12,7 +12,12 @@ networkx shortest path). Where the route leaves the body decides the move:
   backward until the head is behind the junction; ``clear-tail``: forward), then it is ahead.
 
 A turn that starts closer than ``turn_clearance`` beyond the leading tip still counts as under
-the body: the head must be behind the mouth of the arm to be able to turn into it.
+the body: the head must be behind the mouth of the arm to be able to turn into it. A probe's
+route (:mod:`mhmap.explore.probes`) turns sharply at the skeleton point nearest the swelling,
+which lies forward of the mouth's centre (the head swells into the mouth as it passes it), so a
+probe asks for the tip ``probe_clearance`` *before* the turn (explored tuning set, session 30:
+X junction 1047 backed its head to 0.2 m past the up arm's mouth, steered four times past it
+and gave the arm up).
 
 **In the mouth.** A tip that has just turned into a side arm points along it, so the route ahead
 of it is straight. But while the junction (a graph node with three arms or more) lies within
@@ -122,9 +127,11 @@ class RoutePlanner:
         r = np.arange(len(pts))
         return d[r, i], self.body_arc[i] + t[r, i] * np.sqrt(L2[i])
 
-    def plan(self, target) -> Plan:
-        """The next move towards ``target`` (see the module docstring)."""
+    def plan(self, target, clearance: float | None = None) -> Plan:
+        """The next move towards ``target`` (see the module docstring); ``clearance`` in place
+        of ``turn_clearance`` (a probe's, ``probe_clearance``)."""
         cfg = self.cfg
+        clear = cfg.turn_clearance if clearance is None else clearance
         rt = self.route(target)
         q = _resample(rt.points, 0.05)
         d, b = self._project(q)
@@ -169,9 +176,9 @@ class RoutePlanner:
             # the tip must point along the route (a head that backed down a side arm to the
             # junction points up that arm, not along the pipe the route follows)
             aligned = np.hypot(*inc) < 1e-6 or abs(_angle(chord, inc)) <= cfg.align_tol
-            if aligned and (steer == "straight" or turn_at - s[k] >= cfg.turn_clearance):
+            if aligned and (steer == "straight" or turn_at - s[k] >= clear):
                 return self._with_room(Plan(Move(direction, steer), kind, rt, rem, rem), node_s, s[k], L)
-            b_exit = L - cfg.turn_clearance if end == "head" else cfg.turn_clearance
+            b_exit = L - clear if end == "head" else clear
         # clearing: the tip nearer the branch backs over it, then leads from there; the route
         # from the midpoint already runs (b_exit − L/2) along the body to the branch
         if b_exit >= 0.5 * L:

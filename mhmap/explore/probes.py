@@ -12,16 +12,25 @@ A feature becomes a *probe* frontier in the most probable map when:
 
 * its confidence is at least ``probe_confidence`` (0.7) — the diagonal of an L corner swells by about
   √2 (confidence ≈ 0.5), a junction's mouth by 2–3 (confidence 1);
-* the skeleton about its nearest skeleton point ``c`` is a straight pipe: no map junction within
-  ``probe_clear`` and the skeleton points within ``probe_clear`` lie within ``probe_straight`` of
-  their principal line (at a bend or a junction the swelling is explained by the turn, or the
-  arm is already known and has its own terminal);
-* the swelling lies at least ``probe_offset`` to one side of the skeleton (the side is the arm's).
+* no map junction lies within ``probe_clear`` of its nearest skeleton point ``c`` (a known
+  junction's arms have their own terminals);
+* where the skeleton about ``c`` is a straight pipe (the skeleton points within ``probe_clear``
+  lie within ``probe_straight`` of their principal line), the swelling lies at least
+  ``probe_offset`` to one side of the skeleton (the side is the arm's); the probe's place is
+  ``probe_reach`` beyond ``c`` on that side;
+* where the skeleton bends, the swelling lies on the outer side of the turn, at least
+  ``probe_offset`` from ``c``: the body that took one arm of a Y, or the side arm of a T, swells
+  into the other arm's mouth there (explored report set, session 30: Y junctions 2006 and 2039
+  ended ``complete`` with one arm never seen, their swellings 0.13–0.2 m outside the bend). An
+  L corner swells outwards too, but by about √2 only, below ``probe_confidence``; on the inner
+  side the turn itself explains a swelling. The probe's place is ``probe_reach`` from ``c``
+  towards the swelling.
 
-The probe's place is ``probe_reach`` beyond ``c`` on that side, so a route to it turns there and
-the planner steers the leading tip into the mouth. It is closed when the map has skeleton within
-``probe_explained`` of that place (the arm is mapped) or when a landmark explains it (the probe
-given up: a ``probed`` landmark, which does not make the exploration ``stuck``).
+The route to the probe turns at ``c``, so the planner steers the leading tip into the mouth
+(from ``probe_clearance`` before it, :mod:`mhmap.explore.planner`). A probe is closed when the
+map has skeleton within ``probe_explained`` of that place (the arm is mapped) or when a landmark
+explains it (the probe given up: a ``probed`` landmark, which does not make the exploration
+``stuck``).
 """
 from __future__ import annotations
 
@@ -68,12 +77,31 @@ def probe_point(xy, pts: np.ndarray, tree: cKDTree, junctions, cfg) -> np.ndarra
     centred = near - near.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     normal = vt[1]
+    out = np.asarray(xy, float) - c
     if float(np.max(np.abs(centred @ normal))) > cfg.probe_straight:
-        return None                      # a bend or a junction: the turn explains the swelling
-    side = float((np.asarray(xy) - c) @ normal)
+        return _bend_probe(c, near, vt[0], out, cfg)
+    side = float(out @ normal)
     if abs(side) < cfg.probe_offset:
         return None
     return c + np.sign(side) * cfg.probe_reach * normal
+
+
+def _bend_probe(c: np.ndarray, near: np.ndarray, axis: np.ndarray, out: np.ndarray, cfg) -> np.ndarray | None:
+    """A swelling where the skeleton bends (see the module docstring): a probe towards the
+    swelling when it lies on the outer side of the turn, else None (the turn explains it)."""
+    along = (near - c) @ axis
+    if not (np.any(along < 0) and np.any(along > 0)):
+        return None                      # a terminal, not a bend
+
+    def arm(side: np.ndarray) -> np.ndarray:          # unit direction from c to one side's points
+        v = near[side].mean(axis=0) - c
+        return v / max(float(np.hypot(*v)), 1e-9)
+
+    inner = arm(along < 0) + arm(along > 0)           # the bisector points into the turn
+    d = float(np.hypot(*out))
+    if d < cfg.probe_offset or float(out @ inner) >= 0:
+        return None
+    return c + cfg.probe_reach * out / d
 
 
 def probe_frontiers(view: HypothesisView, features: list[Landmark], landmarks: list[Landmark], cfg) -> list[Frontier]:
