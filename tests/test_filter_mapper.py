@@ -192,7 +192,6 @@ def test_the_start_posture_is_placed_again_from_both_sweeps():
     assert m.order == [0, 1] and list(m.hyps) == [0] and len(m.particles) == 6
 
 
-
 def test_a_refused_fit_is_mended_by_its_partner_sweep(monkeypatch):
     """A moving node whose motion fit is refused keeps the odometry's pose; the other sweep of the
     same rest posture, relocalized in the map (8.10), moves it along (6.2.3), so its hull does not

@@ -62,11 +62,13 @@ class NodePlacement:
                                               "dtheta": round(float(new[2] - x[2]), 4)})
         return new
 
-    def _move_particles(self, idx, x, new) -> None:
-        """Moves particles ``idx`` rigidly by the world-frame correction taking ``x`` to ``new``."""
+    def _move_particles(self, idx, x, new) -> np.ndarray:
+        """Moves particles ``idx`` rigidly by the world-frame correction taking ``x`` to ``new``;
+        returns that correction."""
         shift = compose(new, inverse(x))
         for i in idx:
             self.particles[i] = replace(self.particles[i], pose=compose(shift, self.particles[i].pose))
+        return shift
 
     def _relocalize(self, h: Hypothesis, k: int, x, ng, idx, rec, partner: int | None = None) -> int | None:
         """8.10 for a node contained in hypothesis ``h``'s map (as the junction mapper): ICP from
@@ -89,10 +91,10 @@ class NodePlacement:
             return None
         new = blend_pose(x, b.pose, getattr(self, "_fit_gain", 1.0))   # weighed as a fit that extends
         h.map.set_node_pose(k, new)
-        self._move_particles(idx, x, new)
+        shift = self._move_particles(idx, x, new)
         moved = None
         if partner is not None and partner in h.map.owner:
-            h.map.set_node_pose(partner, compose(compose(new, inverse(x)), h.map.node_pose(partner)))
+            h.map.set_node_pose(partner, compose(shift, h.map.node_pose(partner)))
             moved = h.map.owner[partner][0]
         rec.setdefault("relocalized", []).append({"hyp": h.id, "shift": round(float(np.hypot(*(b.pose[:2] - x[:2]))), 4),
                                                   "dtheta": round(float(b.pose[2] - x[2]), 4)})
