@@ -217,7 +217,7 @@ def test_a_refused_fit_is_mended_by_its_partner_sweep(monkeypatch):
             seen[i] = m.ml_hyp.map.node_pose(front).copy()
     m = run(type(exp)(bad, exp.meta), sensed=SpatialSensor(MhmapConfig()).process, hook=hook)
     h = m.ml_hyp
-    assert h.unfitted == {front}
+    assert h.last_unfitted == front
     np.testing.assert_allclose(h.map.node_pose(front), h.map.node_pose(back))
     truth = np.array([r.truth_gpac_pose for r in exp.nodes])
     assert seen[k][2] - truth[k][2] > 0.04                             # the odometry's pose

@@ -74,7 +74,7 @@ class Hypothesis:
     members_seen: dict = field(default_factory=dict)  # child sid -> member count at last scoring
     splices: list = field(default_factory=list)          # this node's splices: Curves, and the
     splice_arrays: list = field(default_factory=list)    # polylines (world) they came from
-    unfitted: set = field(default_factory=set)           # moving nodes whose motion fit was refused
+    last_unfitted: int | None = None                     # the latest moving node whose motion fit was refused
 
 
 def fit_records(fits) -> list:
@@ -296,7 +296,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         if self.cfg.mapping.relocalize and res["kind"] == "contained":
             # the in-place node's partner (the other sweep of the same rest posture, 6.2.3) whose
             # motion fit was refused: its pose is the odometry's alone and moves with this one
-            partner = self.order[-1] if rec.get("in_place") and self.order and self.order[-1] in h.unfitted else None
+            partner = self.order[-1] if rec.get("in_place") and self.order and self.order[-1] == h.last_unfitted else None
             moved = self._relocalize(h, k, x, ng, idx, rec, partner)
             if moved is not None and moved not in sids:   # else its grid would be scored twice
                 sids.append(moved)
@@ -396,7 +396,7 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
         self.hyps[nid] = Hypothesis(nid, alt, "no-branch", parent=h.id, born=k,
                                     bin_scores={c: {} for c in h.bin_scores if c != child},
                                     members_seen={c: v for c, v in h.members_seen.items() if c != child},
-                                    unfitted=set(h.unfitted))
+                                    last_unfitted=h.last_unfitted)
         shift = relative(x, b.pose)
         # the no-branch pose is a jump from the pose the particles agreed on: it pays the 8.6
         # motion bias of that jump (otherwise a fit 1 m away on the old arm competes freely)

@@ -53,7 +53,7 @@ class NodePlacement:
                 pass
         new = np.asarray(pred if b is None else b.pose, float)
         if b is None and fit:
-            h.unfitted.add(ng.node)
+            h.last_unfitted = ng.node
         if b is not None:
             new = blend_pose(pred, new, getattr(self, "_fit_gain", 1.0))
         self._move_particles(idx, x, new)
