@@ -240,6 +240,18 @@ def test_a_given_up_phantom_closes_only_its_own_place():
     assert ex3.step() is None and ex3.exit_reason == "complete"
 
 
+def test_a_probe_given_up_leaves_the_arm_terminal_open():
+    """Steering at a mouth maps the arm's first metre (explored X s2: the up arm's terminal 0.21 m
+    from the probe given up): that terminal stays a frontier; a felt end there closes it."""
+    up = [(2.2, 0.0), (2.4, 1.1)]
+    m = FakeMap([MAIN, up], [(-5.0, 0.0), (6.0, 0.0), (2.4, 1.1)])
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0), dead(6.0, 0.0), Landmark("probed", 0, (2.41, 0.89))]
+    assert [f.xy for f in ex.open_frontiers()] == [(2.4, 1.1)]
+    ex.landmarks[-1] = Landmark("blocked", 0, (2.41, 0.89))
+    assert ex.open_frontiers() == []
+
+
 def _chase(ex, far_end, n: int) -> list:
     """``n`` moves of ``ex`` that all go (status ok, the body not moved), towards the far end
     of a straight pipe that ``far_end(i)`` puts at move ``i``; the events the explorer judged."""

@@ -21,7 +21,7 @@ from ..config import MhmapConfig
 from ..control.backoff import StallBackoff
 from ..geometry.poses import inverse, transform_points
 from ..mapping.skeleton import SkeletonError
-from .frontier import FELT, Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
+from .frontier import ENDS, Frontier, Landmark, body_points, frontiers, hypotheses, landmark_points, terminals, within
 from .planner import Plan, RoutePlanner
 from .probes import feature_landmarks, probe_frontiers
 from ..sensing.held_joints import with_held_means
@@ -234,7 +234,7 @@ class Explorer:
             taken = np.array([f.xy for f in out]).reshape(-1, 2)
             out += [p for p in probe_frontiers(views[0], self.features, self.landmarks, e)
                     if not within(taken, p.xy, e.same)]
-        marks = landmark_points(views[0], self.landmarks, FELT)
+        marks = landmark_points(views[0], self.landmarks, ENDS)
         given = landmark_points(views[0], self.landmarks, ("gave_up",))
         for m in (self.memory if e.memory_weight >= e.min_weight else []):
             xy = m.world(views[0])

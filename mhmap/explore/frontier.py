@@ -50,7 +50,7 @@ def hypotheses(mapper) -> list[HypothesisView]:
     raise ExploreError(f"exploration needs a mapper with skeleton maps (pf or junction), got {getattr(mapper, 'kind', type(mapper).__name__)!r}")
 
 
-FELT = ("dead", "blocked", "probed")       # landmark kinds the body felt there (not 'gave_up')
+ENDS = ("dead", "blocked")                 # landmark kinds that close a map terminal (not 'probed', 'gave_up')
 
 
 @dataclass(frozen=True)
@@ -116,16 +116,19 @@ def frontiers(views: list[HypothesisView], landmarks: list[Landmark], *, explain
               min_weight: float) -> list[Frontier]:
     """The open terminals of all hypotheses, merged across hypotheses.
 
-    A terminal is closed when a landmark of its own hypothesis lies within ``explained`` of it,
-    or a frontier given up (``gave_up``) within ``same``: the place given up is often a phantom
+    A terminal is closed when a felt end (``dead`` or ``blocked``) of its own hypothesis lies
+    within ``explained`` of it, or a frontier given up (``gave_up``) within ``same``: the place given up is often a phantom
     end at a junction (the skeleton bulging into the far wall), and the wider radius would
     close the real arm's terminal that appears beside it later (T_bottom s1, the lower arm at
     0.72 m). Open terminals of different hypotheses within ``same`` of each other are one frontier (its
     position that of the most probable hypothesis). Frontiers of summed weight below
-    ``min_weight`` are dropped."""
+    ``min_weight`` are dropped. A probe given up (``probed``) closes no terminal: while the
+    body steers at a mouth its sweeps often map the first metre of the arm, and that terminal is
+    the arm's frontier (explored X s2: the up arm's terminal 0.21 m from the probe given up was
+    closed, the exploration ended ``complete`` with 4 m of the arm unseen; session 31)."""
     found: list[dict] = []
     for v in views:
-        marks = landmark_points(v, landmarks, FELT)
+        marks = landmark_points(v, landmarks, ENDS)
         given = landmark_points(v, landmarks, ("gave_up",))
         for t in terminals(v):
             if within(marks, t, explained) or within(given, t, same):
