@@ -8,6 +8,12 @@ Metrics:
   * centreline error — mean distance from the map's skeleton points to the true centreline;
   * ATE — RMS position error of the node poses of ``trajectory.csv`` (est vs true, world frame,
     no re-alignment: the start pose is known), and the final-node error.
+
+These are the strict reading: the map is scored where it lies, tied to the known start pose.
+Beside them, the *aligned* reading (``aligned_*``): the same metrics after the rigid motion
+(rotation and translation, least squares over the node positions: Kabsch) that best lays the
+believed node poses on the true ones — the map's shape with its drift from the start removed
+(issue 15: "look at how the map is tied to the known start pose as well as at its shape").
 """
 from __future__ import annotations
 
@@ -59,16 +65,28 @@ def map_points(m: dict, spacing: float = 0.02) -> np.ndarray:
     return np.vstack(pts) if pts else np.zeros((0, 2))
 
 
-def evaluate(run_dir, world, junction_tol: float = 0.4, coverage_tol: float = 0.2) -> dict:
-    run_dir = Path(run_dir)
-    w = load_world(world)
-    tr = truth_of(w)
-    m = load_map(run_dir)
-    pts = map_points(m)
-    truth_pts = tr.centreline_points()
-    res: dict = {"run": str(run_dir), "world": w.name, "true_junctions": tr.n_junctions}
-    mj = np.array([j["xy"] for j in m["junctions"]], float).reshape(-1, 2)
-    res["map_junctions"] = len(mj)
+def rigid_fit(est: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """(dx, dy, dθ) of the rotation about the origin then translation that best maps the points
+    ``est`` onto ``true`` in least squares (Kabsch, 2-D); identity for fewer than 2 points."""
+    est, true = np.asarray(est, float).reshape(-1, 2), np.asarray(true, float).reshape(-1, 2)
+    if len(est) < 2:
+        return np.zeros(3)
+    ce, ct = est.mean(axis=0), true.mean(axis=0)
+    h = (est - ce).T @ (true - ct)
+    th = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(th), math.sin(th)
+    t = ct - np.array([[c, -s], [s, c]]) @ ce
+    return np.array([t[0], t[1], th])
+
+
+def _moved(xy: np.ndarray, f: np.ndarray) -> np.ndarray:
+    c, s = math.cos(f[2]), math.sin(f[2])
+    return np.asarray(xy, float).reshape(-1, 2) @ np.array([[c, s], [-s, c]]) + f[:2]
+
+
+def _map_metrics(pts, mj, tr, truth_pts, junction_tol: float, coverage_tol: float) -> dict:
+    """Topology, coverage and centreline error of map points ``pts`` and junctions ``mj``."""
+    res: dict = {"map_junctions": len(mj)}
     if tr.n_junctions:
         if len(mj):
             d = np.linalg.norm(tr.junctions[:, None, :] - mj[None, :, :], axis=2).min(axis=1)
@@ -87,6 +105,22 @@ def evaluate(run_dir, world, junction_tol: float = 0.4, coverage_tol: float = 0.
     else:
         res["coverage"] = 0.0
         res["centreline_error"] = math.nan
+    return res
+
+
+def evaluate(run_dir, world, junction_tol: float = 0.4, coverage_tol: float = 0.2) -> dict:
+    """The metrics of the module docstring for ``run_dir`` in ``world``: the strict reading, and
+    the aligned one (``aligned_*``, ``alignment`` = (dx, dy, dθ)) where ``trajectory.csv``
+    has node poses with their truth."""
+    run_dir = Path(run_dir)
+    w = load_world(world)
+    tr = truth_of(w)
+    m = load_map(run_dir)
+    pts = map_points(m)
+    truth_pts = tr.centreline_points()
+    res: dict = {"run": str(run_dir), "world": w.name, "true_junctions": tr.n_junctions}
+    mj = np.array([j["xy"] for j in m["junctions"]], float).reshape(-1, 2)
+    res.update(_map_metrics(pts, mj, tr, truth_pts, junction_tol, coverage_tol))
     tp = run_dir / "trajectory.csv"
     if tp.exists():
         rows = read_trajectory(tp)
@@ -97,4 +131,9 @@ def evaluate(run_dir, world, junction_tol: float = 0.4, coverage_tol: float = 0.
             res["ate"] = round(float(np.sqrt(np.mean(err ** 2))), 4)
             res["final_error"] = round(float(err[-1]), 4)
             res["nodes"] = len(est)
+            f = rigid_fit(est, true)
+            al = _map_metrics(_moved(pts, f), _moved(mj, f), tr, truth_pts, junction_tol, coverage_tol)
+            res.update({f"aligned_{k}": v for k, v in al.items() if k != "map_junctions"})
+            res["aligned_ate"] = round(float(np.sqrt(np.mean(np.sum((_moved(est, f) - true) ** 2, axis=1)))), 4)
+            res["alignment"] = [round(float(f[0]), 4), round(float(f[1]), 4), round(float(f[2]), 5)]
     return res
