@@ -15,17 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from collections import defaultdict
 from pathlib import Path
 
-from experiments.runner import PASS_CENTRELINE, PASS_COVERAGE
-
-
-def _ok(r: dict, prefix: str = "") -> bool:
-    cl = r.get(prefix + "centreline_error")
-    return bool(r.get(prefix + "topology_ok") and (r.get(prefix + "coverage") or 0) >= PASS_COVERAGE
-                and cl is not None and not math.isnan(cl) and cl <= PASS_CENTRELINE)
+from experiments.runner import passed
 
 
 def rescored(table_dir) -> list[dict]:
@@ -66,10 +59,10 @@ def table(rows: list[dict], title: str) -> str:
         cov = sum(r["coverage"] for r in rs) / len(rs)
         acov = sum(r.get("aligned_coverage", r["coverage"]) for r in rs) / len(rs)
         dth = sum(abs(r.get("alignment", [0, 0, 0])[2]) for r in rs) / len(rs)
-        lines.append(f"| {g} | {len(rs)} | {sum(_ok(r) for r in rs)} | {sum(_ok(r, 'aligned_') for r in rs)} "
+        lines.append(f"| {g} | {len(rs)} | {sum(passed(r) for r in rs)} | {sum(passed(r, 'aligned_') for r in rs)} "
                      f"| {cov:.3f} / {acov:.3f} | {dth:.4f} |")
-    only = [r for r in rows if _ok(r, "aligned_") and not _ok(r)]
-    worse = [r for r in rows if _ok(r) and not _ok(r, "aligned_")]
+    only = [r for r in rows if passed(r, "aligned_") and not passed(r)]
+    worse = [r for r in rows if passed(r) and not passed(r, "aligned_")]
     lines += ["", f"Pass only when aligned ({len(only)}): " + ", ".join(f"{r['world']} s{r['seed']}" for r in only)]
     if worse:
         lines.append(f"Pass strict but not aligned ({len(worse)}): " + ", ".join(f"{r['world']} s{r['seed']}" for r in worse))

@@ -202,9 +202,12 @@ def _json_default(v):
     return str(v)
 
 
-def passed(r: dict) -> bool:
-    cl = r.get("centreline_error")
-    return bool(r.get("status", "done") == "done" and r.get("topology_ok") and (r.get("coverage") or 0) >= PASS_COVERAGE
+def passed(r: dict, reading: str = "") -> bool:
+    """Topology right, coverage ≥ 0.9 and centreline ≤ 0.10 m: the strict reading, or with
+    ``reading="aligned_"`` the same after the rigid fit of the node poses (``sim.evaluate``)."""
+    cl = r.get(reading + "centreline_error")
+    return bool(r.get("status", "done") == "done" and r.get(reading + "topology_ok")
+                and (r.get(reading + "coverage") or 0) >= PASS_COVERAGE
                 and cl is not None and not (isinstance(cl, float) and math.isnan(cl)) and cl <= PASS_CENTRELINE)
 
 
@@ -223,12 +226,14 @@ def groups(rows: list, by=("condition", "class", "mapper")) -> dict:
 
 def summary_markdown(rows: list, by=("condition", "class", "mapper")) -> str:
     """Markdown table: runs, pass rate (topology right, coverage ≥ 0.9, centreline ≤ 0.10 m),
-    topology right, mean coverage, centreline error, ATE and wall time, per group and overall."""
-    head = "| " + " | ".join(by) + " | runs | pass | topology right | coverage | centreline error [m] | ATE [m] | errors | wall [s] |"
-    lines = [head, "|" + "---|" * (len(by) + 8)]
+    the same in the aligned reading (``passed(r, "aligned_")``; — for rows scored before it), topology right, mean coverage, centreline error, ATE and wall time, per group and overall."""
+    head = ("| " + " | ".join(by) + " | runs | pass | aligned pass | topology right | coverage | centreline error [m] "
+            "| ATE [m] | errors | wall [s] |")
+    lines = [head, "|" + "---|" * (len(by) + 9)]
     def line(label, rs):
         n = len(rs)
-        return (f"| {label} | {n} | {sum(map(passed, rs))}/{n} | {sum(bool(r.get('topology_ok')) for r in rs)}/{n} | "
+        al = f"{sum(passed(r, 'aligned_') for r in rs)}/{n}" if any("aligned_coverage" in r for r in rs) else "—"
+        return (f"| {label} | {n} | {sum(map(passed, rs))}/{n} | {al} | {sum(bool(r.get('topology_ok')) for r in rs)}/{n} | "
                 f"{_mean(rs, 'coverage'):.3f} | {_mean(rs, 'centreline_error'):.3f} | {_mean(rs, 'ate'):.3f} | "
                 f"{sum(r.get('status') != 'done' for r in rs)} | {_mean(rs, 'wall_s'):.1f} |")
     for g, rs in sorted(groups(rows, by).items()):

@@ -52,6 +52,11 @@ def test_passed():
     assert passed(ok)
     assert not passed({**ok, "coverage": 0.85}) and not passed({**ok, "centreline_error": 0.12})
     assert not passed({**ok, "topology_ok": False}) and not passed({**ok, "status": "error"})
+    drifted = {**ok, "coverage": 0.7, "aligned_topology_ok": True, "aligned_coverage": 0.97, "aligned_centreline_error": 0.05}
+    assert not passed(drifted) and passed(drifted, "aligned_") and not passed(ok, "aligned_")
+    md = summary_markdown([{**drifted, "condition": "c", "class": "k", "mapper": "m"}])
+    assert "| c | k | m | 1 | 0/1 | 1/1 |" in md
+    assert "| c | k | m | 1 | 1/1 | — |" in summary_markdown([{**ok, "condition": "c", "class": "k", "mapper": "m"}])
 
 
 @pytest.mark.slow
