@@ -49,8 +49,9 @@ def explore_task(task: Task, out: Path) -> dict:
     ate = ev.get("ate")
     row = {"body": body, "exit_reason": s["exit_reason"], "moves": s["moves"], "nodes": s["nodes"],
            "visited": s["visited"], "run_wall_s": round(time.perf_counter() - t0, 1), "travelled_m": round(dist, 3),
-           **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate")},
-           "ate_pct": None if ate is None or dist <= 0 else round(100.0 * ate / dist, 2), "pass": passed(ev)}
+           **{k: ev.get(k) for k in ("topology_ok", "coverage", "centreline_error", "ate", "aligned_coverage",
+                                     "aligned_centreline_error", "aligned_topology_ok")},
+           "aligned_pass": passed(ev, "aligned_"), "ate_pct": None if ate is None or dist <= 0 else round(100.0 * ate / dist, 2), "pass": passed(ev)}
     pics = task.params.get("pictures")
     if pics and body == "bullet":
         src = out / "map_over_walls.png"
@@ -64,15 +65,17 @@ def table(rows: list) -> str:
     def fmt(r, k, f="{:.3f}"):
         v = r.get(k)
         return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f.format(v)
-    lines = ["| world | seed | body | exit | moves | wall s | topology | coverage | centreline m | ATE m | ATE % of travel | pass |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| world | seed | body | exit | moves | wall s | topology | coverage | centreline m | ATE m | ATE % of travel | pass "
+             "| aligned coverage | aligned pass |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.get("status") != "done":
-            lines.append(f"| {r['world']} | {r['seed']} | {r['mapper']} | error: {r.get('exit_reason')} | | | | | | | | |")
+            lines.append(f"| {r['world']} | {r['seed']} | {r['mapper']} | error: {r.get('exit_reason')} | | | | | | | | | | |")
             continue
         lines.append(f"| {r['world']} | {r['seed']} | {r['body']} | {r['exit_reason']} | {r['moves']} | {r['run_wall_s']:.0f} | "
                      f"{'✓' if r['topology_ok'] else '✗'} | {fmt(r, 'coverage')} | {fmt(r, 'centreline_error')} | "
-                     f"{fmt(r, 'ate')} | {fmt(r, 'ate_pct', '{:.1f}')} | {'✓' if r['pass'] else '✗'} |")
+                     f"{fmt(r, 'ate')} | {fmt(r, 'ate_pct', '{:.1f}')} | {'✓' if r['pass'] else '✗'} | "
+                     f"{fmt(r, 'aligned_coverage')} | {'✓' if r.get('aligned_pass') else '✗'} |")
     bullet = [r for r in rows if r.get("status") == "done" and r.get("body") == "bullet"]
     good = [r for r in bullet if r["pass"]]
     ate_ok = [r for r in bullet if r.get("ate_pct") is not None and r["ate_pct"] <= 3.0]
