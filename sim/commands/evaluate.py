@@ -11,6 +11,7 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(res, indent=1, default=str))
     else:
+        width = max(map(len, res))
         for k, v in res.items():
-            print(f"{k:18s} {v}")
+            print(f"{k:{width}s} {v}")
     return 0
