@@ -74,7 +74,10 @@ def main(argv=None) -> int:
     ap.add_argument("dirs", nargs="+")
     ap.add_argument("--md", help="also append the tables to this markdown file")
     a = ap.parse_args(argv)
-    text = "\n".join(table(rescored(d), d) for d in a.dirs)
+    try:
+        text = "\n".join(table(rescored(d), d) for d in a.dirs)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        ap.error(str(exc))
     print(text)
     if a.md:
         with open(a.md, "a") as fh:

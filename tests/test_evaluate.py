@@ -5,6 +5,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 from mhmap.io.run_dir import TRAJECTORY_COLUMNS
 from sim.evaluate import _moved, evaluate, rigid_fit
@@ -51,3 +52,16 @@ def test_an_exact_map_reads_the_same_both_ways(tmp_path):
     assert r["coverage"] == r["aligned_coverage"] == 1.0
     assert r["centreline_error"] == r["aligned_centreline_error"]
     assert np.allclose(r["alignment"], 0.0, atol=1e-6)
+
+
+def test_aligned_reading_rescores_an_exploration_table(tmp_path, capsys):
+    from experiments.aligned_reading import main
+    run = tmp_path / "explore_straight_s0"
+    run.mkdir()
+    _run(run, "straight", np.array([0.0, 0.0, 0.06]))
+    (tmp_path / "rows.jsonl").write_text(json.dumps({"kind": "explore", "world": "straight", "seed": 0}) + "\n")
+    assert main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| straight | 1 | 0 | 1 |" in out and "Pass only when aligned (1): straight s0" in out
+    with pytest.raises(SystemExit):
+        main([str(tmp_path / "missing")])
