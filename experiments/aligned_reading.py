@@ -33,13 +33,14 @@ def rescored(table_dir) -> list[dict]:
             run = d / "runs" / r["key"]
             if r.get("status", "done") != "done" or not (run / "map.json").exists():
                 continue
-            cls, gen_seed = r["world"].split("_")[1], int(r["world"].split("_")[2])
+            gen_seed = int(r["world"].rsplit("_", 1)[1])          # gen_CLASS_SEED (generalize.tasks_for)
             out.append({"group": r["class"], "world": r["world"], "seed": r["seed"],
-                        **evaluate(run, generate_world(gen_seed, cls))})
+                        **evaluate(run, generate_world(gen_seed, r["class"]))})
     elif (d / "rows.jsonl").exists():
+        from experiments.explore_table import run_name
         for line in (d / "rows.jsonl").read_text().splitlines():
             r = json.loads(line)
-            run = d / f"{r['kind']}_{r['world']}_s{r['seed']}"
+            run = d / run_name(r["kind"], r["world"], r["seed"])
             if not (run / "map.json").exists():
                 continue
             out.append({"group": r["world"], "world": r["world"], "seed": r["seed"], **evaluate(run, r["world"])})

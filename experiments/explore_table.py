@@ -26,6 +26,11 @@ WORLDS = ["straight", "T_side_junction", "T_bottom_junction", "Y_junction", "cro
           "60_left_junction"]
 
 
+def run_name(kind: str, world: str, seed: int) -> str:
+    """The run directory of one row of the table, under ``--out``."""
+    return f"{kind}_{world}_s{seed}"
+
+
 def run_explore(world: str, seed: int, out: Path, cfg=None) -> dict:
     from sim.evaluate import evaluate
     from sim.exploration import explore_world
@@ -128,7 +133,7 @@ def main(argv=None) -> int:
 
     def one(k, w, s):
         fn = run_explore if k == "explore" else run_synth
-        return fn(w, s, out / f"{k}_{w}_s{s}", cfg)
+        return fn(w, s, out / run_name(k, w, s), cfg)
 
     from joblib import Parallel, delayed
     from tqdm import tqdm

@@ -226,7 +226,8 @@ def groups(rows: list, by=("condition", "class", "mapper")) -> dict:
 
 def summary_markdown(rows: list, by=("condition", "class", "mapper")) -> str:
     """Markdown table: runs, pass rate (topology right, coverage ≥ 0.9, centreline ≤ 0.10 m),
-    the same in the aligned reading (``passed(r, "aligned_")``; — for rows scored before it), topology right, mean coverage, centreline error, ATE and wall time, per group and overall."""
+    the same in the aligned reading (``passed(r, "aligned_")``; — for rows scored before it),
+    topology right, mean coverage, centreline error, ATE and wall time, per group and overall."""
     head = ("| " + " | ".join(by) + " | runs | pass | aligned pass | topology right | coverage | centreline error [m] "
             "| ATE [m] | errors | wall [s] |")
     lines = [head, "|" + "---|" * (len(by) + 9)]

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from mhmap.geometry.poses import transform_points
 from mhmap.io.run_dir import read_trajectory
 from sim.truth import truth_of
 from sim.worlds import load_world
@@ -66,8 +67,9 @@ def map_points(m: dict, spacing: float = 0.02) -> np.ndarray:
 
 
 def rigid_fit(est: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """(dx, dy, dθ) of the rotation about the origin then translation that best maps the points
-    ``est`` onto ``true`` in least squares (Kabsch, 2-D); identity for fewer than 2 points."""
+    """The pose f = (dx, dy, dθ) for which ``transform_points(f, est)`` best matches ``true`` in
+    least squares (Kabsch in 2-D: a proper rotation, no reflection); identity for fewer than 2
+    points."""
     est, true = np.asarray(est, float).reshape(-1, 2), np.asarray(true, float).reshape(-1, 2)
     if len(est) < 2:
         return np.zeros(3)
@@ -77,11 +79,6 @@ def rigid_fit(est: np.ndarray, true: np.ndarray) -> np.ndarray:
     c, s = math.cos(th), math.sin(th)
     t = ct - np.array([[c, -s], [s, c]]) @ ce
     return np.array([t[0], t[1], th])
-
-
-def _moved(xy: np.ndarray, f: np.ndarray) -> np.ndarray:
-    c, s = math.cos(f[2]), math.sin(f[2])
-    return np.asarray(xy, float).reshape(-1, 2) @ np.array([[c, s], [-s, c]]) + f[:2]
 
 
 def _map_metrics(pts, mj, tr, truth_pts, junction_tol: float, coverage_tol: float) -> dict:
@@ -132,8 +129,8 @@ def evaluate(run_dir, world, junction_tol: float = 0.4, coverage_tol: float = 0.
             res["final_error"] = round(float(err[-1]), 4)
             res["nodes"] = len(est)
             f = rigid_fit(est, true)
-            al = _map_metrics(_moved(pts, f), _moved(mj, f), tr, truth_pts, junction_tol, coverage_tol)
+            al = _map_metrics(transform_points(f, pts), transform_points(f, mj), tr, truth_pts, junction_tol, coverage_tol)
             res.update({f"aligned_{k}": v for k, v in al.items() if k != "map_junctions"})
-            res["aligned_ate"] = round(float(np.sqrt(np.mean(np.sum((_moved(est, f) - true) ** 2, axis=1)))), 4)
+            res["aligned_ate"] = round(float(np.sqrt(np.mean(np.sum((transform_points(f, est) - true) ** 2, axis=1)))), 4)
             res["alignment"] = [round(float(f[0]), 4), round(float(f[1]), 4), round(float(f[2]), 5)]
     return res

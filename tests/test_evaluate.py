@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from mhmap.io.run_dir import TRAJECTORY_COLUMNS
-from sim.evaluate import _moved, evaluate, rigid_fit
+from mhmap.geometry.poses import transform_points
+from sim.evaluate import evaluate, rigid_fit
 from sim.truth import truth_of
 from sim.worlds import load_world
 
@@ -17,7 +18,7 @@ def test_rigid_fit_recovers_a_rotation_and_translation():
     rng = np.random.default_rng(3)
     p = rng.normal(size=(30, 2)) * 4.0
     f = np.array([0.4, -0.3, 0.08])
-    np.testing.assert_allclose(rigid_fit(p, _moved(p, f)), f, atol=1e-12)
+    np.testing.assert_allclose(rigid_fit(p, transform_points(f, p)), f, atol=1e-12)
     np.testing.assert_allclose(rigid_fit(p[:1], p[:1] + 1.0), np.zeros(3))      # too few points
 
 
@@ -28,8 +29,8 @@ def _run(tmp_path, world: str, drift: np.ndarray):
     line = tr.centreline_points()
     true = line[::25]
     (tmp_path / "map.json").write_text(json.dumps(
-        {"frame": "world", "skeletons": [{"polylines": [_moved(line, drift).tolist()]}], "junctions": []}))
-    est = _moved(true, drift)
+        {"frame": "world", "skeletons": [{"polylines": [transform_points(drift, line).tolist()]}], "junctions": []}))
+    est = transform_points(drift, true)
     with open(tmp_path / "trajectory.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=TRAJECTORY_COLUMNS)
         w.writeheader()
