@@ -134,9 +134,19 @@ class BulletBody:
         log.info("Bullet body: replayed %d moves", len(s["moves"]))
 
 
+def sweep_halves(forward: bool) -> tuple:
+    """(record name, :class:`~mhmap.control.side.Side` direction) of the two sweeps after a move:
+    the half leading the move first. A record is named by the half it swept — ``front`` the head
+    half, ``back`` the tail half (the halves :func:`mhmap.sensing.posture_image.anchored_segments`
+    and the kinematic body name) — so after a backward move the first record is ``back``."""
+    lead = "front" if forward else "back"
+    return ((lead, forward), ("back" if forward else "front", not forward))
+
+
 def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
                forward: bool, step_status: str, step_extra: dict | None = None) -> list[float]:
-    """Front then back PokeWalls sweep (5.13) from the current rest posture; appends two
+    """The two PokeWalls sweeps (5.13) from the current rest posture, the leading half first
+    (:func:`sweep_halves`); appends two
     NodeRecords to ``nodes`` and returns the wall time of each sweep. ``step_extra`` (the step's
     own motion σ and class) goes into both records' ``extra``. Used by
     :class:`BulletBody` (so by :class:`sim.bullet_source.BulletSource` and ``mhmap walk --sweep``).
@@ -146,7 +156,7 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
     (``reseed_after_sweep``). Ground truth (harness only) is read at the rest posture before
     the sweep, which is the node frame."""
     times = []
-    for name, half in (("front", forward), ("back", not forward)):
+    for i, (name, half) in enumerate(sweep_halves(forward)):
         rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
         true_rest = probe.true_body_pose()
         true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
@@ -170,7 +180,7 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
                  "tip_contacts": pw.flags.get("tip_contacts", 0), "sweep_s": round(times[-1], 2),
                  "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
                  "true_end_drift": np.round(end_drift, 5).tolist()}
-        nodes.append(node_record(len(nodes), name, action if name == "front" else "0", rest_phi, rest_body,
-                                 pw.snapshots, bodies, motion if name == "front" else np.zeros(3),
+        nodes.append(node_record(len(nodes), name, action if i == 0 else "0", rest_phi, rest_body,
+                                 pw.snapshots, bodies, motion if i == 0 else np.zeros(3),
                                  truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
     return times

@@ -89,3 +89,23 @@ def test_bullet_steer_is_a_head_curl_of_the_side_asked_for():
     assert BulletBody.bias(b, Move("f", "left")) == -0.2 and BulletBody.bias(b, Move("f", "right")) == 0.2
     assert BulletBody.bias(b, Move("b", "left")) == 0.2 and BulletBody.bias(b, Move("b", "right")) == -0.2
     assert BulletBody.bias(b, Move("f", "straight")) == 0.0 == BulletBody.bias(b, Move("b"))
+
+
+def test_bullet_sweeps_are_named_by_the_half_they_sweep():
+    """After a backward move the Bullet body sweeps the tail first: that record is ``back``, as
+    the sensing's still half (:func:`anchored_segments`) and the kinematic body read the name
+    (it was ``front``, so a stabilized image aligned the moving half)."""
+    from mhmap.config import RobotConfig
+    from mhmap.control.side import Side
+    from mhmap.sensing.posture_image import anchored_segments
+    from sim.bullet_body import sweep_halves
+    r = RobotConfig()
+    assert sweep_halves(True) == (("front", True), ("back", False))
+    assert sweep_halves(False) == (("back", False), ("front", True))
+    for forward in (True, False):
+        for name, half in sweep_halves(forward):
+            swept = Side(r.n_joints, half).joints(0, r.n_joints // 2)
+            still = anchored_segments(name, r)
+            still_mid = 0.5 * (still.start + still.stop - 1)
+            # the swept joints and the still points lie on opposite sides of the body frame
+            assert (swept.mean() - r.body_index) * (still_mid - r.body_index) < 0, (forward, name)
