@@ -131,3 +131,25 @@ def test_feature_landmarks_keep_confident_swellings_in_the_gpac_frame():
     assert [m.kind for m in out] == ["feature"] and out[0].node == 7
     # the same transform as the body's own joint points in its GPAC frame
     assert np.allclose(out[0].xy, body_points(rest, cfg.robot, cfg.gpac)[30], atol=1e-9)
+
+
+def test_only_steered_moves_that_get_no_nearer_count_against_a_probe():
+    """A steer begins before the mouth: the steered moves that carry the leading tip nearer the
+    probe (up to the mouth, and the one that turns it in) do not count towards ``probe_moves``;
+    those that leave it as far or farther (the body went on past the mouth) do. Report set
+    widths 2051 gave its arm up on the move whose tail had just entered it."""
+    m = SkeletonFakeMap([MAIN], [(-5.0, 0.0), (6.0, 0.0)], node_pose=POSE)
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    from mhmap.body import Move
+    # the head 1.9 m from the probe at (2, 1), then nearer at every steered move: none in vain
+    ex.steps = [{"steer": "left", "tip_gap": g} for g in (1.9, 1.6, 1.3)]
+    ex._gap = 0.8
+    assert ex._steered_in_vain(Move("f", "left")) == 0
+    # past the mouth the gap grows: those moves count, and a straight move never does
+    ex.steps += [{"steer": "left", "tip_gap": 0.8}, {"steer": "straight", "tip_gap": 1.0}, {"steer": "left", "tip_gap": 1.2}]
+    ex._gap = 1.5
+    assert ex._steered_in_vain(Move("f", "left")) == 2
+    # the leading tip's gap as the most probable map has it: the head (x + 2.925) for a forward move
+    view = hypotheses(ex.mapper)[0]
+    assert ex._tip_gap("f", (2.0, 1.0), view) == pytest.approx(np.hypot(2.0 - (POSE[0] + 2.925), 1.0), abs=0.05)
+    assert ex._tip_gap("b", (2.0, 1.0), view) > ex._tip_gap("f", (2.0, 1.0), view)

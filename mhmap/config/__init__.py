@@ -241,7 +241,7 @@ class ExploreConfig:
     probe_reach: float = 1.0       # [m] the probe's place beyond the skeleton on that side
     probe_explained: float = 0.5   # [m] skeleton this close to the probe's place: the arm is mapped
     probe_weight: float = 0.5      # the probe frontier's weight
-    probe_moves: int = 4           # steered moves towards one probe before it is given up
+    probe_moves: int = 4           # steered moves that get the leading tip no nearer a probe before it is given up
     probe_clearance: float = 0.1   # [m] a probe's turn must start this far beyond the tip (turn_clearance)
 
 

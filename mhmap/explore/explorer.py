@@ -389,9 +389,10 @@ class Explorer:
             went.append(move.direction)
         went = went[-e.give_up_moves:]
         flips = sum(a != b for a, b in zip(went, went[1:]))
-        steered = sum(r["steer"] != "straight" for r in self.steps[self.target_since:]) + (move.steer != "straight")
-        if event is None and choice.frontier.kind == "probe" and steered >= e.probe_moves:
-            # steered at the probe this often and the map shows no arm there: none to turn into
+        self._gap = self._tip_gap(move.direction, choice.frontier.xy, views[0])
+        if event is None and choice.frontier.kind == "probe" and self._steered_in_vain(move) >= e.probe_moves:
+            # steered at the probe this often without getting nearer and the map shows no arm
+            # there: none to turn into
             self._give_up(choice.frontier, views)
             event = "probed"
         if event is None and kept >= e.target_moves:
@@ -416,6 +417,28 @@ class Explorer:
                     event = "gave_up"
         return event
 
+    def _tip_gap(self, direction: str, xy, view) -> float:
+        """The leading tip's distance [m] to ``xy`` after a move in ``direction``, as the most
+        probable map ``view`` places the latest rest posture."""
+        body = self.body_world(view)
+        tip = body[-1] if direction == "f" else body[0]
+        return float(np.hypot(*(tip - np.asarray(xy, float))))
+
+    def _steered_in_vain(self, move: Move) -> int:
+        """Steered moves towards the current target (this one included) that did not bring the
+        leading tip nearer it. A steer begins before the mouth (``probe_clearance``), so the
+        first steered moves only carry the tip up to the arm, and the one that turns it in
+        gets nearer too (explored report set, session 31: widths 2051 gave its up arm up on
+        the move whose tail had just entered it)."""
+        rows = self.steps[self.target_since:] + [{"steer": move.steer, "tip_gap": self._gap}]
+        vain, before = 0, None
+        for r in rows:
+            gap = r.get("tip_gap")
+            if r["steer"] != "straight" and (gap is None or (before is not None and gap >= before - 1e-9)):
+                vain += 1
+            before = gap
+        return vain
+
     def _landmark_at_tip(self, direction: str, view) -> str:
         """A confirmed stall: 'dead' at a terminal of the most probable map ``view``, else 'blocked'."""
         body = self.body_local()
@@ -432,7 +455,7 @@ class Explorer:
                "target_kind": choice.frontier.kind,
                "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,
                "backoff": move.direction != choice.plan.move.direction,
-               "status": felt.status, "nodes": len(self.nodes),
+               "status": felt.status, "nodes": len(self.nodes), "tip_gap": round(self._gap, 3),
                "live_hypotheses": sum(1 for v in views if v.share > 0.0),
                "frontiers": len(self.open_frontiers(views))}
         if event:
