@@ -169,17 +169,18 @@ def _kabsch(src, dst) -> np.ndarray:
 def stabilize_poses(snapshots, poses, sweep: str, robot: RobotConfig = RobotConfig(), smoothing: float = 0.05) -> np.ndarray:
     """Reference stabilization (section 2.5.2): the anchored half's gross posture (a smoothing
     B-spline β_t through its joint points) should not move during a sweep, so each snapshot's
-    origin O_t is corrected by the rigid transform that aligns β_t with β_{t−1} (the previous,
-    already corrected snapshot). Returns corrected poses (S, 3)."""
+    origin O_t is corrected by the rigid transform that aligns β_t with β_0, the first
+    snapshot's. Decision: 2.5.2 aligns β_t with β_{t−1}, the previous corrected snapshot; a
+    chain carries one snapshot's error (a joint reading far out in the encoder noise bends β_t)
+    into every later one, and on the Bullet sweeps both give the same errors
+    (``experiments.snapshot_pose_error``). Returns corrected poses (S, 3)."""
     snapshots = np.asarray(snapshots, float).reshape(-1, robot.n_joints)
     poses = np.array(poses, float).reshape(-1, 3)
     sel = anchored_segments(sweep, robot)
     if len(poses) < 2:
         return poses
-    prev = _anchor_curve(snapshots[0], poses[0], sel, robot, smoothing=smoothing)
+    first = _anchor_curve(snapshots[0], poses[0], sel, robot, smoothing=smoothing)
     for t in range(1, len(poses)):
         cur = _anchor_curve(snapshots[t], poses[t], sel, robot, smoothing=smoothing)
-        corr = _kabsch(cur, prev)
-        poses[t] = compose(corr, poses[t])
-        prev = _anchor_curve(snapshots[t], poses[t], sel, robot, smoothing=smoothing)
+        poses[t] = compose(_kabsch(cur, first), poses[t])
     return poses
