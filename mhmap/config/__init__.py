@@ -161,7 +161,7 @@ class SensingConfig:
     dissertation leaves implicit (the robot and posture image are the tree's ``robot`` and
     ``posture`` sections)."""
     raster: str = "numba"               # posture-image rasterizer: numba | numpy | opencv
-    stabilize: bool = False             # reference stabilization of the origin (2.5.2)
+    stabilize: bool = True              # reference stabilization of the origin (2.5.2)
     # medial axis (2.4.3)
     min_branch: float = 0.15            # a leaf branch is real if it protrudes this far past the
                                         # inscribed disc at its branch point [m]

@@ -32,7 +32,7 @@ class ExperienceError(MhmapError, ValueError):
 @dataclass
 class NodeRecord:
     node: int
-    sweep: str                       # "front" | "back"
+    sweep: str                       # the half swept: "front" (the head's) | "back" (the tail's)
     action: str                      # "f" | "b" | "0" : the gait action that preceded this node
     rest_phi: np.ndarray             # (n_joints,) rest posture joint angles
     snapshots: np.ndarray            # (S, n_joints) joint angles at the end of each sweep transition
