@@ -99,10 +99,11 @@ def anchor_aligned_poses(rec, robot) -> np.ndarray:
     body-frame pose in the node frame is the rigid transform (least squares, Kabsch) that lays
     its anchored half's joint points onto those of the rest posture at the identity."""
     from mhmap.geometry.kinematics import joint_points
-    from mhmap.sensing.posture_image import _kabsch, anchored_segments
+    from mhmap.geometry.poses import rigid_fit
+    from mhmap.sensing.posture_image import anchored_segments
     sel = anchored_segments(rec.sweep, robot)
     ref = joint_points(rec.rest_phi, robot.seg_length, root=robot.body_index)[sel]
-    return np.array([_kabsch(joint_points(p, robot.seg_length, root=robot.body_index)[sel], ref) for p in rec.snapshots])
+    return np.array([rigid_fit(joint_points(p, robot.seg_length, root=robot.body_index)[sel], ref) for p in rec.snapshots])
 
 
 def true_pose_record(rec):

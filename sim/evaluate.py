@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mhmap.geometry.poses import transform_points
+from mhmap.geometry.poses import rigid_fit, transform_points
 from mhmap.io.run_dir import read_trajectory
 from sim.truth import truth_of
 from sim.worlds import load_world
@@ -64,21 +64,6 @@ def load_map(run_dir) -> dict:
 def map_points(m: dict, spacing: float = 0.02) -> np.ndarray:
     pts = [_densify(np.asarray(pl, float), spacing) for sk in m["skeletons"] for pl in sk.get("polylines", []) if len(pl) >= 1]
     return np.vstack(pts) if pts else np.zeros((0, 2))
-
-
-def rigid_fit(est: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """The pose f = (dx, dy, dθ) for which ``transform_points(f, est)`` best matches ``true`` in
-    least squares (Kabsch in 2-D: a proper rotation, no reflection); identity for fewer than 2
-    points."""
-    est, true = np.asarray(est, float).reshape(-1, 2), np.asarray(true, float).reshape(-1, 2)
-    if len(est) < 2:
-        return np.zeros(3)
-    ce, ct = est.mean(axis=0), true.mean(axis=0)
-    h = (est - ce).T @ (true - ct)
-    th = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
-    c, s = math.cos(th), math.sin(th)
-    t = ct - np.array([[c, -s], [s, c]]) @ ce
-    return np.array([t[0], t[1], th])
 
 
 def _map_metrics(pts, mj, tr, truth_pts, junction_tol: float, coverage_tol: float) -> dict:

@@ -44,3 +44,18 @@ def transform_points(pose, pts) -> np.ndarray:
     pts = np.asarray(pts, float).reshape(-1, 2)
     c, s = np.cos(pose[2]), np.sin(pose[2])
     return np.column_stack([pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1]])
+
+
+def rigid_fit(src, dst) -> np.ndarray:
+    """The pose f = (dx, dy, dθ) for which ``transform_points(f, src)`` best matches the points
+    ``dst`` in least squares (Kabsch in 2-D: a proper rotation, no reflection); the identity for
+    fewer than 2 points."""
+    src, dst = np.asarray(src, float).reshape(-1, 2), np.asarray(dst, float).reshape(-1, 2)
+    if len(src) < 2:
+        return np.zeros(3)
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    h = (src - cs).T @ (dst - cd)
+    ang = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(ang), math.sin(ang)
+    t = cd - np.array([c * cs[0] - s * cs[1], s * cs[0] + c * cs[1]])
+    return np.array([t[0], t[1], ang])

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config import GPACConfig, RobotConfig
 from ..geometry.gpac import gpac_frame, step_transform
-from ..geometry.poses import compose, relative
+from ..geometry.poses import compose, relative, rigid_fit
 from ..geometry.kinematics import segment_poses
 from ..io.experience import NodeRecord
 
@@ -104,12 +104,7 @@ def still_half_pose(rest_phi, rest_body, phi, segments, robot: RobotConfig = Rob
     l, b = robot.seg_length, robot.body_index
     a = segment_poses(np.asarray(rest_phi, float), l, root=b, root_pose=np.asarray(rest_body, float))[seg, :2]
     q = segment_poses(np.asarray(phi, float), l, root=b, root_pose=(0.0, 0.0, 0.0))[seg, :2]
-    ca, cq = a.mean(axis=0), q.mean(axis=0)
-    h = (q - cq).T @ (a - ca)
-    th = float(np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1]))
-    c, s_ = np.cos(th), np.sin(th)
-    t = ca - np.array([[c, -s_], [s_, c]]) @ cq
-    return np.array([t[0], t[1], th])
+    return rigid_fit(q, a)
 
 
 def reseed_after_sweep(refs, rest_phi, rest_body, phi, still, robot: RobotConfig = RobotConfig(),

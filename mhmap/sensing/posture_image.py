@@ -23,7 +23,7 @@ from scipy.interpolate import splev, splprep
 
 from ..config import PostureImageConfig, RobotConfig
 from ..geometry.kinematics import joint_points, segment_poses, segment_rectangles
-from ..geometry.poses import compose
+from ..geometry.poses import compose, rigid_fit
 from .raster_kernel import FILLERS
 from ..errors import MhmapError
 
@@ -156,16 +156,6 @@ def _anchor_curve(phi, pose, sel, robot, samples=30, smoothing=0.05):
     return np.column_stack(splev(np.linspace(0.0, 1.0, samples), tck))
 
 
-def _kabsch(src, dst) -> np.ndarray:
-    """Rigid (x, y, θ) moving ``src`` points onto ``dst`` in least squares."""
-    cs, cd = src.mean(axis=0), dst.mean(axis=0)
-    h = (src - cs).T @ (dst - cd)
-    ang = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
-    c, s = math.cos(ang), math.sin(ang)
-    t = cd - np.array([c * cs[0] - s * cs[1], s * cs[0] + c * cs[1]])
-    return np.array([t[0], t[1], ang])
-
-
 def stabilize_poses(snapshots, poses, sweep: str, robot: RobotConfig = RobotConfig(), smoothing: float = 0.05) -> np.ndarray:
     """Reference stabilization (section 2.5.2): the anchored half's gross posture (a smoothing
     B-spline β_t through its joint points) should not move during a sweep, so each snapshot's
@@ -182,5 +172,5 @@ def stabilize_poses(snapshots, poses, sweep: str, robot: RobotConfig = RobotConf
     first = _anchor_curve(snapshots[0], poses[0], sel, robot, smoothing=smoothing)
     for t in range(1, len(poses)):
         cur = _anchor_curve(snapshots[t], poses[t], sel, robot, smoothing=smoothing)
-        poses[t] = compose(_kabsch(cur, first), poses[t])
+        poses[t] = compose(rigid_fit(cur, first), poses[t])
     return poses
