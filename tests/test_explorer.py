@@ -264,8 +264,9 @@ def _chase(ex, far_end, n: int) -> list:
         c = ex.choose(views)
         if c is None:       # nothing left to explore
             break
-        ev = ex.judge(c.plan.move, Felt("ok"), c, views)
-        ex._record(c, c.plan.move, Felt("ok"), ev, views)
+        gap = ex._tip_gap(c.plan.move.direction, c.frontier.xy, views[0])     # as Explorer.step
+        ev = ex.judge(c.plan.move, Felt("ok"), c, views, gap)
+        ex._record(c, c.plan.move, Felt("ok"), ev, views, gap)
         events.append(ev)
     return events
 

@@ -143,12 +143,10 @@ def test_only_steered_moves_that_get_no_nearer_count_against_a_probe():
     from mhmap.body import Move
     # the head 1.9 m from the probe at (2, 1), then nearer at every steered move: none in vain
     ex.steps = [{"steer": "left", "tip_gap": g} for g in (1.9, 1.6, 1.3)]
-    ex._gap = 0.8
-    assert ex._steered_in_vain(Move("f", "left")) == 0
+    assert ex._steered_in_vain(Move("f", "left"), 0.8) == 0
     # past the mouth the gap grows: those moves count, and a straight move never does
     ex.steps += [{"steer": "left", "tip_gap": 0.8}, {"steer": "straight", "tip_gap": 1.0}, {"steer": "left", "tip_gap": 1.2}]
-    ex._gap = 1.5
-    assert ex._steered_in_vain(Move("f", "left")) == 2
+    assert ex._steered_in_vain(Move("f", "left"), 1.5) == 2
     # the leading tip's gap as the most probable map has it: the head (x + 2.925) for a forward move
     view = hypotheses(ex.mapper)[0]
     assert ex._tip_gap("f", (2.0, 1.0), view) == pytest.approx(np.hypot(2.0 - (POSE[0] + 2.925), 1.0), abs=0.05)

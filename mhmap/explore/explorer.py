@@ -203,8 +203,9 @@ class Explorer:
         felt = self.body.move(move)
         self.timings["body"] += time.perf_counter() - t1
         views = self.absorb(felt)
-        event = self.judge(move, felt, choice, views)
-        return self._record(choice, move, felt, event, views)
+        gap = self._tip_gap(move.direction, choice.frontier.xy, views[0])
+        event = self.judge(move, felt, choice, views, gap)
+        return self._record(choice, move, felt, event, views, gap)
 
     def run(self, max_steps: int | None = None, max_minutes: float | None = None, on_step=None) -> str:
         """Step until the exploration ends or the budget is spent; returns the exit reason.
@@ -370,8 +371,9 @@ class Explorer:
         return move if taken == move.direction else Move(taken, "straight")
 
     # ------------------------------------------------------------------ judging
-    def judge(self, move: Move, felt: Felt, choice: Choice, views) -> str | None:
-        """Dead ends from stalls that survived the back-off; targets without progress."""
+    def judge(self, move: Move, felt: Felt, choice: Choice, views, gap: float) -> str | None:
+        """Dead ends from stalls that survived the back-off; targets without progress. ``gap``:
+        the leading tip's distance to the target after the move (:meth:`_tip_gap`)."""
         planned = choice.plan.move.direction
         pose = self.mapper.poses[-1]
         self.backoff.record(planned, move.direction, felt.status, felt.info.get("stages", {}), pose)
@@ -389,8 +391,7 @@ class Explorer:
             went.append(move.direction)
         went = went[-e.give_up_moves:]
         flips = sum(a != b for a, b in zip(went, went[1:]))
-        self._gap = self._tip_gap(move.direction, choice.frontier.xy, views[0])
-        if event is None and choice.frontier.kind == "probe" and self._steered_in_vain(move) >= e.probe_moves:
+        if event is None and choice.frontier.kind == "probe" and self._steered_in_vain(move, gap) >= e.probe_moves:
             # steered at the probe this often without getting nearer and the map shows no arm
             # there: none to turn into
             self._give_up(choice.frontier, views)
@@ -424,19 +425,19 @@ class Explorer:
         tip = body[-1] if direction == "f" else body[0]
         return float(np.hypot(*(tip - np.asarray(xy, float))))
 
-    def _steered_in_vain(self, move: Move) -> int:
-        """Steered moves towards the current target (this one included) that did not bring the
-        leading tip nearer it. A steer begins before the mouth (``probe_clearance``), so the
+    def _steered_in_vain(self, move: Move, gap: float) -> int:
+        """Steered moves towards the current target (this one included, ``gap`` after it) that
+        did not bring the leading tip nearer it. A steer begins before the mouth (``probe_clearance``), so the
         first steered moves only carry the tip up to the arm, and the one that turns it in
         gets nearer too (explored report set, session 31: widths 2051 gave its up arm up on
         the move whose tail had just entered it)."""
-        rows = self.steps[self.target_since:] + [{"steer": move.steer, "tip_gap": self._gap}]
+        rows = self.steps[self.target_since:] + [{"steer": move.steer, "tip_gap": gap}]
         vain, before = 0, None
         for r in rows:
-            gap = r.get("tip_gap")
-            if r["steer"] != "straight" and (gap is None or (before is not None and gap >= before - 1e-9)):
+            g = r.get("tip_gap")
+            if r["steer"] != "straight" and (g is None or (before is not None and g >= before - 1e-9)):
                 vain += 1
-            before = gap
+            before = g
         return vain
 
     def _landmark_at_tip(self, direction: str, view) -> str:
@@ -449,13 +450,13 @@ class Explorer:
         log.info("explore: %s at (%.2f, %.2f) after a stall (%s)", kind, world[0], world[1], direction)
         return kind
 
-    def _record(self, choice: Choice, move: Move, felt: Felt, event, views) -> dict:
+    def _record(self, choice: Choice, move: Move, felt: Felt, event, views, gap: float) -> dict:
         rec = {"step": len(self.steps), "target": [round(float(v), 3) for v in choice.frontier.xy],
                "target_weight": round(choice.frontier.weight, 4), "target_cost": round(choice.cost, 3),
                "target_kind": choice.frontier.kind,
                "plan": choice.plan.kind, "action": move.direction, "steer": move.steer,
                "backoff": move.direction != choice.plan.move.direction,
-               "status": felt.status, "nodes": len(self.nodes), "tip_gap": round(self._gap, 3),
+               "status": felt.status, "nodes": len(self.nodes), "tip_gap": round(gap, 3),
                "live_hypotheses": sum(1 for v in views if v.share > 0.0),
                "frontiers": len(self.open_frontiers(views))}
         if event:
