@@ -87,3 +87,59 @@ def test_anchor_odometry_of_a_stall_keeps_the_rear_anchor():
         odo.finish(StepResult("ok", True, 0, {}))
     with pytest.raises(ValueError, match="outside"):
         anchor_segments(39, True, 39, 20)
+
+
+def test_a_free_start_keeps_the_whole_body_centred_while_the_front_anchor_forms():
+    """The initial anchor (free_start): nothing holds a straight body, so its first phase places
+    the body by the least-squares fit of every segment, which keeps the segments' centroid
+    where it was; the front anchor then holds as in any step."""
+    g = GaitConfig()
+    phi0 = np.zeros(39)
+    body0 = np.array([-1.8, 0.0, 0.0])
+    d = _Driver(phi0, body0)
+    odo = AnchorOdometry(d, g)
+    odo.begin()
+    phi_h = phi0.copy()
+    phi_h[30:] = 0.4 * np.sin(np.arange(9) * 1.3)          # the front curls into its anchor
+    d.stage("front_anchor", phi_h)
+    got = odo.finish(StepResult("ok", True, 0, {"front_anchor": {"merge": 9}}), free_start=True)
+    before = segment_poses(phi0, 0.15, root=20, root_pose=body0)[:, :2].mean(0)
+    after = segment_poses(phi_h, 0.15, root=20, root_pose=got)[:, :2].mean(0)
+    assert after == pytest.approx(before, abs=1e-9)
+    # the rear-anchor reading of the same posture change keeps the tail still instead: the body
+    # is placed elsewhere, the centroid drawn forwards by the curl
+    d = _Driver(phi0, body0)
+    odo = AnchorOdometry(d, g)
+    odo.begin()
+    d.stage("front_anchor", phi_h)
+    held = odo.finish(StepResult("ok", True, 0, {"front_anchor": {"merge": 9}}))
+    held_c = segment_poses(phi_h, 0.15, root=20, root_pose=held)[:, :2].mean(0)
+    assert np.hypot(*(held_c - before)) > 0.02
+
+
+def test_the_second_sweeps_node_has_its_own_in_place_motion():
+    """WalkOdometer.in_place: after a sweep the rest posture and the body estimate changed; the
+    motion is the GPAC change between the two rest postures, and the next step's motion starts
+    from the second one."""
+    from mhmap.config import MhmapConfig
+    from mhmap.control.odometry import WalkOdometer
+    from mhmap.geometry.gpac import step_transform
+    cfg = MhmapConfig()
+    phi0 = 0.2 * np.sin(np.arange(39) * 0.7)
+    body0 = np.array([0.4, 0.1, 0.05])
+    d = _Driver(phi0, body0)
+    wo = WalkOdometer(d, cfg, GaitConfig(), origin=(1.0, 2.0, 0.3))
+    wo.tracker.rest(d.body_estimate(), d.phi)                 # the first sweep's rest posture
+    start = wo.world_pose()
+    phi1 = phi0.copy()
+    phi1[:12] += 0.25                                         # the swept half came back elsewhere
+    body1 = np.array([0.43, 0.09, 0.03])                      # and the held half slid a little
+    d.phi = phi1
+    d.refs.initialize(phi1, body_pose=body1)
+    m = wo.in_place()
+    expected = step_transform(body0, phi0, body1, phi1, cfg.robot, cfg.gpac)
+    assert m == pytest.approx(expected, abs=1e-12)
+    assert np.hypot(*m[:2]) > 0.01
+    assert wo.world_pose() == pytest.approx(compose(start, m), abs=1e-12)
+    # nothing moved since: a second call reports no motion
+    assert wo.in_place() == pytest.approx(np.zeros(3), abs=1e-12)
