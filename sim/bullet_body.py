@@ -101,8 +101,7 @@ class BulletBody:
         if not self.sweeps:
             return []
         nodes: list = []
-        sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status, step_extra,
-                   in_place=self.odom.in_place)
+        sweep_pair(self.driver, self.probe, self.cfg, self.gait, nodes, action, motion, forward, status, step_extra)
         for rec in nodes:
             rec.node = self.next_node
             self.next_node += 1
@@ -145,13 +144,11 @@ def sweep_halves(forward: bool) -> tuple:
 
 
 def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, action: str, motion,
-               forward: bool, step_status: str, step_extra: dict | None = None, in_place=None) -> list[float]:
+               forward: bool, step_status: str, step_extra: dict | None = None) -> list[float]:
     """The two PokeWalls sweeps (5.13) from the current rest posture, the leading half first
     (:func:`sweep_halves`); appends two
     NodeRecords to ``nodes`` and returns the wall time of each sweep. ``step_extra`` (the step's
-    own motion σ and class) goes into both records' ``extra``. ``in_place`` (the odometer's
-    :meth:`~mhmap.control.odometry.WalkOdometer.in_place`) gives the second record's motion,
-    from the first sweep's rest posture to the second's; without it the motion is zero. Used by
+    own motion σ and class) goes into both records' ``extra``. Used by
     :class:`BulletBody` (so by :class:`sim.bullet_source.BulletSource` and ``mhmap walk --sweep``).
 
     The brain's snapshot poses align the still half with its rest shape (joint angles only);
@@ -161,8 +158,6 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
     times = []
     for i, (name, half) in enumerate(sweep_halves(forward)):
         rest_phi, rest_body = driver.phi.copy(), driver.body_estimate()
-        if i == 1:
-            second = np.zeros(3) if in_place is None else np.asarray(in_place(), float)
         true_rest = probe.true_body_pose()
         true_gpac = gpac_frame(rest_phi, cfg.robot, cfg.gpac, root_pose=true_rest)
         bodies, true_snaps = [], []
@@ -186,6 +181,6 @@ def sweep_pair(driver, probe, cfg: MhmapConfig, gait: GaitConfig, nodes: list, a
                  "true_snapshot_poses": np.round(np.asarray(true_snaps), 5).tolist(),
                  "true_end_drift": np.round(end_drift, 5).tolist()}
         nodes.append(node_record(len(nodes), name, action if i == 0 else "0", rest_phi, rest_body,
-                                 pw.snapshots, bodies, motion if i == 0 else second,
+                                 pw.snapshots, bodies, motion if i == 0 else np.zeros(3),
                                  truth_body=true_rest, truth_gpac=true_gpac, robot=cfg.robot, extra=extra))
     return times

@@ -69,10 +69,7 @@ class AnchorOdometry:
         self._start = (np.asarray(self.d.phi, float).copy(), np.asarray(body, float))
         self._handover = None
 
-    def finish(self, result, free_start: bool = False) -> np.ndarray:
-        """The body pose at the end of the step (see the class doc). ``free_start``: the step
-        is the initial anchor, formed from the straight start posture, which nothing holds:
-        its first phase aligns every segment instead of the rear anchor (below)."""
+    def finish(self, result) -> np.ndarray:
         if self._start is None:
             raise ValueError("AnchorOdometry.finish called without begin")
         phi0, body0 = self._start
@@ -81,12 +78,6 @@ class AnchorOdometry:
         c_to = int(self.gait.extend.slide_c_to)
         if self._handover is not None and "merge" in fa:
             front, rear = anchor_segments(self.d.n, result.forward, int(fa["merge"]), c_to)
-            if free_start:
-                # a straight body has no anchor: forming the front anchor draws the whole body
-                # (Bullet, straight: the rear slid 0.25 m forwards, the tip 0.13 m back). A
-                # free body under uniform resistance moves so that its segments' total squared
-                # displacement is least, which is the rigid fit of all of them.
-                rear = np.arange(self.d.n + 1)
             body_h = still_half_pose(phi0, body0, self._handover, rear, self.robot)
             body1 = still_half_pose(self._handover, body_h, phi1, front, self.robot)
         else:
@@ -112,28 +103,12 @@ class WalkOdometer:
         self.step_class, self._last_forward = None, None
 
     def start(self, forward: bool) -> StepResult:
-        """The initial anchor (``initial_anchor``) and node 0's rest frame, placed by the anchor
-        odometry with a free first phase (``AnchorOdometry.finish(free_start=True)``): node 0's
-        estimate along the start axis was 0.16-0.27 m behind the truth on all seven built-in
-        worlds with the per-tick references, 0.10-0.15 m with the free phase (straight, T_side;
-        experiments/results/bullet_explore_table.md, session 33)."""
-        if self.anchors:
-            self.anchors.begin()
+        """The initial anchor (``initial_anchor``) and node 0's rest frame."""
         init = initial_anchor(self.d, forward, self.gait)
-        body = self.anchors.finish(init, free_start=True) if self.anchors else self.d.body_estimate()
-        self.tracker.rest(body, self.d.phi)
+        self.tracker.rest(self.d.body_estimate(), self.d.phi)
         if self.cfg.motion.start_on_axis:
             self.tracker.assume_start_axis()
         return init
-
-    def in_place(self) -> np.ndarray:
-        """The GPAC motion since the last rest posture without a step between: after a sweep
-        (5.13) the swept half returns compliantly to another posture than it left (a joint
-        moves 0.3 rad, median, in Bullet) and the held half may slide, so the second sweep's
-        node frame is not the first's. The current posture is placed by the driver's body
-        estimate (the still half aligned after the sweep: ``reseed_after_sweep``) and
-        registered, so the next step's motion starts from it."""
-        return self.tracker.rest(self.d.body_estimate(), self.d.phi)
 
     def step(self, forward: bool, steer_bias: float = 0.0) -> tuple[StepResult, np.ndarray]:
         """One concertina step (``steer_bias``: see ``concertina_step``); returns its result and

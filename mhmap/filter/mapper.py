@@ -43,7 +43,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..config import MhmapConfig
-from ..geometry.poses import compose, relative, transform_points
+from ..geometry.poses import compose, relative
 from ..mapping.divergence import DIVERGING
 from ..mapping.localize import best, localize
 from ..mapping.motion_noise import fit_gain, node_filter, node_params
@@ -210,11 +210,8 @@ class ParticleFilterMapper(BranchScoring, NodePlacement):
             return self.ml_hyp.map.node_pose(k)
         if self.cfg.mapping.align_start and record.action == "0" and len(self.order) == 1:
             # the start posture's other sweep: the root placed again, its heading from both sweeps' axis
-            # (its curve in the first node's frame: a physical body's second sweep starts from
-            # another rest posture, its own in-place motion)
             first = self.hyps[0].map.nodes[self.order[0]]
-            second = ng.curve if not np.any(record.motion) else transform_points(record.motion, ng.curve)
-            self._first_node(first.node, first.curve, first.hull, [first.curve, second], rec)
+            self._first_node(first.node, first.curve, first.hull, [first.curve, ng.curve], rec)
         for h in self.hyps.values():
             self._splices(h, record.motion)
         self.particles = [self._reattach(p) for p in self.particles]

@@ -19,7 +19,7 @@ from mhmap.control.backoff import StallBackoff
 from mhmap.control.odometry import anchor_segments
 from mhmap.config.gait import GaitConfig
 from mhmap.geometry.gpac import gpac_frame
-from mhmap.geometry.poses import compose, inverse, relative
+from mhmap.geometry.poses import relative
 from mhmap.io.experience import Experience
 from mhmap.io.run_dir import RunDir
 
@@ -104,8 +104,7 @@ class WalkRecorder:
 
     def record(self, act, felt):
         """One row per rest posture, or per sweep node (whose truth is the node frame's: the rest
-        posture before each sweep, as in the recorded experience); returns the true GPAC pose
-        the next step's motion starts from (the last node's)."""
+        posture before each sweep, as in the recorded experience); returns the true GPAC pose."""
         est = self.body.odom.world_pose()
         if not felt.nodes:
             tru = self.true_gpac()
@@ -113,16 +112,11 @@ class WalkRecorder:
                                   est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
             return tru
         self.nodes.extend(felt.nodes)
-        # the odometer is at the last node's frame; each earlier node's estimate is that less
-        # the motions of the nodes after it (the second sweep's own in-place motion)
-        ests = [est]
-        for rec in reversed(felt.nodes[1:]):
-            ests.insert(0, compose(ests[0], inverse(rec.motion)))
-        for rec, e in zip(felt.nodes, ests):
+        for rec in felt.nodes:
             tru = rec.truth_gpac_pose
-            self.rows.append(dict(node=len(self.rows), action=rec.action, sweep=rec.sweep, est_x=e[0], est_y=e[1],
-                                  est_theta=e[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
-        return felt.nodes[-1].truth_gpac_pose
+            self.rows.append(dict(node=len(self.rows), action=rec.action, sweep=rec.sweep, est_x=est[0], est_y=est[1],
+                                  est_theta=est[2], true_x=tru[0], true_y=tru[1], true_theta=tru[2]))
+        return felt.nodes[0].truth_gpac_pose
 
     def start(self, first) -> None:
         self.true_prev = self.record("0", first)
@@ -144,6 +138,7 @@ class WalkRecorder:
         self.sweep_times.extend(n.extra["sweep_s"] for n in felt.nodes)
         true_now = felt.nodes[0].truth_gpac_pose if felt.nodes else self.true_gpac()
         true_motion = relative(self.true_prev, true_now)
+        self.true_prev = true_now
         tail, head = body.true_tips()
         stages = felt.info["stages"]
         self.step_log.append({
@@ -163,7 +158,7 @@ class WalkRecorder:
         log.info("step %d %s %s est %.3f true %.3f (%.1fs)", i, move.direction, felt.status, motion[0], true_motion[0], dt)
         if self.progress:
             self.progress(self.step_log[-1])
-        self.true_prev = self.record(move.direction, felt)
+        self.record(move.direction, felt)
         self.rd.update(steps=self.step_log)
 
     def summary(self, first) -> dict:
