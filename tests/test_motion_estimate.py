@@ -68,24 +68,3 @@ def test_start_axis_keeps_the_known_heading_and_lateral_position():
     # later steps compose on the corrected frame
     m = tr.rest((0.9, 0.3, 0.2), phi)
     assert tr.pose == pytest.approx(np.array([raw[0], 0.0, 0.0]) + np.array([m[0], m[1], m[2]]), abs=1e-9)
-
-
-def test_a_step_motion_less_its_calibrated_bias_is_what_the_tracker_composes():
-    """MotionTracker.rest(..., bias): the returned motion is the step transform less the bias,
-    and the tracked pose composes that corrected motion."""
-    import pytest
-
-    from mhmap.geometry.gpac import step_transform
-    from mhmap.geometry.poses import compose
-    from mhmap.motion.estimate import MotionTracker
-
-    phi0 = 0.2 * np.sin(np.arange(39) * 0.9)
-    phi1 = 0.2 * np.sin(np.arange(39) * 0.9 + 0.4)
-    tr = MotionTracker()
-    tr.rest((0.0, 0.0, 0.0), phi0)
-    before = tr.pose.copy()
-    bias = np.array([0.01, -0.002, 0.02])
-    m = tr.rest((0.5, 0.05, 0.03), phi1, bias)
-    raw = step_transform((0.0, 0.0, 0.0), phi0, (0.5, 0.05, 0.03), phi1)
-    assert m == pytest.approx(raw - bias, abs=1e-12)
-    assert tr.pose == pytest.approx(compose(before, raw - bias), abs=1e-12)

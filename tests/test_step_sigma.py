@@ -67,17 +67,3 @@ def test_a_recovered_step_widens_the_mappers_heading_gate_and_trusts_the_fit_mor
     three = rec((0.09, 0.03, 0.06))                                              # synthetic motion noise x3
     assert node_params(three, cfg, loc).motion_gate == loc.motion_gate
     assert node_filter(three, cfg).icp_prior_sigma_arc == cfg.filter.icp_prior_sigma_arc
-
-
-def test_only_a_free_step_has_its_calibrated_bias_subtracted():
-    from mhmap.config import StepBiasConfig
-    from mhmap.motion.step_sigma import class_bias
-    cfg = StepBiasConfig(ok_forward=(-0.01, 0.0, 0.02), ok_backward=(0.03, 0.0, 0.04))
-    assert class_bias("ok", True, cfg).tolist() == [-0.01, 0.0, 0.02]
-    assert class_bias("ok", False, cfg).tolist() == [0.03, 0.0, 0.04]
-    for cls in ("first", "recovered", "after_recovery", "slipped", "stalled", "anchor_failed"):
-        assert not class_bias(cls, True, cfg).any()
-    with pytest.raises(ValueError, match="step class"):
-        class_bias("wobbly", True, cfg)
-    with pytest.raises(ValueError, match="step_bias"):
-        class_bias("ok", True, StepBiasConfig(ok_forward=(0.0, float("nan"), 0.0)))

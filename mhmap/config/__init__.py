@@ -86,19 +86,6 @@ class StepSigmaConfig:
 
 
 @dataclass(frozen=True)
-class StepBiasConfig:
-    """The odometer's systematic error (x [m], y [m], θ [rad]) of a free (``ok``) gait step's
-    GPAC motion, subtracted from its estimate: the median of estimate − truth over the ok steps
-    of the seven session-31 Bullet explorations, 88 forward and 47 backward
-    (``python -m experiments.odometry_bias RUN…``; experiments/results/bullet_explore_table.md,
-    session 33). The heading bias comes from the front anchor turning while the back is drawn
-    up (straight walk: +0.008 rad per step in that phase alone). y is left at 0: its median is
-    below 3 mm. The other classes keep their estimate (too few steps to calibrate)."""
-    ok_forward: tuple = (-0.006, 0.0, 0.016)
-    ok_backward: tuple = (0.017, 0.0, 0.025)
-
-
-@dataclass(frozen=True)
 class MotionConfig:
     """Motion estimation (chapter 4) choices the dissertation leaves open; measured in Bullet
     (T_side, 6 steps with sweeps, same physics: coverage 0.07 -> 0.14 with start_on_axis -> 0.31
@@ -128,8 +115,6 @@ class MotionConfig:
     # the σ a physical odometer reports with each step (Bullet; the synthetic source and the
     # kinematic body report their own noise model's σ)
     step_sigma: StepSigmaConfig = field(default_factory=StepSigmaConfig)
-    # ... and its calibrated systematic error, subtracted from a free step's estimate
-    step_bias: StepBiasConfig = field(default_factory=StepBiasConfig)
 
 
 @dataclass(frozen=True)

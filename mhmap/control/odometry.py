@@ -22,7 +22,7 @@ import numpy as np
 from ..config import MhmapConfig, RobotConfig
 from ..geometry.gpac import step_transform
 from ..motion.estimate import MotionTracker, still_half_pose
-from ..motion.step_sigma import class_bias, class_sigma, step_class
+from ..motion.step_sigma import class_sigma, step_class
 from .side import Side
 from ..config.gait import GaitConfig
 from .step import StepResult, concertina_step, initial_anchor
@@ -112,10 +112,8 @@ class WalkOdometer:
 
     def step(self, forward: bool, steer_bias: float = 0.0) -> tuple[StepResult, np.ndarray]:
         """One concertina step (``steer_bias``: see ``concertina_step``); returns its result and
-        its estimated GPAC motion, less the odometer's calibrated systematic error of the step's
-        class (``motion.step_bias``, :func:`mhmap.motion.step_sigma.class_bias`), and keeps the
-        estimate's own σ (``sigma``, x y θ) and the step's class (``step_class``,
-        :mod:`mhmap.motion.step_sigma`)."""
+        its estimated GPAC motion, and keeps the estimate's own σ (``sigma``, x y θ) and the
+        step's class (``step_class``, :mod:`mhmap.motion.step_sigma`)."""
         prev = (np.asarray(self.d.phi, float).copy(), self.d.body_estimate())
         if self.anchors:
             self.anchors.begin()
@@ -126,8 +124,7 @@ class WalkOdometer:
         previous = self.step_class if self._last_forward == forward else None
         self.step_class = step_class(res.status, res.stages, previous, first=self.step_class is None)
         self._last_forward = forward
-        bias = class_bias(self.step_class, forward, self.cfg.motion.step_bias)
-        return res, self.tracker.rest(body, self.d.phi, bias)
+        return res, self.tracker.rest(body, self.d.phi)
 
     @property
     def sigma(self) -> np.ndarray | None:

@@ -23,9 +23,8 @@ class MotionTracker:
         self.origin = np.asarray(origin, float)
         self._last = None
 
-    def rest(self, body_estimate, phi, bias=None) -> np.ndarray:
-        """Register a rest posture; returns the motion since the previous one (zeros first),
-        less ``bias`` (the odometer's calibrated systematic error of the step, x y θ)."""
+    def rest(self, body_estimate, phi) -> np.ndarray:
+        """Register a rest posture; returns the motion since the previous one (zeros first)."""
         phi = np.asarray(phi, float)
         body = np.asarray(body_estimate, float)
         if self._last is None:
@@ -33,8 +32,6 @@ class MotionTracker:
             motion = np.zeros(3)
         else:
             motion = step_transform(self._last[0], self._last[1], body, phi, self.robot, self.cfg)
-            if bias is not None:
-                motion = motion - np.asarray(bias, float)
             self.pose = compose(self.pose, motion)
         self._last = (body, phi)
         return motion

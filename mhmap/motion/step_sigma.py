@@ -18,15 +18,13 @@ not discriminate slip: experiments/results/gait_matrix.md), but the gait knows h
   on every built-in world (experiments/results/odometry_sigma.md, session 17);
 * ``slipped``, ``stalled``, ``anchor_failed``: the step's own status.
 
-The σ of each class is :class:`mhmap.config.StepSigmaConfig`, measured in Bullet; the
-systematic error of a free step, :class:`mhmap.config.StepBiasConfig`, is subtracted from its
-estimate (:func:`class_bias`).
+The σ of each class is :class:`mhmap.config.StepSigmaConfig`, measured in Bullet.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..config import StepBiasConfig, StepSigmaConfig
+from ..config import StepSigmaConfig
 
 CLASSES = ("ok", "first", "recovered", "after_recovery", "slipped", "stalled", "anchor_failed")
 
@@ -52,16 +50,3 @@ def class_sigma(cls: str, cfg: StepSigmaConfig = StepSigmaConfig()) -> np.ndarra
     if cls not in CLASSES:
         raise ValueError(f"step class must be one of {CLASSES}, got {cls!r}")
     return np.asarray(getattr(cfg, cls), float).reshape(3)
-
-
-def class_bias(cls: str, forward: bool, cfg: StepBiasConfig = StepBiasConfig()) -> np.ndarray:
-    """The calibrated systematic error (x [m], y [m], θ [rad]) of a step's motion estimate:
-    the ``ok`` class's for its direction, zero for every other class."""
-    if cls not in CLASSES:
-        raise ValueError(f"step class must be one of {CLASSES}, got {cls!r}")
-    if cls != "ok":
-        return np.zeros(3)
-    b = np.asarray(cfg.ok_forward if forward else cfg.ok_backward, float).reshape(-1)
-    if b.shape != (3,) or not np.all(np.isfinite(b)):
-        raise ValueError(f"motion.step_bias: expected 3 finite numbers (x, y, θ), got {b.tolist()}")
-    return b
