@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mhmap.geometry.poses import compose, inverse, wrap_angle
+from mhmap.geometry.poses import relative, wrap_angle
 from mhmap.io.experience import Experience
 
 
@@ -30,8 +30,7 @@ def step_errors(exp: Experience) -> list[tuple[str, str, np.ndarray]]:
         if n.truth_gpac_pose is None:
             continue
         if n.action in ("f", "b") and last is not None:
-            true = compose(inverse(last.truth_gpac_pose), n.truth_gpac_pose)
-            err = np.asarray(n.motion, float) - true
+            err = np.asarray(n.motion, float) - relative(last.truth_gpac_pose, n.truth_gpac_pose)
             err[2] = wrap_angle(err[2])
             out.append((n.action, str(n.extra.get("step_class", "?")), err))
         if n.action != "0" or last is None:
