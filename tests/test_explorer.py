@@ -197,6 +197,24 @@ def test_no_turn_into_an_arm_with_too_little_room_behind():
     assert c.plan.kind == "behind" and c.plan.move.steer in ("left", "right")
 
 
+def test_room_behind_a_junction_is_read_at_the_hub_not_at_a_tangle_node_up_the_arm():
+    """Overlapping skeletons make more graph junctions at one junction of the pipe: here a short
+    spur 0.5 m up the north arm. Read from that node (the last junction before the target), the
+    dead-end east arm behind the tail has 6.1 m of room, more than the 5.85 m body; read from the
+    X's hub it has 5.8 m. The tail must not turn north (built-in X s0, session 34: caught in the
+    north and east arms for good); it backs straight into the long west arm first."""
+    west, north, south = [(-8.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (2.0, 3.0)], [(2.0, 0.0), (2.0, -3.0)]
+    pose = (5.025, 0.0, 0.0)                 # tail at x = 2.1, head at x = 7.95
+    for spur in ([(2.0, 0.5), (1.9, 0.5)], [(2.0, 0.55), (2.1, 0.55)]):
+        m = FakeMap([west, [(2.0, 0.0), (7.8, 0.0)], north, south, spur],
+                    [(-8.0, 0.0), (7.8, 0.0), (2.0, 3.0), (2.0, -3.0)], node_pose=pose)
+        ex = explorer_at(FakeMapper([(m, 1.0)]))
+        ex.landmarks += [dead(-8.0, 0.0, pose), dead(7.8, 0.0, pose)]
+        c = ex.choose(hypotheses(ex.mapper))
+        assert c.frontier.xy == pytest.approx((2.0, 3.0))
+        assert c.plan.kind == "clear-head" and (c.plan.move.direction, c.plan.move.steer) == ("b", "straight")
+
+
 def test_remembered_frontier_is_kept_until_the_map_covers_the_place_the_body_lies_over():
     """A remembered frontier (one no map shows any more) is checked off only when the body lies
     over it *and* the most probable map covers it: the head that entered an arm whose short new

@@ -69,6 +69,23 @@ def test_skeletons_meeting_head_on_drop_both_ends():
     assert _near(terms, [-1.5, 0.0]) == 1 and _near(terms, [4.4, 0.0]) == 1
 
 
+def test_an_arm_reaching_beyond_a_skeleton_across_it_keeps_its_end():
+    """An arm (up from x = 0.6, its skeleton's tip at y = 3.1) whose tip lies within
+    ``terminal_contained`` of another skeleton across it: when that skeleton's points near the
+    tip all lie at least 0.1 m behind it (``_PROTRUSION``), the arm is mapped beyond it and its
+    tip is the map's terminal (explored X s4, session 34: the north arm's frontier was hidden by
+    a hooked stub 0.15 m short of it); a skeleton level with the tip still contains it."""
+    for y, kept in ((2.85, True), (2.95, True), (3.05, False)):
+        m = SkeletonMap()
+        _straight_root(m)
+        _child(m, 10, 0, [0.6, 1.5, math.pi / 2])        # the arm, (0.6, 0) … (0.6, 3.1)
+        _child(m, 11, 0, [0.6, y, 0.0])                  # a pipe across it at height y
+        m.regenerate()
+        terms = m.global_terminals()
+        assert _near(terms, [0.6, 3.1], tol=0.1) == int(kept), (y, terms)
+        assert _near(terms, [-1.0, y]) == 1 and _near(terms, [2.2, y]) == 1
+
+
 def _tee_root(m: SkeletonMap) -> None:
     """A root skeleton shaped as a T: a pipe along x (-1.5 … 3.1) and an arm up from x = 0.3
     (to y = 3), all one skeleton; its longest splice runs from the pipe's right end up the arm."""

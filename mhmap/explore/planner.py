@@ -225,7 +225,10 @@ class RoutePlanner:
             if not back:
                 return plan
             trailing = next((r for comp, r, _ in arms if back[-1] in comp), None)
-            if trailing is None or trailing >= L:
+            if trailing is None:
+                return plan
+            trailing = min(trailing, self._cluster_room(nodes, node_s, k, s_tip))
+            if trailing >= L:
                 return plan
             # the arm a straight clearing move goes into: the one straight on from the trailing arm
             come = self.P[n] - self.P[back[-1]]
@@ -236,6 +239,29 @@ class RoutePlanner:
             kind = "clear-head" if plan.move.direction == "b" else "clear-tail"
             return Plan(Move(plan.move.direction, "straight"), kind, plan.route, float("nan"), travel=plan.travel + L)
         return plan
+
+    def _cluster_room(self, nodes, node_s: np.ndarray, k: int, s_tip: float) -> float:
+        """The least trailing room of the route's other junction nodes ahead of the leading tip
+        within ``2 junction_clear`` along the route before node ``k``: overlapping skeletons make
+        a tangle of graph junctions at one junction of the pipe, and the room read from the one
+        nearest the target counts the tangle's length into the trailing arm (built-in X s0,
+        session 34: the east arm's room read 6.0 m from a junction node 0.5 m up the north
+        arm, 5.4 m from the hub; the tail went up the north arm and the body was caught)."""
+        room = float("inf")
+        for j in range(k - 1, 0, -1):
+            if node_s[j] < s_tip - self.cfg.junction_near or node_s[k] - node_s[j] > 2 * self.cfg.junction_clear:
+                break
+            n = nodes[j]
+            if self.graph.degree(n) < 3:
+                continue
+            arms = self._arms(n)
+            back = [m for m in nodes[:j] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
+            if len(arms) < 3 or not back:
+                continue
+            r = next((r for comp, r, _ in arms if back[-1] in comp), None)
+            if r is not None:
+                room = min(room, r)
+        return room
 
     def _arms(self, hub_node: int) -> list[tuple[set, float, np.ndarray]]:
         """The arms of a junction at graph node ``hub_node``: the graph with the nodes within

@@ -53,6 +53,7 @@ def _path_finder(g: nx.Graph, n_points: int, sources: list):
 
 
 _COS_SHARED = float(np.cos(np.pi / 4))
+_PROTRUSION = 0.1         # [m] a terminal this far beyond another skeleton's points near it is not contained
 _OUTWARD_REACH = 0.4       # [m] of a skeleton's own points behind a terminal that give its direction
 
 
@@ -89,7 +90,9 @@ class MapGraph:
         for sid, terms in ends.items():
             for t in terms:
                 near = tree.query_ball_point(t, self.params.terminal_contained) if tree is not None else []
-                if np.any(ids[near] != sid) and not self._shared_end(sid, t, ends, pts, ids):
+                others = [i for i in near if ids[i] != sid]
+                if others and not self._shared_end(sid, t, ends, pts, ids) \
+                        and not self._protrudes(sid, t, pts, ids, others):
                     continue
                 if any(np.hypot(*(t - q)) < self.params.terminal_merge for q in out):
                     continue
@@ -97,6 +100,20 @@ class MapGraph:
         res = np.array(out).reshape(-1, 2)
         self._cache[key] = res
         return res
+
+    def _protrudes(self, sid: int, t: np.ndarray, pts: np.ndarray, ids: np.ndarray, others: list) -> bool:
+        """Whether terminal ``t`` of skeleton ``sid`` reaches at least ``_PROTRUSION`` beyond
+        every point of the other skeletons near it (``others``, indices into ``pts``), in the
+        direction it leaves through: an arm mapped a little further than another skeleton's
+        stub of it ends beyond that stub, not inside its pipe. Dropping it as contained left
+        explored X s4 (session 34) with no terminal in its north arm — its tip 0.15 m beyond
+        the hooked stub of the other skeleton — and the exploration ended ``complete`` with
+        4 m of the arm unseen."""
+        out = _outward(pts[ids == sid], t)
+        if not np.any(out):
+            return False
+        ahead = (pts[others] - t) @ out
+        return bool(np.max(ahead) <= -_PROTRUSION)
 
     def _shared_end(self, sid: int, t: np.ndarray, ends: dict, pts: np.ndarray, ids: np.ndarray) -> bool:
         """Whether another skeleton has a terminal within ``terminal_merge`` of ``t`` pointing
