@@ -216,15 +216,10 @@ class RoutePlanner:
             n = nodes[k]
             if node_s[k] < s_tip - self.cfg.junction_near:
                 return plan                                     # behind the leading tip: no turn ahead
-            if self.graph.degree(n) < 3:
+            sides = self._sides(nodes, k)
+            if sides is None:
                 continue
-            arms = self._arms(n)
-            if len(arms) < 3:
-                continue
-            back = [m for m in nodes[:k] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
-            if not back:
-                return plan
-            trailing = next((r for comp, r, _ in arms if back[-1] in comp), None)
+            arms, back, trailing = sides
             if trailing is None:
                 return plan
             trailing = min(trailing, self._cluster_room(nodes, node_s, k, s_tip))
@@ -251,17 +246,25 @@ class RoutePlanner:
         for j in range(k - 1, 0, -1):
             if node_s[j] < s_tip - self.cfg.junction_near or node_s[k] - node_s[j] > 2 * self.cfg.junction_clear:
                 break
-            n = nodes[j]
-            if self.graph.degree(n) < 3:
-                continue
-            arms = self._arms(n)
-            back = [m for m in nodes[:j] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
-            if len(arms) < 3 or not back:
-                continue
-            r = next((r for comp, r, _ in arms if back[-1] in comp), None)
-            if r is not None:
-                room = min(room, r)
+            sides = self._sides(nodes, j)
+            if sides is not None and sides[2] is not None:
+                room = min(room, sides[2])
         return room
+
+    def _sides(self, nodes, j: int):
+        """Route node ``j`` read as a junction: (its arms (:meth:`_arms`), the route nodes before
+        it farther than ``junction_clear``, the room of the arm the route comes from — None when
+        no route node lies that far back or none of them is in an arm); None when it is no
+        junction of three arms."""
+        n = nodes[j]
+        if self.graph.degree(n) < 3:
+            return None
+        arms = self._arms(n)
+        if len(arms) < 3:
+            return None
+        back = [m for m in nodes[:j] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
+        trailing = next((r for comp, r, _ in arms if back[-1] in comp), None) if back else None
+        return arms, back, trailing
 
     def _arms(self, hub_node: int) -> list[tuple[set, float, np.ndarray]]:
         """The arms of a junction at graph node ``hub_node``: the graph with the nodes within
