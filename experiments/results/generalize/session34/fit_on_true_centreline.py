@@ -1,5 +1,11 @@
 """Each moving node's motion fit against the TRUE centreline (a perfect map), from the true
-previous pose composed with the recorded (noisy) motion: how well can the fit do at all?"""
+previous pose composed with the recorded (noisy) motion: how well can the fit do at all?
+
+    python fit_on_true_centreline.py RUN_DIR GENERATOR_SEED CLASS [noprior] [fromtruth]
+
+``noprior``: without the 8.6 prior inside the ICP; ``fromtruth``: started at the true pose.
+(``python -m experiments.fit_error RUN_DIR`` fits on a map of the earlier nodes at their true
+poses instead; session 34 quotes both.)"""
 import sys, numpy as np
 from mhmap.io.experience import Experience
 from mhmap.config import MhmapConfig
@@ -12,6 +18,7 @@ from mhmap.geometry.poses import compose, relative
 from sim.generator import generate_world
 from sim.truth import truth_of
 run, seed, cls = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+flags = set(sys.argv[4:])
 w = generate_world(seed, cls); tr = truth_of(w)
 from mhmap.geometry.curves import resample_polyline
 splices = [resample_polyline(np.asarray(p, float), max(int(np.hypot(*np.diff(np.asarray(p), axis=0).T).sum() / 0.02), 2)) for p in tr.centreline]
@@ -23,8 +30,8 @@ for i, n in enumerate(exp.nodes):
         continue
     n = with_held_means(n)
     ng = node_geometry(n, sensor.process(n), cfg.robot, cfg.gpac)
-    pred = compose(tg[i - 1], n.motion)
-    b = motion_fit(ng.curve, pred, splices, cfg, node_params(n, cfg, cfg.mapping.localize), motion_prior=len(sys.argv) < 5)
+    pred = tg[i].copy() if 'fromtruth' in flags else compose(tg[i - 1], n.motion)
+    b = motion_fit(ng.curve, pred, splices, cfg, node_params(n, cfg, cfg.mapping.localize), motion_prior='noprior' not in flags)
     P.append(relative(tg[i], pred))
     F.append(relative(tg[i], b.pose) if b is not None else [np.nan] * 3)
 P, F = np.array(P), np.array(F)
