@@ -7,6 +7,7 @@ import pytest
 from mhmap.config import MhmapConfig, ExploreConfig
 from mhmap.explore.explorer import Explorer
 from mhmap.explore.frontier import Landmark, frontiers, hypotheses
+from mhmap.explore.planner import RoutePlanner
 from mhmap.io.experience import NodeRecord
 
 
@@ -213,6 +214,44 @@ def test_room_behind_a_junction_is_read_at_the_hub_not_at_a_tangle_node_up_the_a
         c = ex.choose(hypotheses(ex.mapper))
         assert c.frontier.xy == pytest.approx((2.0, 3.0))
         assert c.plan.kind == "clear-head" and (c.plan.move.direction, c.plan.move.steer) == ("b", "straight")
+
+
+def test_a_clearing_tail_at_a_junction_takes_the_arm_mapped_long_not_the_unexplored_straight_one():
+    """The head stands at the dead end of a short arm (east), the tail 0.5 m past the X's hub, and
+    the target arm (south) needs the head back at the hub: the tail must back 5.4 m into an arm.
+    Straight on (west) is unexplored, 1.5 m mapped; it may end short, and the body would be
+    caught between two short arms (generated junction2 2049, session 35). The north arm is
+    mapped 9 m long: the tail is steered into it. With the west arm mapped 8 m long, straight."""
+    pose = (4.425, 0.0, 0.0)                           # tail at x = 1.5, head at x = 7.35
+    east, north, south = [(2.0, 0.0), (7.4, 0.0)], [(2.0, 0.0), (2.0, 9.0)], [(2.0, 0.0), (2.0, -3.0)]
+    for west, west_end_dead, steer in (([(2.0, 0.0), (0.5, 0.0)], False, "right"),
+                                       ([(2.0, 0.0), (-6.0, 0.0)], True, "straight")):
+        m = FakeMap([east, north, south, west], [(7.4, 0.0), (2.0, 9.0), (2.0, -3.0), west[-1]], node_pose=pose)
+        ex = explorer_at(FakeMapper([(m, 1.0)]))
+        ex.landmarks += [dead(7.4, 0.0, pose), dead(2.0, 9.0, pose)] + ([dead(*west[-1], pose)] if west_end_dead else [])
+        views = hypotheses(ex.mapper)
+        fronts = ex.open_frontiers(views)
+        south_end = next(f for f in fronts if np.allclose(f.xy, (2.0, -3.0)))
+        planner = RoutePlanner(views[0], 0, ex.body_local(), ex.ecfg, [f.xy for f in fronts])
+        plan = ex.avoiding(planner.plan(south_end.xy), ex.blocked_directions(views))
+        assert plan.kind == "clear-head" and (plan.move.direction, plan.move.steer) == ("b", steer)
+
+
+def test_a_turn_through_a_tangle_of_junction_nodes_is_read_from_before_the_tangle():
+    """Overlapping skeletons make two graph junctions 0.25 m apart at one junction of the pipe,
+    and the route hops between them at 37°. The head stands just past the second; the arm it is
+    to take runs straight on from the pipe it came along. Read over the hop, the turn is a left
+    one (the head would be steered into the side arm there, generated junction2 2049, session
+    35); read from before the tangle it is straight."""
+    pipe, hop, on = [(-5.0, 0.0), (2.0, 0.0)], [(2.0, 0.0), (2.2, -0.15)], [(2.2, -0.15), (6.0, -0.15)]
+    north, south = [(2.0, 0.0), (2.0, 3.0)], [(2.2, -0.15), (2.2, -3.0)]
+    pose = (-0.525, -0.15, 0.0)                        # head at x = 2.4, 0.2 m past the second node
+    m = FakeMap([pipe, hop, on, north, south], [(-5.0, 0.0), (6.0, -0.15), (2.0, 3.0), (2.2, -3.0)], node_pose=pose)
+    ex = explorer_at(FakeMapper([(m, 1.0)]))
+    ex.landmarks += [dead(-5.0, 0.0, pose), dead(2.0, 3.0, pose), dead(2.2, -3.0, pose)]
+    c = ex.choose(hypotheses(ex.mapper))
+    assert c.frontier.xy == pytest.approx((6.0, -0.15))
+    assert c.plan.kind == "ahead" and (c.plan.move.direction, c.plan.move.steer) == ("f", "straight")
 
 
 def test_remembered_frontier_is_kept_until_the_map_covers_the_place_the_body_lies_over():

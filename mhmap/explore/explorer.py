@@ -323,7 +323,9 @@ class Explorer:
             for d in order:
                 if d not in blocked:
                     self.clearing = d
-                    return Plan(Move(d, "straight"), "clear-tail" if d == "f" else "clear-head", plan.route, plan.remaining)
+                    steer = plan.clear_steers[0 if d == "f" else 1] if plan.clear_steers else "straight"
+                    return Plan(Move(d, steer), "clear-tail" if d == "f" else "clear-head", plan.route, plan.remaining,
+                                clear_steers=plan.clear_steers)
             return None
         return plan if plan.move.direction not in blocked else None
 

@@ -10,6 +10,8 @@ networkx shortest path). Where the route leaves the body decides the move:
 * from under the body (the target's arm branches off between the tips, e.g. a side arm the head
   has already passed): first move the nearer tip back over the branch (``clear-head``: step
   backward until the head is behind the junction; ``clear-tail``: forward), then it is ahead.
+  A clearing move whose leading tip stands at a junction itself goes into an arm mapped long
+  enough for the move, not into an unexplored one that may end short.
 
 A turn that starts closer than ``turn_clearance`` beyond the leading tip still counts as under
 the body: the head must be behind the mouth of the arm to be able to turn into it. A probe's
@@ -69,6 +71,7 @@ class Plan:
     route: Route
     remaining: float
     travel: float = float("nan")    # [m] the leading tip's travel to the target (see RoutePlanner.plan)
+    clear_steers: tuple = ()        # clearing plans: (steer of the forward clearing, of the backward)
 
 
 class RoutePlanner:
@@ -79,6 +82,7 @@ class RoutePlanner:
         self.cfg = cfg
         self.opens = np.asarray(list(opens), float).reshape(-1, 2)    # open frontiers (world)
         self._arm_cache: dict = {}                                  # junction hub node -> its arms
+        self._known_cache: dict = {}                                # ... -> their mapped lengths
         self.pose = np.asarray(view.map.node_pose(node), float)
         self.body = transform_points(self.pose, body_local)          # (N+1, 2) world, tail → head
         seg = np.linalg.norm(np.diff(self.body, axis=0), axis=1)
@@ -181,11 +185,47 @@ class RoutePlanner:
             b_exit = L - clear if end == "head" else clear
         # clearing: the tip nearer the branch backs over it, then leads from there; the route
         # from the midpoint already runs (b_exit − L/2) along the body to the branch
+        steers = (self._clearing_steer("f", b_exit), self._clearing_steer("b", L - b_exit))
         if b_exit >= 0.5 * L:
             travel = (L - b_exit) + rt.length - (b_exit - 0.5 * L)
-            return Plan(Move("b", "straight"), "clear-head", rt, float("nan"), travel=float(travel))
+            return Plan(Move("b", steers[1]), "clear-head", rt, float("nan"), travel=float(travel), clear_steers=steers)
         travel = b_exit + rt.length - (0.5 * L - b_exit)
-        return Plan(Move("f", "straight"), "clear-tail", rt, float("nan"), travel=float(travel))
+        return Plan(Move("f", steers[0]), "clear-tail", rt, float("nan"), travel=float(travel), clear_steers=steers)
+
+    def _clearing_steer(self, direction: str, need: float) -> str:
+        """The steer of a clearing move whose leading tip stands at a junction (a graph node of
+        three arms or more within ``junction_clear`` of it). ``straight`` lets the tip take the
+        straightest arm ahead; it is kept when that arm is *mapped* at least ``need`` metres
+        long (the clearing move's travel). Otherwise the tip is steered into the straightest arm
+        mapped that long, or, when there is none, the roomiest (an unexplored arm counts as
+        endless for routing, but it may end short). Generated junction2 2049, session 35: with
+        the head at the dead end of a 4.5 m arm, the tail backed straight into the unexplored
+        arm, 4.3 m long, instead of the long one the body had come down, and the body lay in two
+        arms shorter than itself for the last 120 moves."""
+        if not len(self.P):
+            return "straight"
+        cfg = self.cfg
+        head = direction == "f"
+        tip = self.body[-1] if head else self.body[0]
+        chord = tip - (self.body[-1 - cfg.tip_chord] if head else self.body[cfg.tip_chord])
+        near = [int(n) for n in self.tree.query_ball_point(tip, cfg.junction_clear)
+                if int(n) in self.graph and self.graph.degree(int(n)) >= 3]
+        hubs = [n for n in sorted(near, key=lambda n: np.hypot(*(self.P[n] - tip))) if len(self._arms(n)) >= 3]
+        if not hubs or np.hypot(*chord) < 1e-9:
+            return "straight"
+        arms = sorted(((float(np.dot(chord, d) / (np.hypot(*chord) * np.hypot(*d) + 1e-12)), r, d, k)
+                       for (_, r, d), k in zip(self._arms(hubs[0]), self._known_cache[hubs[0]])), key=lambda a: a[0])
+        ahead = arms[1:]                      # the most backward arm is the one the body lies in
+        straight_on = ahead[-1]
+        if straight_on[3] >= need:
+            return "straight"
+        # an arm mapped long enough is sure room; an unexplored one (a frontier) may end short
+        safe = [a for a in ahead if a[3] >= need]
+        pick = safe[-1] if safe else max(reversed(ahead), key=lambda a: a[1])   # the straighter of equals
+        if pick is straight_on:
+            return "straight"
+        turn = _angle(chord, pick[2])
+        return "left" if turn > 0 else "right"
 
 
     def _mouth_turn(self, rt: Route, node_s: np.ndarray, q: np.ndarray, s: np.ndarray, s_tip: float) -> float | None:
@@ -195,12 +235,18 @@ class RoutePlanner:
         beyond it: :func:`_turn` read at the junction instead of the tip. ``node_s``: each route
         node's arc on ``q``. None when the tip is at no such junction."""
         cfg = self.cfg
-        passed = [float(sn) for n, sn in zip(rt.nodes, node_s)
-                  if self.graph.degree(n) >= 3 and s_tip - cfg.junction_near <= sn <= s_tip
-                  and len(self._arms(n)) >= 3]
+        hubs = [float(sn) for n, sn in zip(rt.nodes, node_s)
+                if self.graph.degree(n) >= 3 and sn <= s_tip and len(self._arms(n)) >= 3]
+        passed = [sn for sn in hubs if sn >= s_tip - cfg.junction_near]
         if not passed:
             return None
-        return _turn(q, s, max(passed), cfg)[0]
+        # the tangle of junction nodes overlapping skeletons make at one junction: the route's
+        # hop between two of them is no direction of the pipe, so the incoming direction is read
+        # before the first of them (generated junction2 2049, session 35: a hop of 0.25 m across
+        # the tangle read an arm straight on as a 31° left turn, and the head was steered into
+        # the arm on the left, again and again until the straight one was given up)
+        first = min(sn for sn in hubs if sn >= max(passed) - 2 * cfg.junction_clear)
+        return _turn(q, s, max(passed), cfg, s_in=first)[0]
 
     # ------------------------------------------------------------------ room behind a junction
     def _with_room(self, plan: Plan, node_s: np.ndarray, s_tip: float, L: float) -> Plan:
@@ -277,7 +323,7 @@ class RoutePlanner:
         dJ = np.hypot(*(self.P - self.P[hub_node]).T)
         hub = set(np.nonzero(dJ <= self.cfg.junction_clear)[0].tolist())
         rest = self.graph.subgraph([n for n in self.graph if n not in hub])
-        out = []
+        out, known = [], []         # known: the mapped length of each arm, its frontier not counted
         for comp in nx.connected_components(rest):
             entry = [n for n in comp if any(m in hub for m in self.graph[n])]
             if not entry:
@@ -285,13 +331,15 @@ class RoutePlanner:
             pts = self.P[list(comp)]
             e = min(entry, key=lambda n: dJ[n])
             direction = self.P[e] - self.P[hub_node]
+            far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
+            known.append(float(dJ[e] + max(far.values())))
             if len(self.opens) and np.min(np.hypot(*(pts[:, None, :] - self.opens[None]).transpose(2, 0, 1))) \
                     <= self.cfg.same:
                 out.append((set(comp), float("inf"), direction))
                 continue
-            far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
-            out.append((set(comp), float(dJ[e] + max(far.values())), direction))
+            out.append((set(comp), known[-1], direction))
         self._arm_cache[hub_node] = out
+        self._known_cache[hub_node] = known
         return out
 
 
@@ -312,7 +360,7 @@ def _angle(u, v) -> float:
     return float(np.arctan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
 
 
-def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray, np.ndarray]:
+def _turn(q, s, s_tip: float, cfg, s_in: float | None = None) -> tuple[float, float, np.ndarray, np.ndarray]:
     """The route's turn at the leading tip: the signed angle from its direction over the
     ``look_back`` metres before the tip to its direction between ``look_from`` and ``look_to``
     beyond it (positive = left); and the arc at which the route first leaves the incoming
@@ -320,8 +368,10 @@ def _turn(q, s, s_tip: float, cfg) -> tuple[float, float, np.ndarray, np.ndarray
     the tip (a fresh arm whose skeleton reaches just past the head) gives its outgoing direction
     from ``min(look_from, half the rest)`` to its end: taken over the fixed window, both ends
     clamp to the target and the turn read as straight, so the head went on past the mouth
-    (generated junction1 2006: head and route flipping for 15 moves until the arm was given up)."""
-    inc = _at(q, s, s_tip) - _at(q, s, s_tip - cfg.look_back)
+    (generated junction1 2006: head and route flipping for 15 moves until the arm was given up).
+    ``s_in``: where the incoming direction ends, if not at ``s_tip``."""
+    s_in = s_tip if s_in is None else s_in
+    inc = _at(q, s, s_in) - _at(q, s, s_in - cfg.look_back)
     rem = s[-1] - s_tip
     start = cfg.look_from if rem >= cfg.look_to else min(cfg.look_from, 0.5 * rem)
     out = _at(q, s, s_tip + cfg.look_to) - _at(q, s, s_tip + start)     # _at clamps to the route's end
