@@ -82,7 +82,6 @@ class RoutePlanner:
         self.cfg = cfg
         self.opens = np.asarray(list(opens), float).reshape(-1, 2)    # open frontiers (world)
         self._arm_cache: dict = {}                                  # junction hub node -> its arms
-        self._known_cache: dict = {}                                # ... -> their mapped lengths
         self.pose = np.asarray(view.map.node_pose(node), float)
         self.body = transform_points(self.pose, body_local)          # (N+1, 2) world, tail → head
         seg = np.linalg.norm(np.diff(self.body, axis=0), axis=1)
@@ -208,19 +207,19 @@ class RoutePlanner:
         head = direction == "f"
         tip = self.body[-1] if head else self.body[0]
         chord = tip - (self.body[-1 - cfg.tip_chord] if head else self.body[cfg.tip_chord])
-        near = [int(n) for n in self.tree.query_ball_point(tip, cfg.junction_clear)
-                if int(n) in self.graph and self.graph.degree(int(n)) >= 3]
-        hubs = [n for n in sorted(near, key=lambda n: np.hypot(*(self.P[n] - tip))) if len(self._arms(n)) >= 3]
-        if not hubs or np.hypot(*chord) < 1e-9:
+        near = sorted((int(n) for n in self.tree.query_ball_point(tip, cfg.junction_clear)
+                       if int(n) in self.graph and self.graph.degree(int(n)) >= 3),
+                      key=lambda n: np.hypot(*(self.P[n] - tip)))
+        hub = next((n for n in near if len(self._arms(n)) >= 3), None)
+        if hub is None or np.hypot(*chord) < 1e-9:
             return "straight"
-        arms = sorted(((float(np.dot(chord, d) / (np.hypot(*chord) * np.hypot(*d) + 1e-12)), r, d, k)
-                       for (_, r, d), k in zip(self._arms(hubs[0]), self._known_cache[hubs[0]])), key=lambda a: a[0])
-        ahead = arms[1:]                      # the most backward arm is the one the body lies in
+        cos = lambda a: float(np.dot(chord, a[2]) / (np.hypot(*chord) * np.hypot(*a[2]) + 1e-12))
+        ahead = sorted(self._arms(hub), key=cos)[1:]   # straightest last; the most backward holds the body
         straight_on = ahead[-1]
-        if straight_on[3] >= need:
+        if self._mapped_length(hub, straight_on) >= need:
             return "straight"
         # an arm mapped long enough is sure room; an unexplored one (a frontier) may end short
-        safe = [a for a in ahead if a[3] >= need]
+        safe = [a for a in ahead[:-1] if self._mapped_length(hub, a) >= need]
         pick = safe[-1] if safe else max(reversed(ahead), key=lambda a: a[1])   # the straighter of equals
         if pick is straight_on:
             return "straight"
@@ -235,8 +234,9 @@ class RoutePlanner:
         beyond it: :func:`_turn` read at the junction instead of the tip. ``node_s``: each route
         node's arc on ``q``. None when the tip is at no such junction."""
         cfg = self.cfg
+        reach = cfg.junction_near + 2 * cfg.junction_clear
         hubs = [float(sn) for n, sn in zip(rt.nodes, node_s)
-                if self.graph.degree(n) >= 3 and sn <= s_tip and len(self._arms(n)) >= 3]
+                if s_tip - reach <= sn <= s_tip and self.graph.degree(n) >= 3 and len(self._arms(n)) >= 3]
         passed = [sn for sn in hubs if sn >= s_tip - cfg.junction_near]
         if not passed:
             return None
@@ -274,7 +274,7 @@ class RoutePlanner:
             # the arm a straight clearing move goes into: the one straight on from the trailing arm
             come = self.P[n] - self.P[back[-1]]
             ahead = [(float(np.dot(come, d) / (np.hypot(*come) * np.hypot(*d) + 1e-12)), r)
-                     for comp, r, d in arms if back[-1] not in comp and tgt not in comp]
+                     for comp, r, d, _ in arms if back[-1] not in comp and tgt not in comp]
             if not ahead or max(ahead)[1] < L:
                 return plan                                     # the straight arm has no room either: go anyway
             kind = "clear-head" if plan.move.direction == "b" else "clear-tail"
@@ -309,21 +309,22 @@ class RoutePlanner:
         if len(arms) < 3:
             return None
         back = [m for m in nodes[:j] if np.hypot(*(self.P[m] - self.P[n])) > self.cfg.junction_clear]
-        trailing = next((r for comp, r, _ in arms if back[-1] in comp), None) if back else None
+        trailing = next((r for comp, r, *_ in arms if back[-1] in comp), None) if back else None
         return arms, back, trailing
 
-    def _arms(self, hub_node: int) -> list[tuple[set, float, np.ndarray]]:
+    def _arms(self, hub_node: int) -> list[tuple[set, float, np.ndarray, int]]:
         """The arms of a junction at graph node ``hub_node``: the graph with the nodes within
         ``junction_clear`` of it removed, per component attached to that hub its nodes, its
         room — the farthest graph distance from the hub into it, endless (inf) when it holds an
-        open frontier — and its direction from the hub. A node of the merged graph where overlapping skeletons join has only two
-        arms (the pipe before and after it)."""
+        open frontier (:meth:`_mapped_length` reads how far it is mapped) — its direction from the
+        hub and its node nearest the hub. A node of the merged graph where overlapping skeletons
+        join has only two arms (the pipe before and after it)."""
         if hub_node in self._arm_cache:
             return self._arm_cache[hub_node]
         dJ = np.hypot(*(self.P - self.P[hub_node]).T)
         hub = set(np.nonzero(dJ <= self.cfg.junction_clear)[0].tolist())
         rest = self.graph.subgraph([n for n in self.graph if n not in hub])
-        out, known = [], []         # known: the mapped length of each arm, its frontier not counted
+        out = []
         for comp in nx.connected_components(rest):
             entry = [n for n in comp if any(m in hub for m in self.graph[n])]
             if not entry:
@@ -331,16 +332,24 @@ class RoutePlanner:
             pts = self.P[list(comp)]
             e = min(entry, key=lambda n: dJ[n])
             direction = self.P[e] - self.P[hub_node]
-            far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
-            known.append(float(dJ[e] + max(far.values())))
             if len(self.opens) and np.min(np.hypot(*(pts[:, None, :] - self.opens[None]).transpose(2, 0, 1))) \
                     <= self.cfg.same:
-                out.append((set(comp), float("inf"), direction))
+                out.append((set(comp), float("inf"), direction, e))
                 continue
-            out.append((set(comp), known[-1], direction))
+            far = nx.single_source_dijkstra_path_length(rest, e, weight="weight")
+            out.append((set(comp), float(dJ[e] + max(far.values())), direction, e))
         self._arm_cache[hub_node] = out
-        self._known_cache[hub_node] = known
         return out
+
+    def _mapped_length(self, hub_node: int, arm) -> float:
+        """How far arm ``arm`` (of :meth:`_arms`) of the junction at ``hub_node`` is mapped: its
+        room, or, for an arm holding a frontier (endless room), the farthest graph distance from
+        the hub into it, computed only when asked for."""
+        comp, room, _, e = arm
+        if np.isfinite(room):
+            return room
+        far = nx.single_source_dijkstra_path_length(self.graph.subgraph(comp), e, weight="weight")
+        return float(np.hypot(*(self.P[e] - self.P[hub_node])) + max(far.values()))
 
 
 def _resample(p: np.ndarray, ds: float) -> np.ndarray:

@@ -24,7 +24,7 @@ for f in fr:
     ax.plot(*p.route.points.T, 'g--'); ax.plot(*f.xy, 'gx', ms=10)
     for n in p.route.nodes:
         if rp.graph.degree(n) >= 3:
-            print('   junction node', n, np.round(rp.P[n], 2), [(round(r, 2), np.round(d, 2).tolist(), len(c)) for c, r, d in rp._arms(n)])
+            print('   junction node', n, np.round(rp.P[n], 2), [(round(r, 2), np.round(d, 2).tolist(), len(c)) for c, r, d, _ in rp._arms(n)])
 ax.set_aspect('equal'); fig.savefig(sys.argv[2], dpi=90)
 for f in fr:
     p = rp.plan(f.xy); print('steers', np.round(f.xy,2), p.clear_steers)
